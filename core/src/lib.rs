@@ -1,0 +1,35 @@
+//! # metaprim-core
+//!
+//! The `#![no_std]`, allocation-free heart of metaprim: what a robot controller board links to
+//! adapt a learned movement to a new situation by learning its *meta-parameters* with
+//! Cost-regularized Kernel Regression (CrKR), after Kober, Wilhelm, Oztop and Peters (2012),
+//! *Reinforcement Learning to Adjust Parametrized Motor Primitives to New Situations*.
+//!
+//! Layers, bottom up:
+//! - [`real`]: the scalar trait ([`Real`]) every numeric routine is generic over; `f32` on the
+//!   board (Cortex-M4F), `f64` on a PC.
+//! - [`rng`]: a seeded, portable random source and Gaussian sampler (same seed, same numbers on
+//!   every target).
+//! - [`dmp`]: discrete dynamical movement primitives (paper eq. 1-4 and Appendix A): phase,
+//!   forcing term, transformation system, imitation fitting, meta-parameters, integration.
+//! - [`crkr`]: Cost-regularized Kernel Regression (paper section 2.3, Algorithm 1): a bounded
+//!   sample buffer with explicit eviction and an incrementally updated Cholesky factor.
+//!
+//! Nothing here allocates; memory is fixed by const generics or by storage the caller provides.
+#![no_std]
+#![deny(missing_docs)]
+
+pub mod real;
+pub mod rng;
+
+pub use real::Real;
+pub use rng::Rng;
+
+/// Exercised by the no-std guard binary (`guard/main.rs`) so the linker must resolve every
+/// dependency the core's main paths use. Not part of the API.
+#[doc(hidden)]
+pub fn guard_entry(seed: u32) -> u32 {
+    let mut rng = Rng::new(u64::from(seed));
+    let g: f32 = rng.gaussian();
+    g.to_bits() ^ (rng.next_u64() as u32)
+}
