@@ -12,6 +12,7 @@
 //!   every target).
 //! - [`dmp`]: discrete dynamical movement primitives (paper eq. 1-4 and Appendix A): phase,
 //!   forcing term, transformation system, imitation fitting, meta-parameters, integration.
+//! - [`protocol`]: the wire protocol between host and board (messages, COBS+CRC framing).
 //! - [`crkr`]: Cost-regularized Kernel Regression (paper section 2.3, Algorithm 1): a bounded
 //!   sample buffer with explicit eviction and an incrementally updated Cholesky factor.
 //!
@@ -19,6 +20,7 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod protocol;
 pub mod real;
 pub mod rng;
 
@@ -31,5 +33,11 @@ pub use rng::Rng;
 pub fn guard_entry(seed: u32) -> u32 {
     let mut rng = Rng::new(u64::from(seed));
     let g: f32 = rng.gaussian();
-    g.to_bits() ^ (rng.next_u64() as u32)
+    let mut frame = [0u8; protocol::MAX_FRAME];
+    let hello = protocol::Request {
+        seq: seed,
+        body: protocol::RequestBody::Hello { version: 1 },
+    };
+    let n = protocol::encode(&hello, &mut frame).unwrap_or(0) as u32;
+    g.to_bits() ^ (rng.next_u64() as u32) ^ n
 }

@@ -1,0 +1,59 @@
+//! # The wire protocol between a host and a metaprim board
+//!
+//! One place for every type that crosses the link (habit 9 of the style guide): the host and the
+//! firmware import the same enums, so they cannot drift apart.
+//!
+//! Layers, bottom up:
+//! - [`frame`]: a frame is `COBS(postcard(message) ++ CRC-32(postcard(message)))` followed by the
+//!   delimiter `0x00`. COBS removes every zero byte from the body, so the delimiter resynchronises
+//!   a receiver after any loss or corruption; the CRC-32 (ISO-HDLC, the Ethernet/zlib polynomial,
+//!   little-endian on the wire) rejects a corrupted frame. No frame is longer than [`MAX_FRAME`].
+//! - [`messages`]: the serde messages. Every [`Request`] carries a sequence number; the board
+//!   answers a repeated sequence number with the identical cached [`Reply`] and never applies a
+//!   request twice. A [`RequestBody::Hello`] exchanges [`VERSION`] and the board's
+//!   [`Capabilities`].
+//!
+//! The scalar on the wire is `f32` (the board's scalar). Everything here is `no_std` and
+//! allocation-free: bounded vectors are `heapless::Vec`s with the capacities given below.
+//!
+//! The encoding is pinned by tests (`core/tests/protocol_bytes.rs`): changing a message's layout
+//! changes bytes those tests hold, and must come with a new [`VERSION`].
+
+pub mod frame;
+pub mod messages;
+
+pub use frame::{decode, encode, FrameDecoder, FrameError};
+pub use messages::*;
+
+/// Protocol version exchanged in the hello handshake. A board refuses every other version with
+/// [`WireError::UnknownVersion`].
+pub const VERSION: u16 = 1;
+
+/// Largest frame on the wire in bytes, delimiter included. Receivers discard longer frames
+/// (reported as [`FrameError::TooLong`]).
+pub const MAX_FRAME: usize = 320;
+
+/// Largest postcard-encoded message in bytes (before the CRC and COBS). Chosen so that
+/// `MAX_MESSAGE + 4` CRC bytes + COBS overhead (1 byte per 254, plus 1) + the delimiter fit
+/// [`MAX_FRAME`]; a test checks that every message at its largest fits.
+pub const MAX_MESSAGE: usize = 300;
+
+/// Largest state or meta-parameter dimension the protocol carries (matches the core's CrKR
+/// limits `MAX_STATE_DIM` / `MAX_META_DIM`).
+pub const MAX_DIM: usize = 16;
+
+/// Largest number of degrees of freedom of a DMP on the wire.
+pub const MAX_DOFS: usize = 7;
+
+/// Largest number of basis functions per DoF of a DMP on the wire.
+pub const MAX_BASES: usize = 25;
+
+/// Bytes of a snapshot or restore chunk.
+pub const CHUNK_BYTES: usize = 128;
+
+/// Trajectory points per streamed DMP frame.
+pub const TRAJ_POINTS: usize = 3;
+
+/// Sequence number the board uses for replies it cannot attribute to a request (an undecodable
+/// or corrupted frame) and for its unprompted announcement. Hosts number requests from 1.
+pub const SEQ_NONE: u32 = 0;
