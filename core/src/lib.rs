@@ -19,6 +19,7 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod crkr;
 pub mod real;
 pub mod rng;
 

@@ -1,0 +1,282 @@
+//! The packed lower-triangular Cholesky factor L of K + λC and the matrix B = L⁻¹(Γ − γ̄₀), with
+//! the three O(n²) edits CrKR needs and the O(n³) full factorization used as a baseline.
+//!
+//! # Layout
+//! L is stored *packed row-major*: row r (r + 1 entries, columns 0..=r) starts at r(r + 1)/2, so a
+//! capacity of n costs n(n + 1)/2 words and nothing is wasted on the zero upper half. Every
+//! routine here walks L row by row in increasing address order: one streaming pass.
+//! B is n × dg row-major (row r = sample r).
+//!
+//! # Operations
+//! - [`forward_solve`]: y = L⁻¹ y in place (one pass over L), optionally fused with m = yᵀB.
+//! - [`append`]: new last row [lᵀ d] with L l = k_new, d = √(k(s,s) + λc − lᵀl), and the new B row
+//!   (γ − γ̄₀ − lᵀB)/d. Fails with `NotPositiveDefinite` (nothing written to the used part) if
+//!   d² ≤ 0 or NaN.
+//! - [`remove`]: delete row/column i. With L = [L₁₁ 0 0; l₂₁ᵀ l₂₂ 0; L₃₁ x L₃₃] the new factor
+//!   is [L₁₁ 0; L₃₁ L̃₃₃] with L̃₃₃L̃₃₃ᵀ = L₃₃L₃₃ᵀ + xxᵀ, a rank-one *update* (always stable, never
+//!   loses definiteness), done by Givens rotations G_q acting on (column q, x):
+//!   [L₃₃ x] G₀⋯G_{m−1} = [L̃₃₃ 0]. Since L̃₃₃B̃₃ = L₃₃B₃ + x b₂ᵀ, B̃₃ is the top part of
+//!   G_{m−1}ᵀ⋯G₀ᵀ [B₃; b₂ᵀ]: the same rotations applied to the rows of B with a running row.
+//!   It is done row-oriented: trailing row r applies rotations 0..r−1 (stored as c_q, s_q in
+//!   scratch) to its entries and its carried x, then creates rotation r at its diagonal; the row
+//!   is written one slot earlier in packed memory (it loses column i), so the shift and the update
+//!   are one pass over the trailing memory. Rows are processed four at a time, interleaved over
+//!   the columns whose rotations are known, so four independent recurrences keep the FPU busy.
+//! - [`factorize`]: Cholesky–Banachiewicz (row by row) of K + λC built on the fly, and B by the
+//!   same forward substitution. O(n³/6); only for `refactorize`, tests and the bench baseline.
+
+use super::CrkrError;
+use crate::Real;
+
+/// Start of row `r` in the packed factor: r(r + 1)/2.
+#[inline(always)]
+pub(crate) const fn row_start(r: usize) -> usize {
+    r * (r + 1) / 2
+}
+
+/// Σ a_t b_t over the common length, with eight independent accumulators so the sum is not
+/// one long dependency chain (and the compiler can vectorise it).
+#[inline]
+pub(crate) fn dot<T: Real>(a: &[T], b: &[T]) -> T {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [T::ZERO; 8];
+    let ca = a.chunks_exact(8);
+    let cb = b.chunks_exact(8);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for t in 0..8 {
+            acc[t] += x[t] * y[t];
+        }
+    }
+    let mut tail = T::ZERO;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += *x * *y;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
+/// Solves L y = rhs in place for the leading n × n block of the packed `l` (`y.len() == n`).
+///
+/// If `b` is given (n × dg, row-major) also accumulates `mean[g] += Σ_r y_r B_rg` in the same
+/// pass, which is the posterior mean term yᵀB of `predict`.
+pub(crate) fn forward_solve<T: Real>(l: &[T], y: &mut [T], b: Option<(&[T], usize, &mut [T])>) {
+    let n = y.len();
+    match b {
+        None => {
+            for r in 0..n {
+                let s = row_start(r);
+                let row = &l[s..s + r + 1];
+                let v = (y[r] - dot(&row[..r], &y[..r])) / row[r];
+                y[r] = v;
+            }
+        }
+        Some((b, dg, mean)) => {
+            for r in 0..n {
+                let s = row_start(r);
+                let row = &l[s..s + r + 1];
+                let v = (y[r] - dot(&row[..r], &y[..r])) / row[r];
+                y[r] = v;
+                let br = &b[r * dg..r * dg + dg];
+                for (m, &bg) in mean.iter_mut().zip(br) {
+                    *m += v * bg;
+                }
+            }
+        }
+    }
+}
+
+/// Appends sample n to a factor of size n. `y` (len n) holds k(S, s_new) and is overwritten by
+/// l = L⁻¹k; `diag_sq` is k(s,s) + λc; `gamma` is γ − γ̄₀ (len dg). Writes row n of L and B.
+///
+/// Errors (nothing in rows 0..n changes): `NotPositiveDefinite` if d² = diag_sq − lᵀl is not
+/// > 0; `NotFinite` if the new B row overflows.
+pub(crate) fn append<T: Real>(
+    l: &mut [T],
+    b: &mut [T],
+    dg: usize,
+    y: &mut [T],
+    diag_sq: T,
+    gamma: &[T],
+) -> Result<(), CrkrError> {
+    let n = y.len();
+    forward_solve(l, y, None);
+    let d2 = diag_sq - dot(y, y);
+    if d2.partial_cmp(&T::ZERO) != Some(core::cmp::Ordering::Greater) || !d2.is_finite() {
+        return Err(CrkrError::NotPositiveDefinite);
+    }
+    let d = d2.sqrt();
+    let mut acc = [T::ZERO; super::MAX_META_DIM];
+    for (r, &yr) in y.iter().enumerate() {
+        let br = &b[r * dg..r * dg + dg];
+        for (a, &bg) in acc.iter_mut().zip(br) {
+            *a += yr * bg;
+        }
+    }
+    let mut new_row = [T::ZERO; super::MAX_META_DIM];
+    for g in 0..dg {
+        let v = (gamma[g] - acc[g]) / d;
+        if !v.is_finite() {
+            return Err(CrkrError::NotFinite);
+        }
+        new_row[g] = v;
+    }
+    let s = row_start(n);
+    l[s..s + n].copy_from_slice(y);
+    l[s + n] = d;
+    b[n * dg..n * dg + dg].copy_from_slice(&new_row[..dg]);
+    Ok(())
+}
+
+/// Applies rotation (c, s) to the pair (v, x): returns c v + s x and updates x ← c x − s v.
+#[inline(always)]
+fn rot<T: Real>(c: T, s: T, v: T, x: &mut T) -> T {
+    let nv = c * v + s * *x;
+    *x = c * *x - s * v;
+    nv
+}
+
+/// Creates the rotation that zeroes x against the diagonal v > 0: returns (r, c, s).
+#[inline(always)]
+fn make_rot<T: Real>(v: T, x: T) -> (T, T, T) {
+    let r = (v * v + x * x).sqrt();
+    (r, v / r, x / r)
+}
+
+/// Removes row and column `i` from the factor of size n (and row i of B), keeping L Lᵀ equal to
+/// K + λC of the remaining samples, by the fused shift + rank-one update described in the module
+/// docs. `cs` and `sn` are scratch of length ≥ n − i − 1. Cannot fail: a rank-one update keeps
+/// the diagonal ≥ its old value.
+pub(crate) fn remove<T: Real>(
+    l: &mut [T],
+    b: &mut [T],
+    dg: usize,
+    n: usize,
+    i: usize,
+    cs: &mut [T],
+    sn: &mut [T],
+) {
+    debug_assert!(i < n);
+    let m = n - i - 1; // rows of the trailing block
+                       // Running row b₂ of B that the rotations fold into B₃.
+    let mut bi = [T::ZERO; super::MAX_META_DIM];
+    bi[..dg].copy_from_slice(&b[i * dg..i * dg + dg]);
+
+    const G: usize = 4;
+    let mut q0 = 0; // first trailing row (0-based within the block) of the group
+    while q0 < m {
+        let g = G.min(m - q0);
+        let r0 = i + q0; // new index of the group's first row
+                         // Carried x of each row: old column i. Read all before any write of the group.
+        let mut x = [T::ZERO; G];
+        let mut src = [0usize; G];
+        let mut dst = [0usize; G];
+        for a in 0..g {
+            src[a] = row_start(r0 + a + 1);
+            dst[a] = row_start(r0 + a);
+            x[a] = l[src[a] + i];
+        }
+        // Unchanged prefix (columns 0..i), ascending rows: each write lands after the row
+        // above has read the same position.
+        for a in 0..g {
+            l.copy_within(src[a]..src[a] + i, dst[a]);
+        }
+        // Columns i..r0: rotations 0..q0 are known; interleave the group's rows.
+        if g == G {
+            let (s0, s1, s2, s3) = (src[0] + 1, src[1] + 1, src[2] + 1, src[3] + 1);
+            let (d0, d1, d2, d3) = (dst[0], dst[1], dst[2], dst[3]);
+            let (mut x0, mut x1, mut x2, mut x3) = (x[0], x[1], x[2], x[3]);
+            for k in i..r0 {
+                let q = k - i;
+                let (c, s) = (cs[q], sn[q]);
+                let v0 = l[s0 + k];
+                l[d0 + k] = rot(c, s, v0, &mut x0);
+                let v1 = l[s1 + k];
+                l[d1 + k] = rot(c, s, v1, &mut x1);
+                let v2 = l[s2 + k];
+                l[d2 + k] = rot(c, s, v2, &mut x2);
+                let v3 = l[s3 + k];
+                l[d3 + k] = rot(c, s, v3, &mut x3);
+            }
+            x = [x0, x1, x2, x3];
+        } else {
+            for k in i..r0 {
+                let q = k - i;
+                let (c, s) = (cs[q], sn[q]);
+                for a in 0..g {
+                    let v = l[src[a] + 1 + k];
+                    l[dst[a] + k] = rot(c, s, v, &mut x[a]);
+                }
+            }
+        }
+        // The small triangle and the diagonals, row by row.
+        for a in 0..g {
+            let r = r0 + a;
+            for k in r0..r {
+                let q = k - i;
+                let v = l[src[a] + 1 + k];
+                l[dst[a] + k] = rot(cs[q], sn[q], v, &mut x[a]);
+            }
+            let (rr, c, s) = make_rot(l[src[a] + 1 + r], x[a]);
+            l[dst[a] + r] = rr;
+            cs[q0 + a] = c;
+            sn[q0 + a] = s;
+            // B: new row r = c B_old[r+1] + s b; b ← c b − s B_old[r+1].
+            let (bs, bd) = ((r + 1) * dg, r * dg);
+            for t in 0..dg {
+                let u = b[bs + t];
+                b[bd + t] = rot(c, s, u, &mut bi[t]);
+            }
+        }
+        q0 += g;
+    }
+}
+
+/// Full factorization of the n × n matrix A (A_rt = kernel(r, t) for t < r, A_rr = `diag(r)`),
+/// packed into `l`, and B = L⁻¹G with G row r = `rhs(r)` (written to `b`, n × dg).
+///
+/// Row-oriented (Cholesky–Banachiewicz): row r needs only rows < r, each entry one contiguous dot
+/// product. Returns `NotPositiveDefinite` if a pivot is not > 0 (the factor is then garbage).
+pub(crate) fn factorize<T: Real>(
+    l: &mut [T],
+    b: &mut [T],
+    dg: usize,
+    n: usize,
+    mut kernel: impl FnMut(usize, usize) -> T,
+    mut diag: impl FnMut(usize) -> T,
+    mut rhs: impl FnMut(usize, &mut [T]),
+) -> Result<(), CrkrError> {
+    for r in 0..n {
+        let sr = row_start(r);
+        for t in 0..r {
+            let st = row_start(t);
+            let a = kernel(r, t);
+            let (head, row_r) = l.split_at_mut(sr);
+            let v = (a - dot(&head[st..st + t], &row_r[..t])) / head[st + t];
+            row_r[t] = v;
+        }
+        let d2 = diag(r) - dot(&l[sr..sr + r], &l[sr..sr + r]);
+        if d2.partial_cmp(&T::ZERO) != Some(core::cmp::Ordering::Greater) || !d2.is_finite() {
+            return Err(CrkrError::NotPositiveDefinite);
+        }
+        let d = d2.sqrt();
+        l[sr + r] = d;
+        // B row r = (G_r − Σ_t L_rt B_t) / L_rr.
+        let mut g = [T::ZERO; super::MAX_META_DIM];
+        rhs(r, &mut g[..dg]);
+        for t in 0..r {
+            let lrt = l[sr + t];
+            for c in 0..dg {
+                g[c] -= lrt * b[t * dg + c];
+            }
+        }
+        for c in 0..dg {
+            let v = g[c] / d;
+            if !v.is_finite() {
+                return Err(CrkrError::NotFinite);
+            }
+            b[r * dg + c] = v;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,152 @@
+//! Choosing which sample to drop when the buffer is full (Algorithm 1's "update S, Γ, C" at a
+//! fixed capacity).
+//!
+//! # Why the default is local
+//! CrKR's cost is a property of a (state, meta-parameter) pair, and some states are cheap by
+//! nature (a ball thrown at a near target misses by less than one thrown far away, whatever the
+//! meta-parameters). A *global* rule such as [`Eviction::WorstCost`] compares costs across
+//! states, so it keeps evicting the samples of the hard states and fills the buffer with the easy
+//! ones: the policy then forgets what it learned where it matters most and its variance there
+//! grows back to the prior's. A *local* rule compares the new sample only with samples of similar
+//! states (same neighbourhood or cell), which is the comparison the paper's cost weighting makes.
+//!
+//! Rules that compare costs replace only when the new cost is *strictly* lower than the
+//! candidate's; otherwise the new sample is rejected. Ties between candidates go to the oldest
+//! (lowest index). Neighbour search is O(k·n) with no extra memory (k passes over a distance
+//! array in scratch), which at k ≪ n is far below the O(n²) factor update that follows.
+
+use super::kernel::scaled_sq_dist;
+use super::Eviction;
+use crate::Real;
+
+/// Which sample a policy would drop for a new sample, and whether it would.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EvictionChoice {
+    /// Index of the sample the policy names (the oldest, the worst overall, or the worst of the
+    /// neighbourhood / cell).
+    pub index: usize,
+    /// `true` if the policy replaces it by the new sample; `false` if it rejects the new sample.
+    pub accept: bool,
+}
+
+/// Samples as the policies see them.
+pub(crate) struct View<'a, T> {
+    pub states: &'a [T],
+    pub costs: &'a [T],
+    pub ds: usize,
+    pub h: &'a [T],
+}
+
+/// Index of the worst (highest) cost among `idx`, ties to the lowest index.
+fn worst_of<T: Real>(costs: &[T], idx: impl Iterator<Item = usize>) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for j in idx {
+        match best {
+            Some(b) if costs[j] <= costs[b] => {}
+            _ => best = Some(j),
+        }
+    }
+    best
+}
+
+/// The worst-cost sample among the `k` nearest (scaled distance, ties to lower index) to `state`.
+/// `dist` is scratch of length ≥ n. Requires n ≥ 1, k ≥ 1.
+fn local_worst<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) -> usize {
+    let n = v.costs.len();
+    if k >= n {
+        return worst_of(v.costs, 0..n).unwrap_or(0);
+    }
+    for j in 0..n {
+        dist[j] = scaled_sq_dist(&v.states[j * v.ds..(j + 1) * v.ds], state, v.h);
+    }
+    // k selection passes: the next nearest after (prev_d, prev_j) in lexicographic order.
+    let mut prev: Option<(T, usize)> = None;
+    let mut worst: Option<usize> = None;
+    for _ in 0..k {
+        let mut next: Option<(T, usize)> = None;
+        for j in 0..n {
+            let d = dist[j];
+            let after = match prev {
+                None => true,
+                Some((pd, pj)) => d > pd || (d == pd && j > pj),
+            };
+            if !after {
+                continue;
+            }
+            match next {
+                Some((nd, _)) if d >= nd => {}
+                _ => next = Some((d, j)),
+            }
+        }
+        let Some((d, j)) = next else { break };
+        prev = Some((d, j));
+        worst = match worst {
+            Some(w) if v.costs[j] < v.costs[w] || (v.costs[j] == v.costs[w] && j > w) => Some(w),
+            _ => Some(j),
+        };
+    }
+    worst.unwrap_or(0)
+}
+
+/// Cell index of coordinate `x` for cell width `w` (already scaled by the bandwidth).
+#[inline]
+fn cell<T: Real>(x: T, w: T) -> i64 {
+    let q = (x / w).to_f64();
+    let f = libm::floor(q);
+    if f >= i64::MAX as f64 {
+        i64::MAX
+    } else if f <= i64::MIN as f64 {
+        i64::MIN
+    } else {
+        f as i64
+    }
+}
+
+/// Applies `policy` for a new sample (`state`, `cost`) to a full buffer of n ≥ 1 samples.
+pub(crate) fn choose<T: Real>(
+    policy: Eviction<T>,
+    v: &View<'_, T>,
+    state: &[T],
+    cost: T,
+    dist: &mut [T],
+) -> EvictionChoice {
+    let n = v.costs.len();
+    let better = |j: usize| cost < v.costs[j];
+    match policy {
+        Eviction::Oldest => EvictionChoice {
+            index: 0,
+            accept: true,
+        },
+        Eviction::WorstCost => {
+            let j = worst_of(v.costs, 0..n).unwrap_or(0);
+            EvictionChoice {
+                index: j,
+                accept: better(j),
+            }
+        }
+        Eviction::LocalWorst { k } => {
+            let j = local_worst(v, state, usize::from(k.max(1)), dist);
+            EvictionChoice {
+                index: j,
+                accept: better(j),
+            }
+        }
+        Eviction::Cell { width } => {
+            let ds = v.ds;
+            let same = |j: usize| {
+                (0..ds).all(|d| {
+                    let w = width * v.h[d];
+                    cell(v.states[j * ds + d], w) == cell(state[d], w)
+                })
+            };
+            let j = match worst_of(v.costs, (0..n).filter(|&j| same(j))) {
+                Some(j) => j,
+                None => local_worst(v, state, 8, dist),
+            };
+            EvictionChoice {
+                index: j,
+                accept: better(j),
+            }
+        }
+    }
+}

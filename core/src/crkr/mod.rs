@@ -1,0 +1,636 @@
+//! Cost-regularized Kernel Regression (paper sec. 2.3, Algorithm 1) with a bounded sample buffer
+//! and an incrementally maintained Cholesky factor. No allocation: the caller provides storage.
+//!
+//! # The model
+//! With samples (sᵢ, γᵢ, cᵢ), kernel matrix K (Gaussian, [`kernel`]), C = diag(c) and ridge λ,
+//! the policy at state s is N(γ̄(s), σ²(s) I) with (paper sec. 2.3)
+//! - mean γ̄(s) = γ̄₀ + k(s)ᵀ(K + λC)⁻¹(Γ − γ̄₀) (γ̄₀ = optional prior mean, else 0),
+//! - variance σ²(s) = k(s,s) + λ − k(s)ᵀ(K + λC)⁻¹k(s) ([`VarianceMode::Text`], the default) or
+//!   without "+ λ" ([`VarianceMode::Box`], Algorithm 1's box).
+//!
+//! # Numerics
+//! The learner keeps L, the lower Cholesky factor of K + λC, packed, and B = L⁻¹(Γ − γ̄₀)
+//! (see [`cholesky`](self) internals). With y = L⁻¹k(s) (one forward solve, one pass over L):
+//! mean = γ̄₀ + yᵀB and σ² = k(s,s) [+ λ] − yᵀy, clamped at 0. Appending is one forward solve
+//! (O(n²)); removing any sample is a rank-one update of the trailing block by Givens rotations
+//! (O((n − i)²)); neither refactorizes. [`Crkr::refactorize`] recomputes from the samples.
+//!
+//! # Memory
+//! [`Crkr::storage_len`]`(cap, ds, dg)` words of `T`:
+//! cap(cap + 1)/2 (packed L), plus cap·dg (B), cap·ds (states), cap·dg (meta-parameters),
+//! cap (costs) and 2·cap (scratch: forward-solve vector / rotation cosines, rotation sines /
+//! neighbour distances), i.e. **cap(cap + 1)/2 + cap·(ds + 2·dg + 3)**.
+//!
+//! The struct itself is a
+//! few hundred bytes (the [`Config`] arrays). Example: cap = 1024, ds = dg = 2 at f64 is
+//! 533 248 words = 4.27 MB; on the board cap = 64, ds = dg = 2 at f32 is 2 848 words = 11.4 kB.
+//! Put big storage in a `Vec` (host) or a `static` (board), never on the stack.
+//!
+//! # Board cost
+//! Every op is O(n²) flops on the packed factor (append: n²/2 multiply-adds; remove of sample i:
+//! ~3(n − i)²/2 multiplies plus one square root and two divisions per trailing row; predict:
+//! n²/2 + n·dg multiply-adds) plus O(n·ds) kernel evaluations (one `exp` each).
+
+mod cholesky;
+mod eviction;
+mod kernel;
+mod predict;
+
+pub use eviction::EvictionChoice;
+
+use crate::Real;
+use core::fmt;
+
+/// Largest supported state dimension (Config arrays are this long).
+pub const MAX_STATE_DIM: usize = 16;
+/// Largest supported meta-parameter dimension.
+pub const MAX_META_DIM: usize = 16;
+
+/// Which predictive variance (paper sec. 2.3): `Text` = k(s,s) + λ − kᵀ(K+λC)⁻¹k (default),
+/// `Box` = Algorithm 1's box, without "+ λ".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum VarianceMode {
+    /// σ²(s) = k(s,s) + λ − k(s)ᵀ(K + λC)⁻¹k(s), the equation in the text of sec. 2.3.
+    #[default]
+    Text,
+    /// σ²(s) = k(s,s) − k(s)ᵀ(K + λC)⁻¹k(s), as printed in Algorithm 1.
+    Box,
+}
+
+/// What to do when the buffer is full. Never drops a sample silently: `insert` reports it.
+/// See the [`eviction`](self) module docs for why the default is local.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Eviction<T> {
+    /// Drop the oldest sample (always accepts the new one).
+    Oldest,
+    /// Drop the sample with the highest cost if the new one is strictly cheaper, else reject
+    /// (global; beware: drifts toward states that are cheap by nature).
+    WorstCost,
+    /// Default. Among the `k` nearest samples of the new state (distance scaled by the
+    /// bandwidths), replace the worst-cost one if the new sample's cost is lower; else reject.
+    /// `k = 0` is a configuration error.
+    LocalWorst {
+        /// Neighbourhood size.
+        k: u16,
+    },
+    /// State-space cells of the given width per dimension, in bandwidth units (cell index
+    /// ⌊s_d / (width·h_d)⌋): replace the worst sample of the new sample's cell if the new one is
+    /// better; a cell with no sample falls back to LocalWorst(k = 8) over the whole buffer.
+    Cell {
+        /// Cell width in bandwidth units, > 0.
+        width: T,
+    },
+}
+
+impl<T> Default for Eviction<T> {
+    fn default() -> Self {
+        Eviction::LocalWorst { k: 8 }
+    }
+}
+
+/// Hyper-parameters of the learner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config<T> {
+    /// Kernel bandwidths h_d, one per state dimension; the first `state_dim` are used, > 0.
+    pub bandwidths: [T; MAX_STATE_DIM],
+    /// Ridge factor λ > 0 (exploration–exploitation trade-off, paper Fig. 6).
+    pub lambda: T,
+    /// Which predictive variance.
+    pub variance: VarianceMode,
+    /// Optional prior mean γ̄₀: regress Γ − γ̄₀ and add γ̄₀ back, so far from the data the policy
+    /// falls back to the prior instead of to zero. First `meta_dim` entries used.
+    pub prior_mean: Option<[T; MAX_META_DIM]>,
+    /// Per-meta-dimension multiplier of σ when sampling (meta-parameters have different units);
+    /// default 1, must be finite and ≥ 0.
+    pub exploration_scale: [T; MAX_META_DIM],
+    /// Policy when the buffer is full.
+    pub eviction: Eviction<T>,
+}
+
+impl<T: Real> Config<T> {
+    /// A configuration with the given bandwidths (1 to [`MAX_STATE_DIM`] of them, each finite and
+    /// > 0) and λ (finite, > 0); text variance, no prior, unit exploration scale, LocalWorst(8).
+    pub fn new(bandwidths: &[T], lambda: T) -> Result<Self, CrkrError> {
+        if bandwidths.is_empty() || bandwidths.len() > MAX_STATE_DIM {
+            return Err(CrkrError::BadConfig);
+        }
+        let mut h = [T::ONE; MAX_STATE_DIM];
+        h[..bandwidths.len()].copy_from_slice(bandwidths);
+        let c = Config {
+            bandwidths: h,
+            lambda,
+            variance: VarianceMode::Text,
+            prior_mean: None,
+            exploration_scale: [T::ONE; MAX_META_DIM],
+            eviction: Eviction::default(),
+        };
+        c.validate(bandwidths.len(), 1)?;
+        Ok(c)
+    }
+
+    /// Checks the parts used at dimensions (ds, dg).
+    fn validate(&self, ds: usize, dg: usize) -> Result<(), CrkrError> {
+        let pos = |v: T| v.is_finite() && v > T::ZERO;
+        if !self.bandwidths[..ds].iter().all(|&h| pos(h)) || !pos(self.lambda) {
+            return Err(CrkrError::BadConfig);
+        }
+        if let Some(p) = &self.prior_mean {
+            if !p[..dg].iter().all(|v| v.is_finite()) {
+                return Err(CrkrError::BadConfig);
+            }
+        }
+        if !self.exploration_scale[..dg]
+            .iter()
+            .all(|&v| v.is_finite() && v >= T::ZERO)
+        {
+            return Err(CrkrError::BadConfig);
+        }
+        match self.eviction {
+            Eviction::LocalWorst { k: 0 } => Err(CrkrError::BadConfig),
+            Eviction::Cell { width } if !pos(width) => Err(CrkrError::BadConfig),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Errors of the CrKR learner. Every failing call leaves the learner as it was, except where a
+/// variant says otherwise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum CrkrError {
+    /// A cost is ≤ 0 (CrKR needs c = 1/R with R > 0).
+    NonPositiveCost,
+    /// A state, meta-parameter or cost is NaN or infinite, or a result overflowed.
+    NotFinite,
+    /// A slice has the wrong length for the learner's dimensions.
+    DimensionMismatch,
+    /// `push` on a full buffer.
+    Full,
+    /// A sample index ≥ `len`.
+    IndexOutOfRange,
+    /// K + λC lost positive definiteness numerically (new pivot ≤ 0 or NaN). After a failed
+    /// `refactorize`/`set_config` the factor is invalid and every op returns this until a
+    /// successful `refactorize`, `set_config` or `clear`.
+    NotPositiveDefinite,
+    /// Bad configuration or dimensions (bandwidth/λ not finite > 0, dims 0 or > 16, k = 0, ...).
+    BadConfig,
+    /// The storage is shorter than [`Crkr::storage_len`].
+    StorageTooSmall,
+}
+
+impl fmt::Display for CrkrError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            CrkrError::NonPositiveCost => "cost must be > 0",
+            CrkrError::NotFinite => "value is NaN or infinite",
+            CrkrError::DimensionMismatch => "slice length does not match the learner's dimensions",
+            CrkrError::Full => "sample buffer is full",
+            CrkrError::IndexOutOfRange => "sample index out of range",
+            CrkrError::NotPositiveDefinite => "K + lambda C is not numerically positive definite",
+            CrkrError::BadConfig => "invalid CrKR configuration or dimensions",
+            CrkrError::StorageTooSmall => "storage shorter than Crkr::storage_len",
+        })
+    }
+}
+
+impl core::error::Error for CrkrError {}
+
+/// Outcome of `insert` (Algorithm 1's "update S, Γ, C").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Insertion {
+    /// The buffer had room; the sample is now the last one.
+    Appended,
+    /// The buffer was full; sample `evicted` (index before removal) was dropped, later samples
+    /// shifted down, and the new sample is the last one.
+    Replaced {
+        /// Index of the dropped sample.
+        evicted: usize,
+    },
+    /// The buffer was full and the policy kept the old samples; the new sample was not stored.
+    Rejected,
+}
+
+/// Offsets of the parts of the storage (see the module docs for the formula).
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    b: usize,
+    states: usize,
+    metas: usize,
+    costs: usize,
+    s1: usize,
+    s2: usize,
+    end: usize,
+}
+
+impl Layout {
+    fn new(cap: usize, ds: usize, dg: usize) -> Option<Self> {
+        let tri = cap.checked_mul(cap.checked_add(1)?)? / 2;
+        let b = tri;
+        let states = b.checked_add(cap.checked_mul(dg)?)?;
+        let metas = states.checked_add(cap.checked_mul(ds)?)?;
+        let costs = metas.checked_add(cap.checked_mul(dg)?)?;
+        let s1 = costs.checked_add(cap)?;
+        let s2 = s1.checked_add(cap)?;
+        let end = s2.checked_add(cap)?;
+        Some(Layout {
+            b,
+            states,
+            metas,
+            costs,
+            s1,
+            s2,
+            end,
+        })
+    }
+}
+
+/// Mutable views of all parts of the storage at once.
+struct Parts<'a, T> {
+    l: &'a mut [T],
+    b: &'a mut [T],
+    states: &'a mut [T],
+    metas: &'a mut [T],
+    costs: &'a mut [T],
+    s1: &'a mut [T],
+    s2: &'a mut [T],
+}
+
+fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
+    let (l, rest) = st[..lay.end].split_at_mut(lay.b);
+    let (b, rest) = rest.split_at_mut(lay.states - lay.b);
+    let (states, rest) = rest.split_at_mut(lay.metas - lay.states);
+    let (metas, rest) = rest.split_at_mut(lay.costs - lay.metas);
+    let (costs, rest) = rest.split_at_mut(lay.s1 - lay.costs);
+    let (s1, s2) = rest.split_at_mut(lay.s2 - lay.s1);
+    Parts {
+        l,
+        b,
+        states,
+        metas,
+        costs,
+        s1,
+        s2,
+    }
+}
+
+/// The CrKR learner (paper sec. 2.3, Algorithm 1).
+///
+/// `S` is the storage: `Vec<T>` on the host, `&'static mut [T]` or `[T; N]` on the board
+/// (anything `AsRef<[T]> + AsMut<[T]>`). Length needed: [`Crkr::storage_len`]. Samples keep
+/// insertion order; removing one shifts the later ones down.
+pub struct Crkr<T: Real, S: AsRef<[T]> + AsMut<[T]>> {
+    storage: S,
+    lay: Layout,
+    cap: usize,
+    ds: usize,
+    dg: usize,
+    len: usize,
+    config: Config<T>,
+    factor_ok: bool,
+    evictions: u64,
+    rejections: u64,
+}
+
+impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
+    /// Words of `T` the storage must hold: cap(cap+1)/2 + cap·(ds + 2·dg + 3) (saturating).
+    pub const fn storage_len(capacity: usize, state_dim: usize, meta_dim: usize) -> usize {
+        let tri = capacity.saturating_mul(capacity.saturating_add(1)) / 2;
+        let per = state_dim
+            .saturating_add(meta_dim.saturating_mul(2))
+            .saturating_add(3);
+        tri.saturating_add(capacity.saturating_mul(per))
+    }
+
+    /// An empty learner over `storage` (its contents are ignored). Errors: `BadConfig` for
+    /// capacity 0, dims 0 or > 16, or an invalid config; `StorageTooSmall`.
+    pub fn new(
+        storage: S,
+        capacity: usize,
+        state_dim: usize,
+        meta_dim: usize,
+        config: Config<T>,
+    ) -> Result<Self, CrkrError> {
+        if capacity == 0
+            || state_dim == 0
+            || state_dim > MAX_STATE_DIM
+            || meta_dim == 0
+            || meta_dim > MAX_META_DIM
+        {
+            return Err(CrkrError::BadConfig);
+        }
+        config.validate(state_dim, meta_dim)?;
+        let lay = Layout::new(capacity, state_dim, meta_dim).ok_or(CrkrError::StorageTooSmall)?;
+        if storage.as_ref().len() < lay.end {
+            return Err(CrkrError::StorageTooSmall);
+        }
+        Ok(Crkr {
+            storage,
+            lay,
+            cap: capacity,
+            ds: state_dim,
+            dg: meta_dim,
+            len: 0,
+            config,
+            factor_ok: true,
+            evictions: 0,
+            rejections: 0,
+        })
+    }
+
+    /// Number of stored samples.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// No samples stored.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// `len() == capacity()`.
+    pub fn is_full(&self) -> bool {
+        self.len == self.cap
+    }
+    /// Maximum number of samples.
+    pub fn capacity(&self) -> usize {
+        self.cap
+    }
+    /// State dimension ds.
+    pub fn state_dim(&self) -> usize {
+        self.ds
+    }
+    /// Meta-parameter dimension dg.
+    pub fn meta_dim(&self) -> usize {
+        self.dg
+    }
+    /// The configuration in use.
+    pub fn config(&self) -> &Config<T> {
+        &self.config
+    }
+
+    /// Changes bandwidths/λ/prior etc.; refactorizes (not the normal path). On a bad config the
+    /// learner is unchanged (`BadConfig`). If the new factorization fails, the old config is
+    /// restored and refactorized, and the error returned.
+    pub fn set_config(&mut self, config: Config<T>) -> Result<(), CrkrError> {
+        config.validate(self.ds, self.dg)?;
+        let old = self.config;
+        self.config = config;
+        match self.refactorize() {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                self.config = old;
+                let _ = self.refactorize();
+                Err(e)
+            }
+        }
+    }
+
+    /// State of sample `i` (len ds); an empty slice if `i >= len()` (never panics).
+    pub fn state(&self, i: usize) -> &[T] {
+        if i >= self.len {
+            return &[];
+        }
+        let o = self.lay.states + i * self.ds;
+        &self.storage.as_ref()[o..o + self.ds]
+    }
+    /// Meta-parameters of sample `i` (len dg); an empty slice if `i >= len()`.
+    pub fn meta(&self, i: usize) -> &[T] {
+        if i >= self.len {
+            return &[];
+        }
+        let o = self.lay.metas + i * self.dg;
+        &self.storage.as_ref()[o..o + self.dg]
+    }
+    /// Cost of sample `i`; NaN if `i >= len()` (never panics).
+    pub fn cost(&self, i: usize) -> T {
+        if i >= self.len {
+            return T::from_f64(f64::NAN);
+        }
+        self.storage.as_ref()[self.lay.costs + i]
+    }
+
+    fn check_state(&self, state: &[T]) -> Result<(), CrkrError> {
+        if state.len() != self.ds {
+            return Err(CrkrError::DimensionMismatch);
+        }
+        if !state.iter().all(|v| v.is_finite()) {
+            return Err(CrkrError::NotFinite);
+        }
+        Ok(())
+    }
+
+    fn check_sample(&self, state: &[T], meta: &[T], cost: T) -> Result<(), CrkrError> {
+        self.check_state(state)?;
+        if meta.len() != self.dg {
+            return Err(CrkrError::DimensionMismatch);
+        }
+        if !meta.iter().all(|v| v.is_finite()) || !cost.is_finite() {
+            return Err(CrkrError::NotFinite);
+        }
+        if cost <= T::ZERO {
+            return Err(CrkrError::NonPositiveCost);
+        }
+        if !self.factor_ok {
+            return Err(CrkrError::NotPositiveDefinite);
+        }
+        Ok(())
+    }
+
+    /// Append without eviction (`Err(Full)` when full). O(n²): one forward solve. On any error
+    /// the learner is unchanged.
+    pub fn push(&mut self, state: &[T], meta: &[T], cost: T) -> Result<(), CrkrError> {
+        self.check_sample(state, meta, cost)?;
+        if self.len == self.cap {
+            return Err(CrkrError::Full);
+        }
+        self.push_unchecked(state, meta, cost)
+    }
+
+    /// `push` after validation and with room.
+    fn push_unchecked(&mut self, state: &[T], meta: &[T], cost: T) -> Result<(), CrkrError> {
+        let (n, ds, dg) = (self.len, self.ds, self.dg);
+        let h = &self.config.bandwidths[..ds];
+        let lambda = self.config.lambda;
+        let prior = self.config.prior_mean;
+        let p = split(self.storage.as_mut(), &self.lay);
+        let y = &mut p.s1[..n];
+        for (j, yj) in y.iter_mut().enumerate() {
+            *yj = kernel::gaussian(&p.states[j * ds..(j + 1) * ds], state, h);
+        }
+        let mut g = [T::ZERO; MAX_META_DIM];
+        for t in 0..dg {
+            g[t] = meta[t] - prior.map_or(T::ZERO, |pm| pm[t]);
+        }
+        let diag = kernel::self_similarity::<T>() + lambda * cost;
+        cholesky::append(p.l, p.b, dg, y, diag, &g[..dg])?;
+        p.states[n * ds..(n + 1) * ds].copy_from_slice(state);
+        p.metas[n * dg..(n + 1) * dg].copy_from_slice(meta);
+        p.costs[n] = cost;
+        self.len = n + 1;
+        Ok(())
+    }
+
+    /// Remove sample `i` (insertion order kept; later samples shift down). O((n − i)²): a
+    /// rank-one update of the trailing block; cannot lose definiteness.
+    pub fn remove(&mut self, i: usize) -> Result<(), CrkrError> {
+        if i >= self.len {
+            return Err(CrkrError::IndexOutOfRange);
+        }
+        if !self.factor_ok {
+            return Err(CrkrError::NotPositiveDefinite);
+        }
+        let (n, ds, dg) = (self.len, self.ds, self.dg);
+        let p = split(self.storage.as_mut(), &self.lay);
+        cholesky::remove(p.l, p.b, dg, n, i, p.s1, p.s2);
+        p.states.copy_within((i + 1) * ds..n * ds, i * ds);
+        p.metas.copy_within((i + 1) * dg..n * dg, i * dg);
+        p.costs.copy_within(i + 1..n, i);
+        self.len = n - 1;
+        Ok(())
+    }
+
+    /// Which sample the eviction policy would drop for a new sample (`state`, `cost`) if the
+    /// buffer were full, and whether it would accept the new one. Does not change the samples
+    /// (uses scratch, hence `&mut`). Errors: as `insert`'s validation; `IndexOutOfRange` when
+    /// the buffer is empty.
+    pub fn eviction_choice(&mut self, state: &[T], cost: T) -> Result<EvictionChoice, CrkrError> {
+        self.check_state(state)?;
+        if !cost.is_finite() {
+            return Err(CrkrError::NotFinite);
+        }
+        if cost <= T::ZERO {
+            return Err(CrkrError::NonPositiveCost);
+        }
+        if self.len == 0 {
+            return Err(CrkrError::IndexOutOfRange);
+        }
+        let (n, ds) = (self.len, self.ds);
+        let policy = self.config.eviction;
+        let h = &self.config.bandwidths[..ds];
+        let p = split(self.storage.as_mut(), &self.lay);
+        let view = eviction::View {
+            states: &p.states[..n * ds],
+            costs: &p.costs[..n],
+            ds,
+            h,
+        };
+        Ok(eviction::choose(policy, &view, state, cost, p.s2))
+    }
+
+    /// Append, or when full apply the eviction policy. This is what Algorithm 1 calls. Counts
+    /// evictions and rejections. On error the learner is unchanged, except that a replacement
+    /// whose append then fails numerically (`NotPositiveDefinite`/`NotFinite`) has already
+    /// removed the evicted sample; that removal is counted as an eviction.
+    pub fn insert(&mut self, state: &[T], meta: &[T], cost: T) -> Result<Insertion, CrkrError> {
+        self.check_sample(state, meta, cost)?;
+        if self.len < self.cap {
+            self.push_unchecked(state, meta, cost)?;
+            return Ok(Insertion::Appended);
+        }
+        let choice = self.eviction_choice(state, cost)?;
+        if !choice.accept {
+            self.rejections += 1;
+            return Ok(Insertion::Rejected);
+        }
+        self.remove(choice.index)?;
+        self.evictions += 1;
+        self.push_unchecked(state, meta, cost)?;
+        Ok(Insertion::Replaced {
+            evicted: choice.index,
+        })
+    }
+
+    /// Drops all samples (counters kept) and makes the factor valid again.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.factor_ok = true;
+    }
+
+    /// Full recompute of the factor from the samples (tests, bench baseline, recovery). O(n³/6).
+    /// On failure the factor is marked invalid (see [`CrkrError::NotPositiveDefinite`]).
+    pub fn refactorize(&mut self) -> Result<(), CrkrError> {
+        let (n, ds, dg) = (self.len, self.ds, self.dg);
+        let h = &self.config.bandwidths[..ds];
+        let lambda = self.config.lambda;
+        let prior = self.config.prior_mean;
+        let p = split(self.storage.as_mut(), &self.lay);
+        let (states, metas, costs) = (&*p.states, &*p.metas, &*p.costs);
+        let r = cholesky::factorize(
+            p.l,
+            p.b,
+            dg,
+            n,
+            |r, t| {
+                kernel::gaussian(
+                    &states[r * ds..(r + 1) * ds],
+                    &states[t * ds..(t + 1) * ds],
+                    h,
+                )
+            },
+            |r| kernel::self_similarity::<T>() + lambda * costs[r],
+            |r, g| {
+                for t in 0..dg {
+                    g[t] = metas[r * dg + t] - prior.map_or(T::ZERO, |pm| pm[t]);
+                }
+            },
+        );
+        self.factor_ok = r.is_ok();
+        r
+    }
+
+    /// Number of samples dropped by `insert`'s eviction policy so far.
+    pub fn evictions(&self) -> u64 {
+        self.evictions
+    }
+    /// Number of new samples `insert` rejected so far.
+    pub fn rejections(&self) -> u64 {
+        self.rejections
+    }
+
+    /// Whole learner state for snapshots: the first `storage_len(cap, ds, dg)` words (samples,
+    /// factor, B; scratch included, it does not matter). With the same config, capacity, dims
+    /// and `len`, [`Crkr::from_raw`] restores bit-identical predictions. The eviction/rejection
+    /// counters are not part of it.
+    pub fn raw_storage(&self) -> &[T] {
+        &self.storage.as_ref()[..self.lay.end]
+    }
+
+    /// Rebuilds a learner from storage holding a `raw_storage` image with `len` samples.
+    /// Validates dimensions, config, finiteness of the used parts, costs > 0 and a positive
+    /// factor diagonal (it does not re-check that L matches the samples; `refactorize` does).
+    pub fn from_raw(
+        storage: S,
+        capacity: usize,
+        state_dim: usize,
+        meta_dim: usize,
+        len: usize,
+        config: Config<T>,
+    ) -> Result<Self, CrkrError> {
+        let mut me = Self::new(storage, capacity, state_dim, meta_dim, config)?;
+        if len > capacity {
+            return Err(CrkrError::IndexOutOfRange);
+        }
+        let (ds, dg) = (state_dim, meta_dim);
+        let p = split(me.storage.as_mut(), &me.lay);
+        let fin = |s: &[T]| s.iter().all(|v| v.is_finite());
+        if !fin(&p.l[..cholesky::row_start(len)])
+            || !fin(&p.b[..len * dg])
+            || !fin(&p.states[..len * ds])
+            || !fin(&p.metas[..len * dg])
+            || !fin(&p.costs[..len])
+        {
+            return Err(CrkrError::NotFinite);
+        }
+        if !p.costs[..len].iter().all(|&c| c > T::ZERO) {
+            return Err(CrkrError::NonPositiveCost);
+        }
+        if !(0..len).all(|r| p.l[cholesky::row_start(r) + r] > T::ZERO) {
+            return Err(CrkrError::NotPositiveDefinite);
+        }
+        me.len = len;
+        Ok(me)
+    }
+
+    /// Gives the storage back.
+    pub fn into_storage(self) -> S {
+        self.storage
+    }
+}
