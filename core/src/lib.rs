@@ -20,6 +20,7 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod crkr;
 pub mod protocol;
 pub mod real;
 pub mod rng;
