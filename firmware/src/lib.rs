@@ -2,9 +2,13 @@
 //!
 //! The board side of metaprim, independent of any target so that the host links it for an
 //! in-process loopback. This first version holds the safety gate every meta-parameter passes on
-//! its way to the actuators; the request handler of the wire protocol builds on it.
+//! its way to the actuators, and the request handler of the wire protocol ([`handler`]).
 #![no_std]
 #![deny(missing_docs)]
+
+pub mod handler;
+
+pub use handler::{Handler, HandlerError};
 
 use metaprim_core::Real;
 use metaprim_robots::Limits;

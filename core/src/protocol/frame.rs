@@ -137,6 +137,12 @@ pub fn encode<M: Serialize>(msg: &M, out: &mut [u8]) -> Result<usize, FrameError
 /// Decodes one frame body (the bytes between delimiters, COBS-encoded) in place into a message.
 /// Checks, in order: empty, COBS, length, CRC, postcard.
 pub fn decode<M: DeserializeOwned>(body: &mut [u8]) -> Result<M, FrameError> {
+    decode_with_crc(body).map(|(m, _)| m)
+}
+
+/// As [`decode`], also returning the frame's CRC-32 (a cheap identity of the message, which the
+/// board uses to tell a retransmission from a new request that reuses a sequence number).
+pub fn decode_with_crc<M: DeserializeOwned>(body: &mut [u8]) -> Result<(M, u32), FrameError> {
     if body.is_empty() {
         return Err(FrameError::Empty);
     }
@@ -157,7 +163,7 @@ pub fn decode<M: DeserializeOwned>(body: &mut [u8]) -> Result<M, FrameError> {
     if !rest.is_empty() {
         return Err(FrameError::Undecodable);
     }
-    Ok(msg)
+    Ok((msg, want))
 }
 
 /// Collects a byte stream into frame bodies. Never blocks, never allocates; a frame longer than

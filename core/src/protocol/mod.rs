@@ -22,7 +22,7 @@
 pub mod frame;
 pub mod messages;
 
-pub use frame::{decode, encode, FrameDecoder, FrameError};
+pub use frame::{decode, decode_with_crc, encode, FrameDecoder, FrameError};
 pub use messages::*;
 
 /// Protocol version exchanged in the hello handshake. A board refuses every other version with
