@@ -1,0 +1,232 @@
+//! The host's client: numbered requests over any transport, with a timeout and retries.
+//!
+//! Stop-and-wait: one request in flight. A request is resent when no reply with its sequence
+//! number arrives within the timeout, or at once when the board says it could not read a frame
+//! (an error reply with `SEQ_NONE`). Resending is safe because the board applies a sequence
+//! number once and answers repeats from its cache; replies with another sequence number (late
+//! duplicates) are ignored.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use embedded_io::{Read, Write};
+use metaprim_core::protocol::{
+    decode, encode, Capabilities, FrameDecoder, FrameError, Reply, Request, RequestBody, Response,
+    WireError, MAX_FRAME, SEQ_NONE, VERSION,
+};
+
+/// Client settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ClientConfig {
+    /// How long to wait for a reply before resending (0: resend as soon as the transport has
+    /// nothing, right for the synchronous loopback).
+    pub timeout: Duration,
+    /// Resends per request before giving up.
+    pub retries: u32,
+}
+
+impl Default for ClientConfig {
+    fn default() -> Self {
+        Self {
+            timeout: Duration::from_millis(200),
+            retries: 50,
+        }
+    }
+}
+
+/// Why a call failed.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum ClientError {
+    /// The transport failed (other than a timeout).
+    Io(std::io::Error),
+    /// No valid reply after all retries.
+    Timeout {
+        /// Attempts made.
+        attempts: u32,
+    },
+    /// The board answered with an error.
+    Board(WireError),
+    /// The board answered with a response of the wrong kind.
+    Unexpected(Box<Response>),
+    /// A request too large to frame (a bug in the caller).
+    Encode(FrameError),
+}
+
+impl std::fmt::Display for ClientError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ClientError::Io(e) => write!(f, "link I/O error: {e}"),
+            ClientError::Timeout { attempts } => {
+                write!(f, "no valid reply from the board after {attempts} attempts")
+            }
+            ClientError::Board(e) => write!(f, "board error: {e}"),
+            ClientError::Unexpected(r) => write!(f, "unexpected reply from the board: {r:?}"),
+            ClientError::Encode(e) => write!(f, "cannot encode request: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for ClientError {}
+
+/// Traffic counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkStats {
+    /// Requests completed.
+    pub requests: u64,
+    /// Resends.
+    pub resends: u64,
+    /// Bytes written.
+    pub bytes_tx: u64,
+    /// Bytes read.
+    pub bytes_rx: u64,
+    /// Frames read that failed to decode.
+    pub bad_frames: u64,
+    /// Valid replies ignored (another sequence number).
+    pub ignored: u64,
+}
+
+/// A client over transport `T`.
+pub struct Client<T> {
+    link: T,
+    config: ClientConfig,
+    decoder: FrameDecoder,
+    pending: VecDeque<Reply>,
+    seq: u32,
+    stats: LinkStats,
+}
+
+impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> {
+    /// A client; call [`Client::hello`] before anything else.
+    pub fn new(link: T, config: ClientConfig) -> Self {
+        Self {
+            link,
+            config,
+            decoder: FrameDecoder::new(),
+            pending: VecDeque::new(),
+            seq: 0,
+            stats: LinkStats::default(),
+        }
+    }
+
+    /// Traffic counters so far.
+    pub fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    /// The transport.
+    pub fn link_mut(&mut self) -> &mut T {
+        &mut self.link
+    }
+
+    /// Gives the transport back.
+    pub fn into_inner(self) -> T {
+        self.link
+    }
+
+    /// Waits up to `timeout` for the board's unprompted announcement after boot and returns its
+    /// capabilities (`None` if none came; the host may then just say hello).
+    pub fn wait_announce(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<Option<Capabilities>, ClientError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            match self.next_reply(deadline)? {
+                Some(Reply {
+                    seq: SEQ_NONE,
+                    result: Ok(Response::Hello(c)),
+                }) => return Ok(Some(c)),
+                Some(_) => continue,
+                None => return Ok(None),
+            }
+        }
+    }
+
+    /// The handshake: checks the version and returns the board's capabilities.
+    pub fn hello(&mut self) -> Result<Capabilities, ClientError> {
+        match self.call(RequestBody::Hello { version: VERSION })? {
+            Response::Hello(c) => Ok(c),
+            other => Err(ClientError::Unexpected(Box::new(other))),
+        }
+    }
+
+    /// Sends a request and returns the board's response, resending on timeouts and link errors.
+    pub fn call(&mut self, body: RequestBody) -> Result<Response, ClientError> {
+        self.seq = match self.seq.wrapping_add(1) {
+            SEQ_NONE => 1,
+            s => s,
+        };
+        let req = Request {
+            seq: self.seq,
+            body,
+        };
+        let mut frame = [0u8; MAX_FRAME];
+        let n = encode(&req, &mut frame).map_err(ClientError::Encode)?;
+        let attempts = self.config.retries.saturating_add(1);
+        for attempt in 0..attempts {
+            if attempt > 0 {
+                self.stats.resends += 1;
+            }
+            self.link.write_all(&frame[..n]).map_err(ClientError::Io)?;
+            self.link.flush().map_err(ClientError::Io)?;
+            self.stats.bytes_tx += n as u64;
+            let deadline = Instant::now() + self.config.timeout;
+            while let Some(reply) = self.next_reply(deadline)? {
+                if reply.seq == self.seq {
+                    self.stats.requests += 1;
+                    return reply.result.map_err(ClientError::Board);
+                }
+                if reply.seq == SEQ_NONE
+                    && matches!(
+                        reply.result,
+                        Err(WireError::Undecodable
+                            | WireError::CrcMismatch
+                            | WireError::FrameTooLong)
+                    )
+                {
+                    break; // the board could not read a frame: resend now
+                }
+                self.stats.ignored += 1;
+            }
+        }
+        Err(ClientError::Timeout { attempts })
+    }
+
+    /// Reads until one reply decodes or the deadline passes (`None`).
+    fn next_reply(&mut self, deadline: Instant) -> Result<Option<Reply>, ClientError> {
+        let mut buf = [0u8; 256];
+        loop {
+            if let Some(r) = self.pending.pop_front() {
+                return Ok(Some(r));
+            }
+            match self.link.read(&mut buf) {
+                Ok(0) => {
+                    return Err(ClientError::Io(std::io::Error::from(
+                        std::io::ErrorKind::UnexpectedEof,
+                    )))
+                }
+                Ok(n) => {
+                    self.stats.bytes_rx += n as u64;
+                    for &b in &buf[..n] {
+                        match self.decoder.push(b) {
+                            None | Some(Err(FrameError::Empty)) => {}
+                            Some(Err(_)) => self.stats.bad_frames += 1,
+                            Some(Ok(body)) => match decode::<Reply>(body) {
+                                Ok(r) => self.pending.push_back(r),
+                                Err(_) => self.stats.bad_frames += 1,
+                            },
+                        }
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
+                    if Instant::now() >= deadline {
+                        return Ok(None);
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(ClientError::Io(e)),
+            }
+        }
+    }
+}
