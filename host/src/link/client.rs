@@ -10,9 +10,10 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use embedded_io::{Read, Write};
+use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
-    decode, encode, Capabilities, FrameDecoder, FrameError, Reply, Request, RequestBody, Response,
-    WireError, MAX_FRAME, SEQ_NONE, VERSION,
+    decode, encode, Capabilities, Chunk, FrameDecoder, FrameError, Reply, Request, RequestBody,
+    Response, WireError, CHUNK_BYTES, MAX_FRAME, SEQ_NONE, VERSION,
 };
 
 /// Client settings.
@@ -191,6 +192,57 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
             }
         }
         Err(ClientError::Timeout { attempts })
+    }
+
+    /// Downloads a snapshot of the board's learner (in `CHUNK_BYTES` chunks) and checks its
+    /// CRC-32. Returns the board's bytes followed by that CRC-32 (LE), so a snapshot damaged
+    /// while kept is refused by [`Client::restore`]. Keep it to restore after a board reset.
+    pub fn snapshot(&mut self) -> Result<Vec<u8>, ClientError> {
+        let (total, crc) = match self.call(RequestBody::SnapshotBegin)? {
+            Response::SnapshotInfo { total_bytes, crc } => (total_bytes, crc),
+            other => return Err(ClientError::Unexpected(Box::new(other))),
+        };
+        let mut out = Vec::with_capacity(total as usize);
+        while (out.len() as u32) < total {
+            let offset = out.len() as u32;
+            match self.call(RequestBody::SnapshotChunk { offset })? {
+                Response::Chunk { offset: o, bytes } if o == offset && !bytes.is_empty() => {
+                    out.extend_from_slice(&bytes)
+                }
+                other => return Err(ClientError::Unexpected(Box::new(other))),
+            }
+        }
+        out.truncate(total as usize);
+        if CRC32.checksum(&out) != crc {
+            return Err(ClientError::Board(WireError::CrcMismatch));
+        }
+        out.extend_from_slice(&crc.to_le_bytes());
+        Ok(out)
+    }
+
+    /// Uploads a snapshot taken by [`Client::snapshot`]; returns the samples restored. The
+    /// board checks the CRC-32 it wrote and refuses a damaged snapshot
+    /// (`Board(CrcMismatch)`), keeping no learner.
+    pub fn restore(&mut self, snapshot: &[u8]) -> Result<u16, ClientError> {
+        let Some((snapshot, crc)) = snapshot.split_last_chunk::<4>() else {
+            return Err(ClientError::Board(WireError::BadRequest));
+        };
+        let crc = u32::from_le_bytes(*crc);
+        let total =
+            u32::try_from(snapshot.len()).map_err(|_| ClientError::Board(WireError::BadRequest))?;
+        self.call(RequestBody::RestoreBegin { total_bytes: total })?;
+        for (k, chunk) in snapshot.chunks(CHUNK_BYTES).enumerate() {
+            let bytes =
+                Chunk::from_slice(chunk).map_err(|_| ClientError::Board(WireError::BadRequest))?;
+            self.call(RequestBody::RestoreChunk {
+                offset: (k * CHUNK_BYTES) as u32,
+                bytes,
+            })?;
+        }
+        match self.call(RequestBody::RestoreCommit { crc })? {
+            Response::Restored { len } => Ok(len),
+            other => Err(ClientError::Unexpected(Box::new(other))),
+        }
     }
 
     /// Reads until one reply decodes or the deadline passes (`None`).
