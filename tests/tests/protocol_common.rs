@@ -3,7 +3,8 @@
 #![allow(dead_code)]
 
 use metaprim_core::protocol::*;
-use metaprim_host::link::{Client, ClientConfig, Loopback};
+use metaprim_core::Rng;
+use metaprim_host::link::{Client, ClientConfig, ClientError, LinkStats, Loopback, Transport};
 
 /// A vector from a slice (dimension <= MAX_DIM).
 pub fn v(xs: &[f32]) -> Vector {
@@ -76,4 +77,89 @@ pub fn toy_cost(s: &[f32], g: &[f32]) -> f32 {
     let a = g[0] - (2.0 * s[0] + 1.0);
     let b = g[1] - (5.0 - s[1]);
     a * a + b * b + 0.01
+}
+
+/// What a learning run through a link ended with.
+pub struct Outcome {
+    /// The host-side snapshot of the final learner.
+    pub snapshot: Vec<u8>,
+    /// The board's counters at the end.
+    pub stats: Stats,
+    /// Every episode's cost.
+    pub costs: Vec<f32>,
+}
+
+/// Runs the learning loop through any transport; the host's random stream drives both the
+/// states and (through `Sample { rng }`) the board's exploration draws.
+pub fn learn<T: Transport>(
+    link: T,
+    seed: u64,
+    episodes: usize,
+    capacity: u16,
+    timeout: std::time::Duration,
+) -> (Outcome, LinkStats) {
+    let mut c = Client::new(
+        link,
+        ClientConfig {
+            timeout,
+            retries: 200,
+        },
+    );
+    c.hello().unwrap();
+    c.call(RequestBody::Configure(config(
+        capacity,
+        Eviction::LocalWorst { k: 4 },
+    )))
+    .unwrap();
+    c.call(RequestBody::LoadLimits {
+        lo: v(&[-100.0, -100.0]),
+        hi: v(&[100.0, 100.0]),
+    })
+    .unwrap();
+    let mut rng = Rng::new(seed);
+    let mut costs = Vec::new();
+    for _ in 0..episodes {
+        let s = [rng.uniform(1.0f32, 3.0), rng.uniform(0.0f32, 1.0)];
+        let meta = match c
+            .call(RequestBody::Sample {
+                state: v(&s),
+                rng: Some(rng.clone()),
+            })
+            .unwrap()
+        {
+            Response::Sampled {
+                meta,
+                rng: Some(r),
+                clamped: false,
+                ..
+            } => {
+                rng = r;
+                meta
+            }
+            other => panic!("{other:?}"),
+        };
+        let cost = toy_cost(&s, &meta);
+        costs.push(cost);
+        match c.call(RequestBody::Report {
+            state: v(&s),
+            meta,
+            cost,
+        }) {
+            Ok(Response::Reported { .. }) | Err(ClientError::Board(WireError::Refused)) => {}
+            other => panic!("{other:?}"),
+        }
+    }
+    let stats = match c.call(RequestBody::Stats).unwrap() {
+        Response::Stats(s) => s,
+        other => panic!("{other:?}"),
+    };
+    let snapshot = c.snapshot().unwrap();
+    (
+        Outcome {
+            snapshot,
+            stats,
+            costs,
+        },
+        c.stats(),
+    )
 }

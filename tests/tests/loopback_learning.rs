@@ -1,0 +1,126 @@
+//! A whole learning run (Algorithm 1) with the policy behind the link: over a clean loopback,
+//! over a loopback that drops, duplicates, truncates and bit-flips frames in both directions,
+//! and in-process with the core's f32 learner. All three must end in the same learner, bit for
+//! bit: no sample lost or counted twice, no extra random draws.
+
+#[path = "protocol_common.rs"]
+mod common;
+
+use common::*;
+use metaprim_core::crkr::{self, Crkr};
+use metaprim_core::Rng;
+use metaprim_host::link::{Client, ClientConfig, Faulty, Loopback};
+use std::time::Duration;
+
+use metaprim_core::protocol::RequestBody;
+
+const EPISODES: usize = 250;
+const CAPACITY: u16 = 32;
+
+/// The same loop with the core's learner in-process (f32), no link.
+fn learn_in_process(seed: u64) -> (Vec<f32>, Vec<f32>, u64) {
+    let mut cfg = crkr::Config::new(&[0.4f32, 0.3], 0.5).unwrap();
+    let mut prior = [0.0f32; crkr::MAX_META_DIM];
+    prior[..2].copy_from_slice(&[1.0, 10.0]);
+    cfg.prior_mean = Some(prior);
+    cfg.eviction = crkr::Eviction::LocalWorst { k: 4 };
+    let cap = CAPACITY as usize;
+    let storage = vec![0.0f32; Crkr::<f32, Vec<f32>>::storage_len(cap, 2, 2)];
+    let mut l = Crkr::new(storage, cap, 2, 2, cfg).unwrap();
+    let mut rng = Rng::new(seed);
+    let mut costs = Vec::new();
+    for _ in 0..EPISODES {
+        let s = [rng.uniform(1.0f32, 3.0), rng.uniform(0.0f32, 1.0)];
+        let mut g = [0.0f32; 2];
+        l.sample(&s, &mut rng, &mut g).unwrap();
+        let cost = toy_cost(&s, &g);
+        costs.push(cost);
+        l.insert(&s, &g, cost).unwrap();
+    }
+    (l.raw_storage().to_vec(), costs, l.evictions())
+}
+
+/// The learner's words inside a host snapshot (see `firmware/src/handler.rs` for the format).
+fn words(snapshot: &[u8]) -> Vec<u32> {
+    let hl = u16::from_le_bytes([snapshot[0], snapshot[1]]) as usize;
+    snapshot[2 + hl..snapshot.len() - 4]
+        .chunks_exact(4)
+        .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+        .collect()
+}
+
+#[test]
+fn faulty_link_learns_exactly_like_a_clean_one_and_in_process() {
+    let seed = 2024;
+    let (clean, clean_link) = learn(board(1), seed, EPISODES, CAPACITY, Duration::ZERO);
+    assert_eq!(clean_link.resends, 0);
+    assert_eq!(clean.stats.reports as usize, EPISODES);
+    assert_eq!(clean.stats.samples as usize, EPISODES);
+    assert!(clean.stats.evictions > 0, "the buffer filled and evicted");
+    // Learning happened: the last fifth of the episodes cost less than the first fifth.
+    let fifth = EPISODES / 5;
+    let early: f32 = clean.costs[..fifth].iter().sum();
+    let late: f32 = clean.costs[EPISODES - fifth..].iter().sum();
+    assert!(late < 0.7 * early, "late {late} vs early {early}");
+
+    // In-process f32 learner: the same words, the same costs.
+    let (raw, costs, evictions) = learn_in_process(seed);
+    assert_eq!(
+        words(&clean.snapshot),
+        raw.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(clean.costs, costs);
+    assert_eq!(clean.stats.evictions, evictions);
+
+    for (rate, fseed) in [(0.05, 1u64), (0.25, 2)] {
+        let link = Faulty::new(board(1), rate, fseed);
+        let (faulty, link_stats) = learn(link, seed, EPISODES, CAPACITY, Duration::ZERO);
+        assert!(
+            link_stats.resends > 0,
+            "faults at rate {rate} forced resends"
+        );
+        assert_eq!(
+            faulty.stats.reports as usize, EPISODES,
+            "no report lost or applied twice"
+        );
+        assert_eq!(
+            faulty.stats.samples as usize, EPISODES,
+            "no sample drawn twice"
+        );
+        assert!(
+            faulty.stats.errors.duplicates
+                + faulty.stats.errors.crc
+                + faulty.stats.errors.undecodable
+                > 0
+        );
+        assert_eq!(faulty.costs, clean.costs);
+        assert_eq!(
+            faulty.snapshot, clean.snapshot,
+            "final learner identical at fault rate {rate}"
+        );
+    }
+}
+
+#[test]
+fn fault_injector_hits_every_kind() {
+    let mut link = Faulty::new(Loopback::board(8, 2, 2, 0).unwrap(), 0.5, 9);
+    let mut c = Client::new(
+        &mut link,
+        ClientConfig {
+            timeout: std::time::Duration::ZERO,
+            retries: 500,
+        },
+    );
+    for _ in 0..400 {
+        c.call(RequestBody::Stats).unwrap();
+    }
+    let (tx, rx) = link.counts();
+    for k in [tx, rx] {
+        assert!(
+            k.dropped > 0 && k.duplicated > 0 && k.truncated > 0 && k.flipped > 0,
+            "{k:?}"
+        );
+        let hit = k.faults() as f64 / k.frames as f64;
+        assert!((0.35..0.65).contains(&hit), "hit fraction {hit}");
+    }
+}
