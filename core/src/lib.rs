@@ -19,6 +19,7 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod dmp;
 pub mod real;
 pub mod rng;
 
@@ -31,5 +32,30 @@ pub use rng::Rng;
 pub fn guard_entry(seed: u32) -> u32 {
     let mut rng = Rng::new(u64::from(seed));
     let g: f32 = rng.gaussian();
-    g.to_bits() ^ (rng.next_u64() as u32)
+    g.to_bits() ^ (rng.next_u64() as u32) ^ guard_dmp(g)
+}
+
+/// Fits, starts and steps a small DMP (both integrators, a mid-run goal and duration change) so
+/// the guard links the DMP paths.
+fn guard_dmp(x: f32) -> u32 {
+    use dmp::{DmpConfig, Fitter, Formulation, Integrator};
+    let Ok(mut fit) = Fitter::<f32, 2, 5>::new(DmpConfig::new(Formulation::MovingGoal), 0.1) else {
+        return 0;
+    };
+    for i in 0..=100u8 {
+        let s = f32::from(i) / 100.0;
+        let q = [x * s, s * s];
+        let _ = fit.feed(s * 0.1, &q, &[x * 10.0, 20.0 * s], &[0.0, 200.0]);
+    }
+    let Ok((dmp, meta)) = fit.finish() else {
+        return 1;
+    };
+    let Ok(mut st) = dmp.begin(&meta) else {
+        return 2;
+    };
+    let _ = dmp.step(&mut st, 1e-3, Integrator::Euler);
+    let _ = dmp.set_goal(&mut st, &[x, 2.0]);
+    let _ = dmp.set_duration(&mut st, 0.2);
+    let _ = dmp.step(&mut st, 1e-3, Integrator::Rk4);
+    st.position()[0].to_bits() ^ st.acceleration()[1].to_bits()
 }
