@@ -1,5 +1,7 @@
 //! The `metaprim` command line: one subcommand per job, each in its own module.
 
+pub mod bench_dmp;
+
 use clap::{Parser, Subcommand};
 
 pub mod link;
@@ -21,6 +23,8 @@ pub enum Command {
     Info,
     /// Talk to a board over a link: handshake, capabilities, latency; or serve a simulated one.
     Link(link::LinkArgs),
+    /// Time DMP stepping (temporary wiring of `bench dmp`; see `bench_dmp`).
+    BenchDmp(bench_dmp::BenchDmpArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -31,5 +35,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Link(args) => link::run(args),
+        Command::BenchDmp(a) => bench_dmp::run(&a),
     }
 }
