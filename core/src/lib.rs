@@ -38,7 +38,9 @@ pub fn guard_entry(seed: u32) -> u32 {
     let mut frame = [0u8; protocol::MAX_FRAME];
     let hello = protocol::Request {
         seq: seed,
-        body: protocol::RequestBody::Hello { version: 1 },
+        body: protocol::RequestBody::Hello {
+            version: protocol::VERSION,
+        },
     };
     let n = protocol::encode(&hello, &mut frame).unwrap_or(0) as u32;
     g.to_bits() ^ (rng.next_u64() as u32) ^ guard_dmp(g) ^ n

@@ -64,7 +64,10 @@ pub fn all_requests() -> Vec<RequestBody> {
             cost: 1.0e-3,
         },
         RequestBody::Predict { state: big.clone() },
-        RequestBody::RunDmp { meta: big.clone() },
+        RequestBody::RunDmp {
+            meta: big.clone(),
+            dt_s: f32::MAX,
+        },
         RequestBody::StepDmp { step: u32::MAX },
         RequestBody::Stats,
         RequestBody::SnapshotBegin,

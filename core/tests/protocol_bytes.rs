@@ -9,20 +9,21 @@ fn frame<M: serde::Serialize>(msg: &M) -> Vec<u8> {
     buf[..n].to_vec()
 }
 
-/// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `01`
-/// (version 1), then the CRC-32 LE `b3 83 84 89`; COBS turns the zero into the code bytes `02` and
-/// `06`; `00` ends the frame.
 fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
+/// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `02`
+/// (version 2), then the CRC-32 LE `09 d2 8d 10`; COBS turns the zero into the code bytes `02` and
+/// `06`; `00` ends the frame. The expected frames of this file were computed independently of the
+/// Rust code (a 30-line Python encoder: LEB128 varints, f32 LE, zlib's CRC-32, COBS).
 #[test]
 fn hello_request_bytes() {
     let req = Request {
         seq: 1,
         body: RequestBody::Hello { version: VERSION },
     };
-    assert_eq!(hex(&frame(&req)), "02010601b383848900");
+    assert_eq!(hex(&frame(&req)), "0201060209d28d1000");
 }
 
 #[test]
@@ -64,11 +65,82 @@ fn error_reply_bytes() {
         seq: SEQ_NONE,
         result: Err(WireError::UnknownVersion { board: VERSION }),
     };
-    assert_eq!(hex(&frame(&reply)), "01080103017ed6ac7c00");
+    assert_eq!(hex(&frame(&reply)), "0108010302c487a5e500");
 }
 
 #[test]
 fn crc_is_crc32_iso_hdlc() {
     // The standard check value of CRC-32/ISO-HDLC.
     assert_eq!(frame::CRC32.checksum(b"123456789"), 0xCBF4_3926);
+}
+
+#[test]
+fn load_dmp_request_bytes() {
+    let req = Request {
+        seq: 9,
+        body: RequestBody::LoadDmp(DmpShape {
+            dof: 2,
+            weights: (0..MAX_BASES).map(|n| n as f32 * 0.5 - 6.0).collect(),
+            start: 0.25,
+            goal: -1.5,
+        }),
+    };
+    assert_eq!(
+        hex(&frame(&req)),
+        "05090302190103c0c00103b0c00103a0c0010390c0010380c0010360c0010340c0010320c0010102c0\
+         0103c0bf010380bf010102bf010101010101023f0103803f0103c03f01010240010320400103404001\
+         03604001038040010390400103a0400103b0400103c0400103803e0107c0bfd319815300"
+    );
+}
+
+#[test]
+fn run_and_step_dmp_request_bytes() {
+    let run = Request {
+        seq: 10,
+        body: RequestBody::RunDmp {
+            meta: Vector::from_slice(&[0.5, 1.0]).unwrap(),
+            dt_s: 0.002,
+        },
+    };
+    assert_eq!(
+        hex(&frame(&run)),
+        "040a08020101023f010b803f6f12033baccb51c900"
+    );
+    let step = Request {
+        seq: 11,
+        body: RequestBody::StepDmp { step: 300 },
+    };
+    assert_eq!(hex(&frame(&step)), "090b09ac025bf1281500");
+}
+
+#[test]
+fn dmp_reply_bytes() {
+    let started = Reply {
+        seq: 10,
+        result: Ok(Response::DmpStarted {
+            steps: 251,
+            clamped: true,
+        }),
+    };
+    assert_eq!(hex(&frame(&started)), "020a0905fb010111ef0af000");
+    let mut points = heapless::Vec::new();
+    points
+        .push(TrajPoint {
+            pos: core::array::from_fn(|d| d as f32 * 0.25),
+            vel: core::array::from_fn(|d| -(d as f32 + 1.0)),
+        })
+        .unwrap();
+    let traj = Reply {
+        seq: 11,
+        result: Ok(Response::Trajectory {
+            step: 300,
+            points,
+            done: true,
+        }),
+    };
+    assert_eq!(
+        hex(&frame(&traj)),
+        "020b0506ac0201010101010103803e0101023f0103403f0103803f0103a03f0103c03f010380bf0101\
+         02c0010340c0010380c00103a0c00103c0c00108e0c001a70a7e7000"
+    );
 }

@@ -1,7 +1,9 @@
 //! The board's request handler: bytes in, bytes out.
 //!
-//! [`Handler`] owns the CrKR learner (f32, over storage the caller provides), the robot's limits
-//! for the meta-parameters and the board's random source. It is target-independent: the
+//! [`Handler`] owns the CrKR learner (f32, over storage the caller provides), the DMP
+//! ([`DMP_DOFS`] DoF, [`DMP_BASES`] bases per DoF, integrated with explicit Euler and streamed
+//! [`TRAJ_POINTS`] points per frame), the robot's limits for the meta-parameters and the board's
+//! random source. It is target-independent: the
 //! Cortex-M4F image feeds it UART bytes, the host's loopback feeds it bytes in-process.
 //!
 //! Guarantees:
@@ -21,11 +23,12 @@
 //! they stay as loaded across a restore, and a host reloads them after a `Reset`.
 
 use metaprim_core::crkr::{self, Crkr, CrkrError};
+use metaprim_core::dmp::{Dmp, DmpConfig, DmpError, DmpState, Formulation, Integrator, MetaParams};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
     decode_with_crc, encode, Capabilities, Chunk, ErrorCounts, Eviction, FrameDecoder, FrameError,
-    Insertion, LearnerConfig, Reply, Request, RequestBody, Response, Scalar, Stats, Variance,
-    Vector, WireError, CHUNK_BYTES, MAX_DIM, MAX_FRAME, SEQ_NONE, VERSION,
+    Insertion, LearnerConfig, Reply, Request, RequestBody, Response, Scalar, Stats, TrajPoint,
+    Variance, Vector, WireError, CHUNK_BYTES, MAX_DIM, MAX_FRAME, SEQ_NONE, TRAJ_POINTS, VERSION,
 };
 use metaprim_core::Rng;
 use metaprim_robots::Limits;
@@ -66,6 +69,30 @@ pub struct SnapshotHeader {
     pub rng: Rng,
 }
 
+/// Degrees of freedom of the board's DMP.
+pub const DMP_DOFS: usize = metaprim_core::protocol::MAX_DOFS;
+/// Basis functions per DoF of the board's DMP.
+pub const DMP_BASES: usize = metaprim_core::protocol::MAX_BASES;
+/// Longest DMP rollout in points.
+pub const DMP_MAX_STEPS: u32 = 1_000_000;
+
+/// The loaded DMP shape (paper eq. 2-3): weights θ per basis and DoF, start and goal per DoF.
+struct DmpShapes {
+    weights: [[f32; DMP_DOFS]; DMP_BASES],
+    start: [f32; DMP_DOFS],
+    goal: [f32; DMP_DOFS],
+    loaded: u8,
+}
+
+/// A DMP rollout being streamed.
+struct Rollout {
+    dmp: Dmp<f32, DMP_DOFS, DMP_BASES>,
+    state: DmpState<f32, DMP_DOFS>,
+    dt_s: f32,
+    next: u32,
+    total: u32,
+}
+
 /// Largest encoded [`SnapshotHeader`].
 const HEADER_MAX: usize = 320;
 
@@ -97,6 +124,8 @@ pub struct Handler<'a> {
     cache_len: usize,
     snapshot: Option<(u32, u32)>,
     restore: Option<Restore>,
+    shapes: DmpShapes,
+    rollout: Option<Rollout>,
     reports: u32,
     samples: u32,
     errors: ErrorCounts,
@@ -111,6 +140,16 @@ fn map_crkr(e: CrkrError) -> WireError {
         CrkrError::IndexOutOfRange => WireError::BadRequest,
         CrkrError::NotPositiveDefinite => WireError::NumericFailure,
         CrkrError::BadConfig | CrkrError::StorageTooSmall => WireError::BadConfig,
+        _ => WireError::Internal,
+    }
+}
+
+fn map_dmp(e: DmpError) -> WireError {
+    match e {
+        DmpError::NonFinite => WireError::NotFinite,
+        DmpError::Diverged => WireError::NumericFailure,
+        DmpError::NonPositiveStep | DmpError::NonPositiveDuration => WireError::BadRequest,
+        DmpError::InvalidConfig | DmpError::GoalVelocityNeedsMovingGoal => WireError::BadConfig,
         _ => WireError::Internal,
     }
 }
@@ -203,6 +242,13 @@ impl<'a> Handler<'a> {
             cache_len: 0,
             snapshot: None,
             restore: None,
+            shapes: DmpShapes {
+                weights: [[0.0; DMP_DOFS]; DMP_BASES],
+                start: [0.0; DMP_DOFS],
+                goal: [0.0; DMP_DOFS],
+                loaded: 0,
+            },
+            rollout: None,
             reports: 0,
             samples: 0,
             errors: ErrorCounts::default(),
@@ -217,8 +263,8 @@ impl<'a> Handler<'a> {
             capacity: self.capacity as u16,
             max_state_dim: self.max_state_dim as u8,
             max_meta_dim: self.max_meta_dim as u8,
-            dmp_dofs: 0,
-            dmp_bases: 0,
+            dmp_dofs: DMP_DOFS as u8,
+            dmp_bases: DMP_BASES as u8,
             max_frame: MAX_FRAME as u16,
         }
     }
@@ -340,6 +386,8 @@ impl<'a> Handler<'a> {
                 | RequestBody::Stats
                 | RequestBody::SnapshotBegin
                 | RequestBody::SnapshotChunk { .. }
+                | RequestBody::RunDmp { .. }
+                | RequestBody::StepDmp { .. }
         );
         if mutates {
             self.snapshot = None;
@@ -359,9 +407,9 @@ impl<'a> Handler<'a> {
             }
             RequestBody::Configure(c) => self.configure(c),
             RequestBody::LoadLimits { lo, hi } => self.load_limits(&lo, &hi),
-            RequestBody::LoadDmp(_) | RequestBody::RunDmp { .. } | RequestBody::StepDmp { .. } => {
-                Err(WireError::NotSupported)
-            }
+            RequestBody::LoadDmp(shape) => self.load_dmp(&shape),
+            RequestBody::RunDmp { meta, dt_s } => self.run_dmp(&meta, dt_s),
+            RequestBody::StepDmp { step } => self.step_dmp(step),
             RequestBody::Seed { seed } => {
                 self.rng = Rng::new(seed);
                 Ok(Response::Ok)
@@ -377,6 +425,8 @@ impl<'a> Handler<'a> {
             RequestBody::RestoreCommit { crc } => self.restore_commit(crc),
             RequestBody::Reset => {
                 self.discard_learner();
+                self.shapes.loaded = 0;
+                self.rollout = None;
                 self.limits = None;
                 self.reports = 0;
                 self.samples = 0;
@@ -586,6 +636,109 @@ impl<'a> Handler<'a> {
             }),
             _ => Err(WireError::Refused),
         }
+    }
+
+    fn load_dmp(
+        &mut self,
+        shape: &metaprim_core::protocol::DmpShape,
+    ) -> Result<Response, WireError> {
+        let d = shape.dof as usize;
+        if d >= DMP_DOFS || shape.weights.len() != DMP_BASES {
+            return Err(WireError::WrongDims);
+        }
+        finite(&shape.weights)?;
+        finite(&[shape.start, shape.goal])?;
+        for (n, w) in shape.weights.iter().enumerate() {
+            self.shapes.weights[n][d] = *w;
+        }
+        self.shapes.start[d] = shape.start;
+        self.shapes.goal[d] = shape.goal;
+        self.shapes.loaded |= 1 << d;
+        self.rollout = None;
+        Ok(Response::Ok)
+    }
+
+    /// Starts a rollout: clamps the meta-parameters, maps them to the DMP's (see
+    /// [`RequestBody::RunDmp`]) and integrates lazily as points are pulled.
+    fn run_dmp(&mut self, meta: &[f32], dt_s: f32) -> Result<Response, WireError> {
+        self.rollout = None;
+        if self.shapes.loaded != (1u8 << DMP_DOFS) - 1 {
+            return Err(WireError::NotConfigured);
+        }
+        let dg = self.meta_dim().ok_or(WireError::NotConfigured)?;
+        if meta.len() != dg {
+            return Err(WireError::WrongDims);
+        }
+        let (goal_at, vel_at) = match dg {
+            1 => (None, None),
+            n if n == DMP_DOFS + 1 => (Some(0), None),
+            n if n == 2 * DMP_DOFS + 1 => (Some(0), Some(DMP_DOFS)),
+            _ => return Err(WireError::WrongDims),
+        };
+        finite(meta)?;
+        finite(&[dt_s])?;
+        if dt_s <= 0.0 {
+            return Err(WireError::BadRequest);
+        }
+        let mut m = padded(meta, 0.0);
+        let clamped = self.clamp(&mut m, dg)?;
+        let mut params = MetaParams::new(self.shapes.start, self.shapes.goal, m[dg - 1]);
+        if let Some(g) = goal_at {
+            params.goal.copy_from_slice(&m[g..g + DMP_DOFS]);
+        }
+        let formulation = match vel_at {
+            Some(v) => {
+                params.goal_velocity.copy_from_slice(&m[v..v + DMP_DOFS]);
+                Formulation::MovingGoal
+            }
+            None => Formulation::FixedGoal,
+        };
+        let dmp =
+            Dmp::from_weights(DmpConfig::new(formulation), self.shapes.weights).map_err(map_dmp)?;
+        let state = dmp.begin(&params).map_err(map_dmp)?;
+        let steps = libm::ceilf(params.duration_s / dt_s);
+        if !(steps < DMP_MAX_STEPS as f32) {
+            return Err(WireError::BadRequest);
+        }
+        let total = steps as u32 + 1;
+        self.rollout = Some(Rollout {
+            dmp,
+            state,
+            dt_s,
+            next: 0,
+            total,
+        });
+        Ok(Response::DmpStarted {
+            steps: total,
+            clamped,
+        })
+    }
+
+    fn step_dmp(&mut self, step: u32) -> Result<Response, WireError> {
+        let r = self.rollout.as_mut().ok_or(WireError::NotConfigured)?;
+        if step != r.next || step >= r.total {
+            return Err(WireError::BadRequest);
+        }
+        let mut points = heapless::Vec::<TrajPoint, TRAJ_POINTS>::new();
+        while r.next < r.total && !points.is_full() {
+            if r.next > 0 {
+                if let Err(e) = r.dmp.step(&mut r.state, r.dt_s, Integrator::Euler) {
+                    self.rollout = None;
+                    return Err(map_dmp(e));
+                }
+            }
+            let p = TrajPoint {
+                pos: *r.state.position(),
+                vel: *r.state.velocity(),
+            };
+            let _ = points.push(p);
+            r.next += 1;
+        }
+        Ok(Response::Trajectory {
+            step,
+            points,
+            done: r.next >= r.total,
+        })
     }
 
     /// Encodes the snapshot header into `buf`; returns its length.

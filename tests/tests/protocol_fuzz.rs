@@ -31,6 +31,20 @@ fn configured(storage: &mut [f32]) -> Handler<'_> {
         ),
         &mut sink,
     );
+    for dof in 0..MAX_DOFS as u8 {
+        h.receive(
+            &frame(
+                3 + u32::from(dof),
+                RequestBody::LoadDmp(DmpShape {
+                    dof,
+                    weights: (0..MAX_BASES).map(|n| n as f32 - 12.0).collect(),
+                    start: 0.0,
+                    goal: 1.0,
+                }),
+            ),
+            &mut sink,
+        );
+    }
     h
 }
 
@@ -92,20 +106,36 @@ fn arb_body() -> impl Strategy<Value = RequestBody> {
                 }
             }),
         any::<u32>().prop_map(|crc| RequestBody::RestoreCommit { crc }),
-        (1u16..12, 1u8..4, 1u8..4, f, any::<bool>()).prop_map(|(cap, ds, dg, lambda, b)| {
-            let mut c = config(
-                cap,
-                if b {
-                    Eviction::Oldest
-                } else {
-                    Eviction::Cell { width: lambda }
-                },
-            );
-            c.state_dim = ds;
-            c.meta_dim = dg;
-            c.lambda = lambda;
-            RequestBody::Configure(c)
-        }),
+        (1u16..12, 1u8..4, 1u8..4, f.clone(), any::<bool>()).prop_map(
+            |(cap, ds, dg, lambda, b)| {
+                let mut c = config(
+                    cap,
+                    if b {
+                        Eviction::Oldest
+                    } else {
+                        Eviction::Cell { width: lambda }
+                    },
+                );
+                c.state_dim = ds;
+                c.meta_dim = dg;
+                c.lambda = lambda;
+                RequestBody::Configure(c)
+            }
+        ),
+        (
+            any::<u8>(),
+            proptest::collection::vec(f.clone(), 0..MAX_BASES + 1),
+            f.clone()
+        )
+            .prop_map(|(dof, w, start)| RequestBody::LoadDmp(DmpShape {
+                dof: dof % 9,
+                weights: heapless::Vec::from_slice(&w).unwrap(),
+                start,
+                goal: -start,
+            })),
+        (vec.clone(), prop_oneof![any::<f32>(), 1e-4f32..0.5])
+            .prop_map(|(meta, dt_s)| { RequestBody::RunDmp { meta, dt_s } }),
+        any::<u32>().prop_map(|step| RequestBody::StepDmp { step: step % 8 }),
         Just(RequestBody::Stats),
         Just(RequestBody::Reset),
         any::<u16>().prop_map(|version| RequestBody::Hello { version }),

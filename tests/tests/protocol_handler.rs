@@ -200,10 +200,21 @@ fn typed_errors_for_bad_requests() {
                 len: 2
             })
         ));
-        // DMP requests are not supported until the DMP lands.
+        // A DMP run before any DMP shape was loaded.
         assert_eq!(
-            one(h, next(), RequestBody::RunDmp { meta: g.clone() }),
-            Err(WireError::NotSupported)
+            one(
+                h,
+                next(),
+                RequestBody::RunDmp {
+                    meta: g.clone(),
+                    dt_s: 0.01
+                }
+            ),
+            Err(WireError::NotConfigured)
+        );
+        assert_eq!(
+            one(h, next(), RequestBody::StepDmp { step: 0 }),
+            Err(WireError::NotConfigured)
         );
         assert_eq!(
             one(h, next(), RequestBody::SnapshotChunk { offset: 0 }),
@@ -497,4 +508,305 @@ fn snapshot_restore_predicts_bit_identically() {
     assert!(c
         .call(RequestBody::Configure(config(8, Eviction::Oldest)))
         .is_ok());
+}
+
+#[test]
+fn dmp_runs_stream_the_same_trajectory_as_the_core() {
+    use metaprim_core::dmp::{Dmp, DmpConfig, Formulation, Integrator, MetaParams};
+    const D: usize = 7;
+    let mut c = ready_client(8, Eviction::Oldest);
+    // Learner with meta = (goal per DoF, duration): 8 dims, state 2.
+    let mut cfg = config(8, Eviction::Oldest);
+    cfg.meta_dim = (D + 1) as u8;
+    cfg.prior_mean = None;
+    cfg.exploration_scale = (0..D + 1).map(|_| 1.0).collect();
+    c.call(RequestBody::Configure(cfg)).unwrap();
+    let mut lo: Vector = (0..D).map(|_| -1.0).collect();
+    let mut hi: Vector = (0..D).map(|_| 1.0).collect();
+    lo.push(0.2).unwrap();
+    hi.push(0.5).unwrap();
+    c.call(RequestBody::LoadLimits { lo, hi }).unwrap();
+    let weights = |d: usize| -> heapless::Vec<f32, MAX_BASES> {
+        (0..MAX_BASES)
+            .map(|n| ((n * 7 + d * 3) % 11) as f32 - 5.0)
+            .collect()
+    };
+    assert_eq!(
+        c.call(RequestBody::RunDmp {
+            meta: (0..D + 1).map(|_| 0.3).collect(),
+            dt_s: 0.01
+        })
+        .err()
+        .map(|e| e.to_string()),
+        Some("board error: not configured".to_string()),
+        "no DMP loaded yet"
+    );
+    for d in 0..D {
+        c.call(RequestBody::LoadDmp(DmpShape {
+            dof: d as u8,
+            weights: weights(d),
+            start: 0.1 * d as f32,
+            goal: 0.0,
+        }))
+        .unwrap();
+    }
+    // Goal 0.9 for DoF 0 is fine, 3.0 for DoF 1 is clamped to 1.0; duration 2 s is clamped to 0.5 s.
+    let mut meta: Vector = (0..D).map(|d| 0.05 * d as f32).collect();
+    meta[0] = 0.9;
+    meta[1] = 3.0;
+    meta.push(2.0).unwrap();
+    let dt = 0.002f32;
+    let steps = match c.call(RequestBody::RunDmp { meta, dt_s: dt }).unwrap() {
+        Response::DmpStarted { steps, clamped } => {
+            assert!(clamped);
+            steps
+        }
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(steps, 251, "0.5 s at 2 ms, start included");
+    let mut got = Vec::new();
+    loop {
+        match c
+            .call(RequestBody::StepDmp {
+                step: got.len() as u32,
+            })
+            .unwrap()
+        {
+            Response::Trajectory { step, points, done } => {
+                assert_eq!(step as usize, got.len());
+                got.extend(points);
+                if done {
+                    break;
+                }
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    assert_eq!(got.len(), steps as usize);
+    // The same rollout in-process.
+    let mut w = [[0.0f32; D]; MAX_BASES];
+    for d in 0..D {
+        for (n, x) in weights(d).iter().enumerate() {
+            w[n][d] = *x;
+        }
+    }
+    let dmp =
+        Dmp::<f32, D, MAX_BASES>::from_weights(DmpConfig::new(Formulation::FixedGoal), w).unwrap();
+    let mut goal: [f32; D] = std::array::from_fn(|d| 0.05 * d as f32);
+    goal[0] = 0.9;
+    goal[1] = 1.0;
+    let start: [f32; D] = std::array::from_fn(|d| 0.1 * d as f32);
+    let mut st = dmp.begin(&MetaParams::new(start, goal, 0.5)).unwrap();
+    for (i, p) in got.iter().enumerate() {
+        if i > 0 {
+            dmp.step(&mut st, dt, Integrator::Euler).unwrap();
+        }
+        assert_eq!(p.pos, *st.position(), "point {i}");
+        assert_eq!(p.vel, *st.velocity(), "point {i}");
+    }
+    // It ends near the (clamped) goal.
+    let end = got.last().unwrap().pos;
+    assert!((end[1] - 1.0).abs() < 0.05, "{end:?}");
+    // Out of order pulls are refused.
+    assert!(c.call(RequestBody::StepDmp { step: 0 }).is_err());
+}
+
+/// A client whose learner has `meta_dim` meta-parameters, limits `[lo, hi]` on each, and the
+/// 7-DoF DMP loaded with simple shapes.
+fn dmp_client(
+    meta_dim: usize,
+    lo: f32,
+    hi: f32,
+) -> metaprim_host::link::Client<metaprim_host::link::Loopback<'static>> {
+    let mut c = ready_client(8, Eviction::Oldest);
+    let mut cfg = config(8, Eviction::Oldest);
+    cfg.meta_dim = meta_dim as u8;
+    cfg.prior_mean = None;
+    cfg.exploration_scale = (0..meta_dim).map(|_| 1.0).collect();
+    c.call(RequestBody::Configure(cfg)).unwrap();
+    c.call(RequestBody::LoadLimits {
+        lo: (0..meta_dim).map(|_| lo).collect(),
+        hi: (0..meta_dim).map(|_| hi).collect(),
+    })
+    .unwrap();
+    for d in 0..MAX_DOFS {
+        let weights = (0..MAX_BASES).map(|n| (n as f32 - 12.0) * 0.5).collect();
+        c.call(RequestBody::LoadDmp(DmpShape {
+            dof: d as u8,
+            weights,
+            start: -0.2,
+            goal: 0.4,
+        }))
+        .unwrap();
+    }
+    c
+}
+
+fn pull_all(
+    c: &mut metaprim_host::link::Client<metaprim_host::link::Loopback<'static>>,
+) -> Vec<TrajPoint> {
+    let mut got = Vec::new();
+    loop {
+        match c
+            .call(RequestBody::StepDmp {
+                step: got.len() as u32,
+            })
+            .unwrap()
+        {
+            Response::Trajectory { points, done, .. } => {
+                got.extend(points);
+                if done {
+                    return got;
+                }
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}
+
+#[test]
+fn dmp_requests_have_typed_errors() {
+    let mut c = dmp_client(1, 0.1, 1.0);
+    let shape = |dof: u8, n: usize, x: f32| {
+        RequestBody::LoadDmp(DmpShape {
+            dof,
+            weights: (0..n).map(|_| x).collect(),
+            start: 0.0,
+            goal: 0.0,
+        })
+    };
+    let err = |c: &mut metaprim_host::link::Client<_>, b| match c.call(b) {
+        Err(ClientError::Board(e)) => e,
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(err(&mut c, shape(7, MAX_BASES, 0.0)), WireError::WrongDims);
+    assert_eq!(
+        err(&mut c, shape(0, MAX_BASES - 1, 0.0)),
+        WireError::WrongDims
+    );
+    assert_eq!(
+        err(&mut c, shape(0, MAX_BASES, f32::NAN)),
+        WireError::NotFinite
+    );
+    let run = |meta: &[f32], dt_s| RequestBody::RunDmp {
+        meta: v(meta),
+        dt_s,
+    };
+    assert_eq!(err(&mut c, run(&[0.5, 0.5], 0.01)), WireError::WrongDims);
+    assert_eq!(
+        err(&mut c, run(&[f32::INFINITY], 0.01)),
+        WireError::NotFinite
+    );
+    assert_eq!(err(&mut c, run(&[f32::NAN], 0.01)), WireError::NotFinite);
+    assert_eq!(err(&mut c, run(&[0.5], 0.0)), WireError::BadRequest);
+    assert_eq!(err(&mut c, run(&[0.5], -0.01)), WireError::BadRequest);
+    assert_eq!(err(&mut c, run(&[0.5], f32::NAN)), WireError::NotFinite);
+    assert_eq!(
+        err(&mut c, run(&[0.5], 1e-9)),
+        WireError::BadRequest,
+        "too many steps"
+    );
+    // A good run, then out-of-range pulls.
+    match c.call(run(&[0.5], 0.1)).unwrap() {
+        Response::DmpStarted { steps, clamped } => assert_eq!((steps, clamped), (6, false)),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(
+        err(&mut c, RequestBody::StepDmp { step: 3 }),
+        WireError::BadRequest
+    );
+    assert_eq!(pull_all(&mut c).len(), 6);
+    assert_eq!(
+        err(&mut c, RequestBody::StepDmp { step: 6 }),
+        WireError::BadRequest
+    );
+    // A duration below the lower limit is clamped up to it: 0.1 s at 0.1 s = 2 points.
+    match c.call(run(&[0.01], 0.1)).unwrap() {
+        Response::DmpStarted { steps, clamped } => assert_eq!((steps, clamped), (2, true)),
+        other => panic!("{other:?}"),
+    }
+    // Loading a shape cancels the rollout; a reset forgets the shapes.
+    c.call(shape(0, MAX_BASES, 0.0)).unwrap();
+    assert_eq!(
+        err(&mut c, RequestBody::StepDmp { step: 0 }),
+        WireError::NotConfigured
+    );
+    c.call(RequestBody::Reset).unwrap();
+    c.call(RequestBody::Configure({
+        let mut cfg = config(8, Eviction::Oldest);
+        cfg.meta_dim = 1;
+        cfg.prior_mean = None;
+        cfg.exploration_scale = v(&[1.0]);
+        cfg
+    }))
+    .unwrap();
+    c.call(RequestBody::LoadLimits {
+        lo: v(&[0.1]),
+        hi: v(&[1.0]),
+    })
+    .unwrap();
+    assert_eq!(err(&mut c, run(&[0.5], 0.1)), WireError::NotConfigured);
+}
+
+#[test]
+fn dmp_duration_only_and_moving_goal_layouts() {
+    use metaprim_core::dmp::{Dmp, DmpConfig, Formulation, Integrator, MetaParams};
+    const D: usize = MAX_DOFS;
+    let w = [[0.0f32; D]; MAX_BASES].map(|_| std::array::from_fn(|_| 0.0));
+    let mut w: [[f32; D]; MAX_BASES] = w;
+    for (n, row) in w.iter_mut().enumerate() {
+        for x in row.iter_mut() {
+            *x = (n as f32 - 12.0) * 0.5;
+        }
+    }
+    let reference = |formulation, params: MetaParams<f32, D>, dt: f32| {
+        let dmp = Dmp::<f32, D, MAX_BASES>::from_weights(DmpConfig::new(formulation), w).unwrap();
+        let mut st = dmp.begin(&params).unwrap();
+        let mut out = vec![(*st.position(), *st.velocity())];
+        while out.len() < (params.duration_s / dt).ceil() as usize + 1 {
+            dmp.step(&mut st, dt, Integrator::Euler).unwrap();
+            out.push((*st.position(), *st.velocity()));
+        }
+        out
+    };
+    // Duration only: goals as loaded.
+    let mut c = dmp_client(1, 0.1, 1.0);
+    c.call(RequestBody::RunDmp {
+        meta: v(&[0.3]),
+        dt_s: 0.01,
+    })
+    .unwrap();
+    let got = pull_all(&mut c);
+    let want = reference(
+        Formulation::FixedGoal,
+        MetaParams::new([-0.2; D], [0.4; D], 0.3),
+        0.01,
+    );
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!((g.pos, g.vel), *w);
+    }
+    // Goal, goal velocity (clamped to +-0.5) and duration.
+    let mut c = dmp_client(2 * D + 1, -0.5, 0.5);
+    let mut meta: Vec<f32> = (0..D).map(|d| 0.1 * d as f32 - 0.3).collect();
+    meta.extend((0..D).map(|d| if d == 2 { 4.0 } else { 0.05 }));
+    meta.push(0.25);
+    match c
+        .call(RequestBody::RunDmp {
+            meta: v(&meta),
+            dt_s: 0.005,
+        })
+        .unwrap()
+    {
+        Response::DmpStarted { clamped, .. } => assert!(clamped),
+        other => panic!("{other:?}"),
+    }
+    let got = pull_all(&mut c);
+    let mut params = MetaParams::new([-0.2; D], std::array::from_fn(|d| meta[d]), 0.25);
+    params.goal_velocity = std::array::from_fn(|d| meta[D + d].min(0.5));
+    let want = reference(Formulation::MovingGoal, params, 0.005);
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!((g.pos, g.vel), *w);
+    }
 }

@@ -80,11 +80,17 @@ pub enum RequestBody {
         /// The state s.
         state: Vector,
     },
-    /// Starts a DMP rollout with the given meta-parameters (clamped first). Answered with
-    /// [`Response::DmpStarted`]; the trajectory is then pulled with [`RequestBody::StepDmp`].
+    /// Starts a DMP rollout with the given meta-parameters (clamped to the limits first; their
+    /// length is the learner's meta dimension). Layout, for a board DMP with `D` DoF (paper
+    /// Appendix A): `[T]` (duration only, goals as loaded), `[g_1..g_D, T]` (fixed goal, eq. 2),
+    /// or `[g_1..g_D, ġ_1..ġ_D, T]` (goal-velocity variant); start positions as loaded, start at
+    /// rest. Answered with [`Response::DmpStarted`]; the trajectory (one point per `dt_s`,
+    /// the start included) is then pulled with [`RequestBody::StepDmp`].
     RunDmp {
         /// Meta-parameters of the movement.
         meta: Vector,
+        /// Integration step in seconds (explicit Euler), > 0.
+        dt_s: f32,
     },
     /// Pulls the next [`TRAJ_POINTS`](super::TRAJ_POINTS) points of the running DMP, from step
     /// `step` (which must be the next one not yet streamed). Answered with
@@ -375,7 +381,7 @@ pub struct DmpShape {
     pub weights: heapless::Vec<f32, MAX_BASES>,
     /// Start position y₀.
     pub start: f32,
-    /// Default goal g.
+    /// Goal g (used when a run's meta-parameters give only the duration).
     pub goal: f32,
 }
 

@@ -27,7 +27,10 @@ pub use messages::*;
 
 /// Protocol version exchanged in the hello handshake. A board refuses every other version with
 /// [`WireError::UnknownVersion`].
-pub const VERSION: u16 = 1;
+///
+/// History: 1 = first release (DMP requests answered `NotSupported`); 2 = `RunDmp` carries the
+/// integration step `dt_s` and the DMP requests are served.
+pub const VERSION: u16 = 2;
 
 /// Largest frame on the wire in bytes, delimiter included. Receivers discard longer frames
 /// (reported as [`FrameError::TooLong`]).
