@@ -32,5 +32,38 @@ pub use rng::Rng;
 pub fn guard_entry(seed: u32) -> u32 {
     let mut rng = Rng::new(u64::from(seed));
     let g: f32 = rng.gaussian();
-    g.to_bits() ^ (rng.next_u64() as u32)
+    g.to_bits() ^ (rng.next_u64() as u32) ^ guard_crkr(&mut rng)
+}
+
+/// The CrKR path for the guard: a small `Crkr<f32, [f32; N]>` on the stack, insert (with
+/// eviction), remove, sample, refactorize.
+fn guard_crkr(rng: &mut Rng) -> u32 {
+    use crkr::{Config, Crkr};
+    const CAP: usize = 8;
+    const LEN: usize = Crkr::<f32, [f32; 0]>::storage_len(CAP, 2, 2);
+    let Ok(cfg) = Config::new(&[0.5f32, 0.5], 0.5) else {
+        return 1;
+    };
+    let Ok(mut c) = Crkr::new([0.0f32; LEN], CAP, 2, 2, cfg) else {
+        return 2;
+    };
+    let mut acc = 0u32;
+    let mut out = [0.0f32; 2];
+    for _ in 0..2 * CAP {
+        let s = [rng.uniform(-1.0f32, 1.0), rng.uniform(-1.0f32, 1.0)];
+        if c.sample(&s, rng, &mut out).is_err() {
+            return 3;
+        }
+        let cost = 0.1 + out[0] * out[0];
+        if c.insert(&s, &out, cost).is_err() {
+            return 4;
+        }
+    }
+    if c.remove(0).is_err() || c.refactorize().is_err() {
+        return 5;
+    }
+    if let Ok(v) = c.predict(&[0.0, 0.0], &mut out) {
+        acc ^= v.to_bits() ^ out[1].to_bits();
+    }
+    acc
 }
