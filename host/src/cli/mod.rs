@@ -2,6 +2,10 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
+pub mod bench_dmp;
+pub mod crkr;
+
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
 /// Regression (Kober et al. 2012).
 #[derive(Parser, Debug)]
@@ -17,6 +21,10 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the core's scalar types.
     Info,
+    /// Cost-regularized Kernel Regression tools (`crkr eval FILE.json`).
+    Crkr(crkr::CrkrArgs),
+    /// Speed benchmarks, printed as JSON (`bench crkr`, `bench dmp`).
+    Bench(bench::BenchArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -26,5 +34,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
             println!("metaprim {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Crkr(a) => crkr::run(a),
+        Command::Bench(a) => bench::run(a),
     }
 }
