@@ -2,7 +2,7 @@
 //! and an incrementally maintained Cholesky factor. No allocation: the caller provides storage.
 //!
 //! # The model
-//! With samples (sᵢ, γᵢ, cᵢ), kernel matrix K (Gaussian, [`kernel`]), C = diag(c) and ridge λ,
+//! With samples (sᵢ, γᵢ, cᵢ), kernel matrix K (Gaussian, one bandwidth per state dimension), C = diag(c) and ridge λ,
 //! the policy at state s is N(γ̄(s), σ²(s) I) with (paper sec. 2.3)
 //! - mean γ̄(s) = γ̄₀ + k(s)ᵀ(K + λC)⁻¹(Γ − γ̄₀) (γ̄₀ = optional prior mean, else 0),
 //! - variance σ²(s) = k(s,s) + λ − k(s)ᵀ(K + λC)⁻¹k(s) ([`VarianceMode::Text`], the default) or
