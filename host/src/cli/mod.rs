@@ -2,6 +2,8 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod qemu;
+
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
 /// Regression (Kober et al. 2012).
 #[derive(Parser, Debug)]
@@ -17,6 +19,8 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the core's scalar types.
     Info,
+    /// Boot the firmware image under QEMU (mps2-an386) and print the board's capabilities.
+    Qemu(qemu::QemuArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -26,5 +30,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
             println!("metaprim {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Qemu(args) => qemu::run(args),
     }
 }
