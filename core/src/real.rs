@@ -158,10 +158,41 @@ macro_rules! impl_real {
     };
 }
 
+/// `sqrtf` for `f32`: on an ARM hard-float target (Cortex-M4F: `thumbv7em-none-eabihf`) the FPU's
+/// `vsqrt.f32` (14 cycles on a Cortex-M4F, against hundreds for libm's software `sqrtf`);
+/// elsewhere libm. Both are correctly rounded (IEEE 754), so results are bit-identical for every
+/// input except the payload of a NaN result.
+#[inline(always)]
+fn sqrt_f32(x: f32) -> f32 {
+    #[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+    {
+        let mut bits = x.to_bits();
+        // SAFETY: FPU instructions on s0, which is saved and restored on the stack (the `sreg`
+        // operand class needs the `vfp2` feature, which a single-precision-only FPU lacks); the
+        // eabihf ABI guarantees the FPU.
+        unsafe {
+            core::arch::asm!(
+                "vpush {{s0}}",
+                "vmov s0, {b}",
+                "vsqrt.f32 s0, s0",
+                "vmov {b}, s0",
+                "vpop {{s0}}",
+                b = inout(reg) bits,
+                options(preserves_flags),
+            );
+        }
+        f32::from_bits(bits)
+    }
+    #[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
+    {
+        libm::sqrtf(x)
+    }
+}
+
 impl_real!(
     f32,
     "f32",
-    libm::sqrtf,
+    sqrt_f32,
     libm::expf,
     libm::logf,
     libm::sinf,
