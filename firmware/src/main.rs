@@ -12,6 +12,8 @@
 
 #[cfg(target_os = "none")]
 mod board;
+#[cfg(all(target_os = "none", feature = "diag"))]
+mod diag;
 
 #[cfg(target_os = "none")]
 mod image {
@@ -31,7 +33,7 @@ mod image {
     fn main() -> ! {
         let mut link = board::link();
         #[cfg(feature = "diag")]
-        let mut diag = diag::Diag::new();
+        let mut diag = crate::diag::Diag::new();
         let _ = link.write_all(BOOT_ANNOUNCE);
         let mut buf = [0u8; CHUNK];
         loop {
@@ -55,110 +57,6 @@ mod image {
         debug::exit(debug::EXIT_FAILURE);
         loop {
             cortex_m::asm::wfi();
-        }
-    }
-
-    /// Measurement printouts over semihosting (feature `diag`; QEMU only).
-    #[cfg(feature = "diag")]
-    mod diag {
-        use cortex_m_semihosting::hprintln;
-
-        use crate::board::{cycles, stack};
-
-        /// SysTick and the counters of the measurement run.
-        pub struct Diag {
-            requests: u32,
-        }
-
-        impl Diag {
-            /// Starts SysTick and prints the tick calibration: `diag calib iterations=N ticks=T`
-            /// for a loop of `2N + 1` instructions.
-            pub fn new() -> Self {
-                let mut p = cortex_m::Peripherals::take().unwrap_or_else(|| unreachable());
-                cycles::start(&mut p.SYST);
-                const N: u32 = 1_000_000;
-                let ticks = cycles::calibrate(N);
-                hprintln!("diag calib iterations={} ticks={}", N, ticks);
-                sqrt_check();
-                Self { requests: 0 }
-            }
-
-            /// Prints the work since `t0`: `diag req=K bytes=B ticks=T stack_peak=S`.
-            pub fn report(&mut self, bytes: usize, t0: u32) {
-                let ticks = cycles::elapsed(t0, cycles::now());
-                self.requests += 1;
-                hprintln!(
-                    "diag req={} bytes={} ticks={} stack_peak={}",
-                    self.requests,
-                    bytes,
-                    ticks,
-                    stack::peak_bytes()
-                );
-            }
-        }
-
-        /// Checks the core's `f32` square root (`vsqrt.f32`) against libm's software `sqrtf`
-        /// bit for bit over edge cases and 2^20 pseudo-random bit patterns, and times both:
-        /// `diag sqrt n=N mismatches=M nan_payload_diffs=P vsqrt_ticks=T libm_ticks=U`.
-        fn sqrt_check() {
-            use metaprim_core::Real;
-            let edge = [
-                0.0f32,
-                -0.0,
-                1.0,
-                4.0,
-                2.0,
-                f32::MIN_POSITIVE,
-                1e-45,
-                f32::MAX,
-                f32::INFINITY,
-                -1.0,
-            ];
-            let mut x: u32 = 0x1234_5678;
-            let (mut n, mut bad, mut nan_diff) = (0u32, 0u32, 0u32);
-            let mut check = |v: f32| {
-                let (a, b) = (Real::sqrt(v), libm::sqrtf(v));
-                n += 1;
-                if a.to_bits() != b.to_bits() {
-                    if a.is_nan() && b.is_nan() {
-                        nan_diff += 1;
-                    } else {
-                        bad += 1;
-                    }
-                }
-            };
-            for v in edge {
-                check(v);
-            }
-            for _ in 0..(1u32 << 20) {
-                x ^= x << 13;
-                x ^= x >> 17;
-                x ^= x << 5;
-                check(f32::from_bits(x));
-            }
-            let mut acc = 0.0f32;
-            let t0 = cycles::now();
-            for i in 0..1000u32 {
-                acc += Real::sqrt(core::hint::black_box(i as f32));
-            }
-            let t1 = cycles::now();
-            for i in 0..1000u32 {
-                acc += libm::sqrtf(core::hint::black_box(i as f32));
-            }
-            let t2 = cycles::now();
-            core::hint::black_box(acc);
-            hprintln!(
-                "diag sqrt n={} mismatches={} nan_payload_diffs={} vsqrt_ticks_per_1000={} libm_ticks_per_1000={}",
-                n,
-                bad,
-                nan_diff,
-                cycles::elapsed(t0, t1),
-                cycles::elapsed(t1, t2)
-            );
-        }
-
-        fn unreachable() -> ! {
-            panic!()
         }
     }
 }

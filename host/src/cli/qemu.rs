@@ -18,6 +18,14 @@ pub struct QemuArgs {
     /// Longest wait for the board to boot and announce itself, in seconds.
     #[arg(long, default_value_t = 20.0)]
     pub boot_timeout_s: f64,
+    /// Measure: build the `diag` image (own target dir `target/fw-diag`), boot it with
+    /// `-icount shift=0` and print its semihosting report (SysTick calibration, sqrt check,
+    /// CrKR episode at a full buffer, per-request ticks and the stack peak).
+    #[arg(long)]
+    pub diag: bool,
+    /// Round trips to time over the emulated UART (0: none); prints median and 99th percentile.
+    #[arg(long, default_value_t = 0)]
+    pub rtt: usize,
 }
 
 /// The image to boot: `--image`, or a freshly built one.
@@ -46,9 +54,21 @@ pub fn boot_options(image: PathBuf, boot_timeout_s: f64) -> Result<QemuOptions, 
 
 /// Runs `metaprim qemu`.
 pub fn run(args: QemuArgs) -> Result<(), String> {
-    let image = image_or_build(args.image)?;
-    let opts = boot_options(image.clone(), args.boot_timeout_s)?;
-    let board = QemuBoard::boot(&opts).map_err(|e| e.to_string())?;
+    let image = if args.diag && args.image.is_none() {
+        eprintln!("building the diag firmware image (thumbv7em-none-eabihf, --features diag) ...");
+        let opts = BuildOptions {
+            features: vec!["diag".into()],
+            target_dir: Some(qemu::workspace_root().join("target").join("fw-diag")),
+        };
+        qemu::build_image(&opts).map_err(|e| e.to_string())?
+    } else {
+        image_or_build(args.image)?
+    };
+    let mut opts = boot_options(image.clone(), args.boot_timeout_s)?;
+    if args.diag {
+        opts.extra_args = vec!["-icount".into(), "shift=0".into()];
+    }
+    let mut board = QemuBoard::boot(&opts).map_err(|e| e.to_string())?;
     println!("image: {}", image.display());
     println!(
         "board: QEMU mps2-an386 (Cortex-M4F), UART0 on 127.0.0.1:{}",
@@ -60,5 +80,43 @@ pub fn run(args: QemuArgs) -> Result<(), String> {
         Ok(s) if s.chars().all(|c| !c.is_control()) => println!("announce: {s:?}"),
         _ => println!("announce: {} bytes {:02x?}", frame.len(), frame),
     }
+    if args.rtt > 0 {
+        let mut times = round_trips(&mut board, args.rtt)?;
+        times.sort_by(f64::total_cmp);
+        let q = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
+        println!(
+            "round trip (6-byte frame, echoed): median {:.3} ms, p99 {:.3} ms over {} trips",
+            q(0.5) * 1e3,
+            q(0.99) * 1e3,
+            times.len()
+        );
+    }
+    if args.diag {
+        print!("{}", board.shutdown());
+    }
     Ok(())
+}
+
+/// Times `n` round trips of a short frame, in seconds each.
+fn round_trips(board: &mut QemuBoard, n: usize) -> Result<Vec<f64>, String> {
+    use std::io::{Read, Write};
+    let frame = b"hello\0";
+    let mut times = Vec::with_capacity(n);
+    let mut buf = [0u8; 64];
+    for _ in 0..n {
+        let t0 = std::time::Instant::now();
+        board.write_all(frame).map_err(|e| e.to_string())?;
+        let mut got = 0;
+        while got < frame.len() {
+            let k = board
+                .read(&mut buf)
+                .map_err(|e| format!("no reply from the board: {e}"))?;
+            if k == 0 {
+                return Err("the board closed the link".into());
+            }
+            got += k;
+        }
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    Ok(times)
 }

@@ -374,6 +374,25 @@ impl QemuBoard {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+
+    /// Stops QEMU politely (SIGTERM, so it flushes the semihosting output still buffered in its
+    /// stdout), killing it after 2 s, and returns everything the image printed.
+    pub fn shutdown(&mut self) -> String {
+        if let Ok(None) = self.child.try_wait() {
+            if let Ok(pid) = i32::try_from(self.child.id()) {
+                // SAFETY: signalling our own child process, which has not been reaped yet.
+                unsafe { libc::kill(pid, libc::SIGTERM) };
+            }
+            let deadline = Instant::now() + Duration::from_secs(2);
+            while matches!(self.child.try_wait(), Ok(None)) && Instant::now() < deadline {
+                thread::sleep(Duration::from_millis(10));
+            }
+        }
+        self.kill();
+        // Let the pipe reader threads take the last bytes.
+        thread::sleep(Duration::from_millis(50));
+        self.semihosting_output()
+    }
 }
 
 impl Drop for QemuBoard {

@@ -1,0 +1,181 @@
+//! Measurement printouts over semihosting (feature `diag`; QEMU or a debugger only): tick
+//! calibration, the FPU square root check, CrKR and request timings, the stack peak.
+
+use cortex_m_semihosting::hprintln;
+
+use metaprim_core::crkr::{Config, Crkr, Eviction};
+
+use crate::board::{cycles, stack};
+
+/// SysTick and the counters of the measurement run.
+pub struct Diag {
+    requests: u32,
+}
+
+impl Diag {
+    /// Starts SysTick and prints the tick calibration: `diag calib iterations=N ticks=T`
+    /// for a loop of `2N + 1` instructions.
+    pub fn new() -> Self {
+        let mut p = cortex_m::Peripherals::take().unwrap_or_else(|| unreachable());
+        cycles::start(&mut p.SYST);
+        const N: u32 = 1_000_000;
+        let ticks = cycles::calibrate(N);
+        hprintln!("diag calib iterations={} ticks={}", N, ticks);
+        sqrt_check();
+        crkr_episode();
+        hprintln!(
+            "diag boot_benchmarks_done stack_peak={}",
+            stack::peak_bytes()
+        );
+        Self { requests: 0 }
+    }
+
+    /// Prints the work since `t0`: `diag req=K bytes=B ticks=T stack_peak=S`.
+    pub fn report(&mut self, bytes: usize, t0: u32) {
+        let ticks = cycles::elapsed(t0, cycles::now());
+        self.requests += 1;
+        hprintln!(
+            "diag req={} bytes={} ticks={} stack_peak={}",
+            self.requests,
+            bytes,
+            ticks,
+            stack::peak_bytes()
+        );
+    }
+}
+
+/// Checks the core's `f32` square root (`vsqrt.f32`) against libm's software `sqrtf`
+/// bit for bit over edge cases and 2^20 pseudo-random bit patterns, and times both:
+/// `diag sqrt n=N mismatches=M nan_payload_diffs=P vsqrt_ticks=T libm_ticks=U`.
+fn sqrt_check() {
+    use metaprim_core::Real;
+    let edge = [
+        0.0f32,
+        -0.0,
+        1.0,
+        4.0,
+        2.0,
+        f32::MIN_POSITIVE,
+        1e-45,
+        f32::MAX,
+        f32::INFINITY,
+        -1.0,
+    ];
+    let mut x: u32 = 0x1234_5678;
+    let (mut n, mut bad, mut nan_diff) = (0u32, 0u32, 0u32);
+    let mut check = |v: f32| {
+        let (a, b) = (Real::sqrt(v), libm::sqrtf(v));
+        n += 1;
+        if a.to_bits() != b.to_bits() {
+            if a.is_nan() && b.is_nan() {
+                nan_diff += 1;
+            } else {
+                bad += 1;
+            }
+        }
+    };
+    for v in edge {
+        check(v);
+    }
+    for _ in 0..(1u32 << 20) {
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        check(f32::from_bits(x));
+    }
+    let mut acc = 0.0f32;
+    let t0 = cycles::now();
+    for i in 0..1000u32 {
+        acc += Real::sqrt(core::hint::black_box(i as f32));
+    }
+    let t1 = cycles::now();
+    for i in 0..1000u32 {
+        acc += libm::sqrtf(core::hint::black_box(i as f32));
+    }
+    let t2 = cycles::now();
+    core::hint::black_box(acc);
+    hprintln!(
+        "diag sqrt n={} mismatches={} nan_payload_diffs={} vsqrt_ticks_per_1000={} libm_ticks_per_1000={}",
+        n,
+        bad,
+        nan_diff,
+        cycles::elapsed(t0, t1),
+        cycles::elapsed(t1, t2)
+    );
+}
+
+/// Board configuration of the episode benchmark (issue 5): capacity, state and meta dims.
+const CAP: usize = 128;
+const DS: usize = 6;
+const DG: usize = 15;
+const WORDS: usize = Crkr::<f32, &mut [f32]>::storage_len(CAP, DS, DG);
+
+/// The learner's storage for the benchmark (a `static`, never on the stack).
+static mut BENCH_STORAGE: [f32; WORDS] = [0.0; WORDS];
+
+/// One sample-and-report episode of the CrKR learner at a full buffer (CAP samples, DS-dim
+/// states, DG-dim meta-parameters), timed in SysTick ticks, for each eviction policy:
+/// `diag episode policy=P cap=C ds=S dg=G sample_ticks=A insert_ticks=B`. The learner is the
+/// core's `Crkr<f32>` itself; the request handler adds decoding and encoding on top.
+fn crkr_episode() {
+    use metaprim_core::rng::Rng;
+    // SAFETY: the only reference to BENCH_STORAGE, taken once at boot before anything else runs.
+    let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(BENCH_STORAGE) };
+    let policies: [(&str, Eviction<f32>); 2] = [
+        ("oldest", Eviction::Oldest),
+        ("local_worst8", Eviction::LocalWorst { k: 8 }),
+    ];
+    let mut storage = Some(storage);
+    for (name, eviction) in policies {
+        let Some(st) = storage.take() else { return };
+        let Ok(mut config) = Config::new(&[0.5f32; DS], 0.5) else {
+            return;
+        };
+        config.eviction = eviction;
+        let Ok(mut learner) = Crkr::new(st, CAP, DS, DG, config) else {
+            return;
+        };
+        let mut rng = Rng::new(7);
+        let mut s = [0.0f32; DS];
+        let mut g = [0.0f32; DG];
+        while learner.len() < CAP {
+            s.iter_mut().for_each(|v| *v = rng.uniform(0.0, 1.0));
+            g.iter_mut().for_each(|v| *v = rng.uniform(-1.0, 1.0));
+            let cost = rng.uniform(0.1f32, 1.1);
+            if learner.insert(&s, &g, cost).is_err() {
+                hprintln!("diag episode policy={} error=fill", name);
+                return;
+            }
+        }
+        s.iter_mut().for_each(|v| *v = rng.uniform(0.0, 1.0));
+        let t0 = cycles::now();
+        let sampled = learner.sample(&s, &mut rng, &mut g);
+        let t1 = cycles::now();
+        // A cheap cost, so that every policy accepts it (the worst case: evict and append).
+        let inserted = learner.insert(&s, &g, 0.05);
+        let t2 = cycles::now();
+        let mut z = 0.0f32;
+        for _ in 0..DG {
+            z += rng.gaussian::<f32>();
+        }
+        let t3 = cycles::now();
+        core::hint::black_box(z);
+        hprintln!(
+            "diag episode policy={} cap={} ds={} dg={} sample_ticks={} insert_ticks={} gaussian_x{}_ticks={} ok={}",
+            name,
+            CAP,
+            DS,
+            DG,
+            cycles::elapsed(t0, t1),
+            cycles::elapsed(t1, t2),
+            DG,
+            cycles::elapsed(t2, t3),
+            sampled.is_ok() && inserted.is_ok()
+        );
+        storage = Some(learner.into_storage());
+    }
+}
+
+fn unreachable() -> ! {
+    panic!()
+}
