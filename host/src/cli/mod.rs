@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod link;
 pub mod qemu;
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
@@ -21,6 +22,8 @@ pub enum Command {
     Info,
     /// Boot the firmware image under QEMU (mps2-an386) and print the board's capabilities.
     Qemu(qemu::QemuArgs),
+    /// Talk to a board over a link: handshake, capabilities, latency; or serve a simulated one.
+    Link(link::LinkArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -31,5 +34,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Qemu(args) => qemu::run(args),
+        Command::Link(args) => link::run(args),
     }
 }
