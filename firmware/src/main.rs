@@ -22,9 +22,19 @@ mod image {
 
     use crate::board;
 
-    /// Sent once after boot until the protocol's announce frame replaces it: COBS-framed, so the
-    /// host's frame reader sees one frame.
-    const BOOT_ANNOUNCE: &[u8] = b"metaprim-fw\0";
+    use metaprim_firmware::Handler;
+
+    /// Board configuration (issue 5): capacity 128 samples, states up to 6 dims, meta-parameters
+    /// up to 15 (table tennis needs 15).
+    const CAPACITY: usize = 128;
+    const MAX_STATE_DIM: usize = 6;
+    const MAX_META_DIM: usize = 15;
+    /// The board's own random seed (the host usually passes its random source per request).
+    const SEED: u64 = 0x6d65_7461_7072_696d;
+
+    /// The learner's storage: 4·(cap(cap+1)/2 + cap·(ds + 2·dg + 3)) bytes = 52 992 bytes here.
+    const WORDS: usize = Handler::storage_len(CAPACITY, MAX_STATE_DIM, MAX_META_DIM);
+    static mut STORAGE: [f32; WORDS] = [0.0; WORDS];
 
     /// Read chunk: the UART holds one byte at a time, so a small chunk loses nothing.
     const CHUNK: usize = 64;
@@ -34,7 +44,20 @@ mod image {
         let mut link = board::link();
         #[cfg(feature = "diag")]
         let mut diag = crate::diag::Diag::new();
-        let _ = link.write_all(BOOT_ANNOUNCE);
+        // SAFETY: `main` runs once and is the only code that names STORAGE.
+        let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
+        // The handler (a few KB: frame buffers, reply cache) lives in a static too.
+        let Some(handler) = cortex_m::singleton!(: Option<Handler<'static>> =
+            Handler::new(storage, CAPACITY, MAX_STATE_DIM, MAX_META_DIM, SEED).ok())
+        else {
+            halt()
+        };
+        let Some(handler) = handler.as_mut() else {
+            halt()
+        };
+        handler.announce(&mut |b| {
+            let _ = link.write_all(b);
+        });
         let mut buf = [0u8; CHUNK];
         loop {
             let n = match link.read(&mut buf) {
@@ -43,9 +66,27 @@ mod image {
             };
             #[cfg(feature = "diag")]
             let t0 = board::cycles::now();
-            let _ = link.write_all(&buf[..n]);
             #[cfg(feature = "diag")]
-            diag.report(n, t0);
+            let mut replied = false;
+            handler.receive(&buf[..n], &mut |b| {
+                #[cfg(feature = "diag")]
+                {
+                    replied = true;
+                }
+                let _ = link.write_all(b);
+            });
+            #[cfg(feature = "diag")]
+            if replied {
+                diag.report(n, t0);
+            }
+        }
+    }
+
+    /// The configuration above is fixed and valid; should it ever not be, stop.
+    fn halt() -> ! {
+        debug::exit(debug::EXIT_FAILURE);
+        loop {
+            cortex_m::asm::wfi();
         }
     }
 

@@ -53,21 +53,39 @@ fn read_frame(board: &mut QemuBoard) -> Vec<u8> {
 }
 
 #[test]
-fn boots_announces_and_answers() {
+fn boots_announces_and_answers_hello() {
+    use metaprim_core::protocol::{self, Reply, Request, RequestBody, Response, VERSION};
     let Some(mut board) = boot() else { return };
-    let announce = board.announce().to_vec();
+    let mut announce = board.announce().to_vec();
     assert_eq!(
         announce.last(),
         Some(&0),
         "announce ends with the frame delimiter"
     );
-    assert!(announce.len() > 1, "announce has a body");
-    // Several frames in one write, then one by one: each comes back whole.
-    let frames: [&[u8]; 3] = [b"one\0", b"\x01\x02\x03\0", b"three\0"];
-    board.write_all(&frames.concat()).unwrap();
-    for f in frames {
-        assert_eq!(read_frame(&mut board), f);
-    }
+    announce.pop();
+    let reply: Reply = protocol::decode(&mut announce).expect("announce decodes");
+    let Ok(Response::Hello(caps)) = reply.result else {
+        panic!("announce is a Hello: {reply:?}")
+    };
+    assert_eq!(
+        (caps.capacity, caps.max_state_dim, caps.max_meta_dim),
+        (128, 6, 15)
+    );
+    // A garbage frame first (the board must survive it), then a hello.
+    board.write_all(b"\x01\x02\x03\0").unwrap();
+    let _ = read_frame(&mut board);
+    let mut buf = [0u8; protocol::MAX_FRAME];
+    let req = Request {
+        seq: 1,
+        body: RequestBody::Hello { version: VERSION },
+    };
+    let n = protocol::encode(&req, &mut buf).unwrap();
+    board.write_all(&buf[..n]).unwrap();
+    let mut frame = read_frame(&mut board);
+    frame.pop();
+    let reply: Reply = protocol::decode(&mut frame).expect("reply decodes");
+    assert_eq!(reply.seq, 1);
+    assert_eq!(reply.result, Ok(Response::Hello(caps)));
     assert!(
         board.try_exit_status().unwrap().is_none(),
         "the board is still running"

@@ -75,17 +75,22 @@ pub fn run(args: QemuArgs) -> Result<(), String> {
         board.port()
     );
     let frame = board.announce();
-    let body = &frame[..frame.len().saturating_sub(1)];
-    match std::str::from_utf8(body) {
-        Ok(s) if s.chars().all(|c| !c.is_control()) => println!("announce: {s:?}"),
-        _ => println!("announce: {} bytes {:02x?}", frame.len(), frame),
+    let mut body = frame[..frame.len().saturating_sub(1)].to_vec();
+    match metaprim_core::protocol::decode::<metaprim_core::protocol::Reply>(&mut body) {
+        Ok(metaprim_core::protocol::Reply {
+            result: Ok(metaprim_core::protocol::Response::Hello(c)),
+            ..
+        }) => {
+            println!("capabilities: {c:?}")
+        }
+        other => println!("announce: {} bytes {:02x?} ({other:?})", frame.len(), frame),
     }
     if args.rtt > 0 {
         let mut times = round_trips(&mut board, args.rtt)?;
         times.sort_by(f64::total_cmp);
         let q = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
         println!(
-            "round trip (6-byte frame, echoed): median {:.3} ms, p99 {:.3} ms over {} trips",
+            "round trip (Stats request): median {:.3} ms, p99 {:.3} ms over {} trips",
             q(0.5) * 1e3,
             q(0.99) * 1e3,
             times.len()
@@ -97,24 +102,32 @@ pub fn run(args: QemuArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// Times `n` round trips of a short frame, in seconds each.
+/// Times `n` round trips of a `Stats` request (a short request with a ~40-byte reply), in
+/// seconds each.
 fn round_trips(board: &mut QemuBoard, n: usize) -> Result<Vec<f64>, String> {
+    use metaprim_core::protocol::{encode, Request, RequestBody, MAX_FRAME};
     use std::io::{Read, Write};
-    let frame = b"hello\0";
     let mut times = Vec::with_capacity(n);
-    let mut buf = [0u8; 64];
-    for _ in 0..n {
+    let mut frame = [0u8; MAX_FRAME];
+    let mut byte = [0u8; 1];
+    for i in 0..n {
+        let req = Request {
+            seq: i as u32 + 1,
+            body: RequestBody::Stats,
+        };
+        let len = encode(&req, &mut frame).map_err(|e| e.to_string())?;
         let t0 = std::time::Instant::now();
-        board.write_all(frame).map_err(|e| e.to_string())?;
-        let mut got = 0;
-        while got < frame.len() {
+        board.write_all(&frame[..len]).map_err(|e| e.to_string())?;
+        loop {
             let k = board
-                .read(&mut buf)
+                .read(&mut byte)
                 .map_err(|e| format!("no reply from the board: {e}"))?;
             if k == 0 {
                 return Err("the board closed the link".into());
             }
-            got += k;
+            if byte[0] == 0 {
+                break;
+            }
         }
         times.push(t0.elapsed().as_secs_f64());
     }
