@@ -5,6 +5,8 @@ use clap::{Parser, Subcommand};
 pub mod bench;
 pub mod bench_dmp;
 pub mod crkr;
+pub mod link;
+pub mod qemu;
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
 /// Regression (Kober et al. 2012).
@@ -25,6 +27,10 @@ pub enum Command {
     Crkr(crkr::CrkrArgs),
     /// Speed benchmarks, printed as JSON (`bench crkr`, `bench dmp`).
     Bench(bench::BenchArgs),
+    /// Boot the firmware image under QEMU (mps2-an386) and print the board's capabilities.
+    Qemu(qemu::QemuArgs),
+    /// Talk to a board over a link: handshake, capabilities, latency; or serve a simulated one.
+    Link(link::LinkArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -36,5 +42,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Crkr(a) => crkr::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Qemu(args) => qemu::run(args),
+        Command::Link(args) => link::run(args),
     }
 }
