@@ -76,7 +76,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
             Precision::F64 => bench_crkr::<f64>(&a),
             Precision::F32 => bench_crkr::<f32>(&a),
         },
-        BenchCommand::Dmp(a) => crate::cli::bench_dmp::run(a),
+        BenchCommand::Dmp(a) => crate::cli::bench_dmp::run(&a),
     }
 }
 
