@@ -9,7 +9,8 @@
 //! normalization cancels the shift, so the result is unchanged), and terms whose shifted exponent
 //! exceeds [`Bases::cutoff`] (`−ln ε + 4`: 40 at f64, 20 at f32) are taken as zero: each is below
 //! `e⁻⁴ ε` of the largest term (which is 1 after the shift), so the sum is unchanged at working
-//! precision while only the ~10-15 bases near the phase need an `exp`.
+//! precision. The exponentials use a branch-free inlined kernel for f32/f64 (see `exp_neg`),
+//! within 2 ulp of `exp` and identical on host and board.
 
 use super::{DmpError, Phase};
 use crate::Real;
@@ -106,14 +107,18 @@ impl<T: Real, const NB: usize> Bases<T, NB> {
         for n in 0..NB {
             let d = z - self.centres[n];
             a[n] = self.widths[n] * d * d;
-            if a[n] < amin {
-                amin = a[n];
-            }
+            amin = if a[n] < amin { a[n] } else { amin };
         }
+        for v in a.iter_mut() {
+            let x = *v - amin;
+            *v = if x > self.cutoff { self.cutoff } else { x };
+        }
+        exp_neg(&a, e);
         let mut sum = T::ZERO;
         for n in 0..NB {
-            let x = a[n] - amin;
-            e[n] = if x > self.cutoff { T::ZERO } else { (-x).exp() };
+            if a[n] >= self.cutoff {
+                e[n] = T::ZERO;
+            }
             sum += e[n];
         }
         sum
@@ -128,9 +133,6 @@ impl<T: Real, const NB: usize> Bases<T, NB> {
         let mut acc = [T::ZERO; DOF];
         for n in 0..NB {
             let w = e[n];
-            if w == T::ZERO {
-                continue;
-            }
             for d in 0..DOF {
                 acc[d] += w * theta[n][d];
             }
@@ -140,5 +142,117 @@ impl<T: Real, const NB: usize> Bases<T, NB> {
             *v *= scale;
         }
         acc
+    }
+}
+
+/// `out[n] = exp(-x[n])` for `x[n]` in `[0, cutoff]` (`cutoff` ≤ 40 at f64, ≤ 20 at f32).
+///
+/// For `f32` and `f64` this is an inlined, branch-free kernel (Cody-Waite reduction by ln 2, a
+/// Taylor polynomial of degree 13 (f64) or 7 (f32) on `|r| ≤ ln2/2`, and the power of two built
+/// from the bits of the rounded multiple): within 2 ulp of `exp`, and bit-identical on every
+/// target because it uses only IEEE `+ − ×` in a fixed order. Other scalars use [`Real::exp`].
+#[inline(always)]
+fn exp_neg<T: Real, const NB: usize>(x: &[T; NB], out: &mut [T; NB]) {
+    use core::any::Any;
+    let xa = x as &dyn Any;
+    let oa = out as &mut dyn Any;
+    if let (Some(x), Some(o)) = (
+        xa.downcast_ref::<[f64; NB]>(),
+        oa.downcast_mut::<[f64; NB]>(),
+    ) {
+        for n in 0..NB {
+            o[n] = exp_neg_f64(x[n]);
+        }
+        return;
+    }
+    let oa = out as &mut dyn Any;
+    if let (Some(x), Some(o)) = (
+        xa.downcast_ref::<[f32; NB]>(),
+        oa.downcast_mut::<[f32; NB]>(),
+    ) {
+        for n in 0..NB {
+            o[n] = exp_neg_f32(x[n]);
+        }
+        return;
+    }
+    for n in 0..NB {
+        out[n] = (-x[n]).exp();
+    }
+}
+
+/// `exp(-x)`, `x` in `[0, 700]`.
+#[inline(always)]
+fn exp_neg_f64(x: f64) -> f64 {
+    const LOG2E: f64 = core::f64::consts::LOG2_E;
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000); // 6.93147180369123816490e-01
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76); // 1.90821492927058770002e-10
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵², rounds to an integer
+    let y = -x;
+    let t = y * LOG2E + SHIFT;
+    let k = t - SHIFT;
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    // Taylor coefficients 1/n!, n = 13 down to 0.
+    let mut p = 1.0 / 6_227_020_800.0;
+    p = p * r + 1.0 / 479_001_600.0;
+    p = p * r + 1.0 / 39_916_800.0;
+    p = p * r + 1.0 / 3_628_800.0;
+    p = p * r + 1.0 / 362_880.0;
+    p = p * r + 1.0 / 40_320.0;
+    p = p * r + 1.0 / 5_040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    // The low 12 bits of t's mantissa hold k (two's complement): 2^k from its bits.
+    let scale = f64::from_bits((t.to_bits() << 52).wrapping_add(1023u64 << 52));
+    p * scale
+}
+
+/// `exp(-x)`, `x` in `[0, 80]`.
+#[inline(always)]
+fn exp_neg_f32(x: f32) -> f32 {
+    const LOG2E: f32 = core::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    const SHIFT: f32 = 12_582_912.0; // 1.5 · 2²³
+    let y = -x;
+    let t = y * LOG2E + SHIFT;
+    let k = t - SHIFT;
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 5_040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    let scale = f32::from_bits((t.to_bits() << 23).wrapping_add(127u32 << 23));
+    p * scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_exp_matches_libm() {
+        let mut worst64 = 0.0f64;
+        let mut worst32 = 0.0f64;
+        for i in 0..=400_000 {
+            let x = i as f64 * 1e-4; // [0, 40]
+            let e = libm::exp(-x);
+            worst64 = worst64.max(((exp_neg_f64(x) - e) / e).abs());
+            if x <= 20.0 {
+                let xf = x as f32;
+                let ef = libm::exp(-(xf as f64));
+                worst32 = worst32.max(((exp_neg_f32(xf) as f64 - ef) / ef).abs());
+            }
+        }
+        assert!(worst64 < 4.0 * f64::EPSILON, "{worst64:e}");
+        assert!(worst32 < 4.0 * f32::EPSILON as f64, "{worst32:e}");
     }
 }

@@ -22,7 +22,9 @@
 //!   exactly eq. 2); with [`Formulation::MovingGoal`] the quintic goal is re-planned from its
 //!   current position, velocity and acceleration ([`super::goal`]). In both, the amplitude
 //!   passes through the same filter, `ȧ_eff = τ α_g (a − a_eff)`. The acceleration therefore
-//!   stays continuous; only the jerk changes.
+//!   stays continuous; only the jerk changes. The filters are solved exactly over each step
+//!   (`g_eff(t+h) = g + (g_eff(t) − g) e^{−τα_g h}`), cost nothing while settled, and snap to
+//!   their target once the remaining offset is below `ε (1 + |target|)`.
 //! - **Goal velocity** ([`Dmp::set_goal_velocity`], moving goal only): re-plans the quintic.
 //! - **Duration** ([`Dmp::set_duration`]): the phase continues from its current value and τ
 //!   changes; position and velocity are continuous, the acceleration changes by what eq. 2
@@ -120,13 +122,11 @@ impl<T: Real, const DOF: usize> DmpState<T, DOF> {
     }
 }
 
-/// Integrated variables per DoF: position, velocity, filtered goal, filtered amplitude.
+/// Integrated variables per DoF: position and velocity.
 #[derive(Clone, Copy)]
 struct Y<T, const DOF: usize> {
     q: [T; DOF],
     v: [T; DOF],
-    g: [T; DOF],
-    a: [T; DOF],
 }
 
 impl<T: Real, const DOF: usize> Y<T, DOF> {
@@ -136,11 +136,17 @@ impl<T: Real, const DOF: usize> Y<T, DOF> {
         for i in 0..DOF {
             o.q[i] += h * d.q[i];
             o.v[i] += h * d.v[i];
-            o.g[i] += h * d.g[i];
-            o.a[i] += h * d.a[i];
         }
         o
     }
+}
+
+/// The filtered goal and amplitude at one instant (module docs: first-order filters, solved
+/// exactly: `g_eff(t + h) = g + (g_eff(t) − g) e^{−τ α_g h}`).
+#[derive(Clone, Copy)]
+struct Targets<T, const DOF: usize> {
+    g: [T; DOF],
+    a: [T; DOF],
 }
 
 /// Gains of eq. 2 under the current τ.
@@ -266,7 +272,8 @@ impl<T: Real, const DOF: usize, const NB: usize> Dmp<T, DOF, NB> {
         }
     }
 
-    /// Time derivatives of the integrated variables at progress `s` with forcing `f`.
+    /// Time derivatives of `(q, q̇)` at progress `s` with forcing `f` and filtered goal and
+    /// amplitude `tg`.
     #[inline(always)]
     fn deriv(
         &self,
@@ -274,20 +281,18 @@ impl<T: Real, const DOF: usize, const NB: usize> Dmp<T, DOF, NB> {
         k: &Gains<T>,
         s: T,
         f: &[T; DOF],
+        tg: &Targets<T, DOF>,
         y: &Y<T, DOF>,
     ) -> Y<T, DOF> {
         let mut out = Y {
             q: y.v,
             v: [T::ZERO; DOF],
-            g: [T::ZERO; DOF],
-            a: [T::ZERO; DOF],
         };
         match self.config.formulation {
             Formulation::FixedGoal => {
                 for d in 0..DOF {
                     out.v[d] =
-                        k.spring * (y.g[d] - y.q[d]) - k.damp * y.v[d] + k.tau2 * y.a[d] * f[d];
-                    out.g[d] = k.filt * (st.goal[d] - y.g[d]);
+                        k.spring * (tg.g[d] - y.q[d]) - k.damp * y.v[d] + k.tau2 * tg.a[d] * f[d];
                 }
             }
             Formulation::MovingGoal => {
@@ -296,14 +301,25 @@ impl<T: Real, const DOF: usize, const NB: usize> Dmp<T, DOF, NB> {
                     out.v[d] = k.spring * (gp[d] - y.q[d])
                         + k.damp * (gv[d] - y.v[d])
                         + ga[d]
-                        + k.tau2 * y.a[d] * f[d];
+                        + k.tau2 * tg.a[d] * f[d];
                 }
             }
         }
-        for d in 0..DOF {
-            out.a[d] = k.filt * (st.amp_target[d] - y.a[d]);
-        }
         out
+    }
+
+    /// The filtered goal and amplitude `h` seconds after the state's time.
+    #[inline(always)]
+    fn targets_after(&self, st: &DmpState<T, DOF>, rho: T) -> Targets<T, DOF> {
+        let mut t = Targets {
+            g: st.goal_eff,
+            a: st.amp_eff,
+        };
+        for d in 0..DOF {
+            t.g[d] = st.goal[d] + (st.goal_eff[d] - st.goal[d]) * rho;
+            t.a[d] = st.amp_target[d] + (st.amp_eff[d] - st.amp_target[d]) * rho;
+        }
+        t
     }
 
     /// Recomputes `q̈` at the current state (after a meta-parameter change).
@@ -313,13 +329,12 @@ impl<T: Real, const DOF: usize, const NB: usize> Dmp<T, DOF, NB> {
         let f = self.forcing_at(st, s);
         st.cache_progress = s;
         st.cache_forcing = f;
-        let y = Y {
-            q: st.q,
-            v: st.qd,
+        let y = Y { q: st.q, v: st.qd };
+        let tg = Targets {
             g: st.goal_eff,
             a: st.amp_eff,
         };
-        st.qdd = self.deriv(st, &k, s, &f, &y).v;
+        st.qdd = self.deriv(st, &k, s, &f, &tg, &y).v;
     }
 
     /// Advances the movement by `dt_s` seconds with the given integrator; afterwards the state
@@ -338,41 +353,55 @@ impl<T: Real, const DOF: usize, const NB: usize> Dmp<T, DOF, NB> {
         let k = self.gains(st.tau);
         let s0 = st.progress;
         let f0 = self.forcing_at(st, s0);
-        let y0 = Y {
-            q: st.q,
-            v: st.qd,
+        let y0 = Y { q: st.q, v: st.qd };
+        let t0 = Targets {
             g: st.goal_eff,
             a: st.amp_eff,
         };
+        // The goal/amplitude filters are idle (exactly settled) unless a change is in progress.
+        let settled = st.amp_eff == st.amp_target
+            && (self.config.formulation == Formulation::MovingGoal || st.goal_eff == st.goal);
         let h = dt_s;
         let s1 = s0 + st.tau * h;
-        let (y1, f1) = match integrator {
+        let (y1, f1, t1) = match integrator {
             Integrator::Euler => {
-                let d = self.deriv(st, &k, s0, &f0, &y0);
-                (y0.axpy(h, &d), self.forcing(self.phase.z(s1)))
+                let d = self.deriv(st, &k, s0, &f0, &t0, &y0);
+                let t1 = if settled {
+                    t0
+                } else {
+                    self.targets_after(st, (-k.filt * h).exp())
+                };
+                (y0.axpy(h, &d), self.forcing(self.phase.z(s1)), t1)
             }
             Integrator::Rk4 => {
                 let half = T::from_f64(0.5) * h;
+                let (tm, t1) = if settled {
+                    (t0, t0)
+                } else {
+                    let rho = (-k.filt * half).exp();
+                    (
+                        self.targets_after(st, rho),
+                        self.targets_after(st, rho * rho),
+                    )
+                };
                 let sm = s0 + st.tau * half;
                 let fm = self.forcing(self.phase.z(sm));
-                let k1 = self.deriv(st, &k, s0, &f0, &y0);
-                let k2 = self.deriv(st, &k, sm, &fm, &y0.axpy(half, &k1));
-                let k3 = self.deriv(st, &k, sm, &fm, &y0.axpy(half, &k2));
+                let k1 = self.deriv(st, &k, s0, &f0, &t0, &y0);
+                let k2 = self.deriv(st, &k, sm, &fm, &tm, &y0.axpy(half, &k1));
+                let k3 = self.deriv(st, &k, sm, &fm, &tm, &y0.axpy(half, &k2));
                 let f1 = self.forcing(self.phase.z(s1));
-                let k4 = self.deriv(st, &k, s1, &f1, &y0.axpy(h, &k3));
+                let k4 = self.deriv(st, &k, s1, &f1, &t1, &y0.axpy(h, &k3));
                 let sixth = h / T::from_f64(6.0);
                 let two = T::from_f64(2.0);
                 let mut y1 = y0;
                 for d in 0..DOF {
                     y1.q[d] += sixth * (k1.q[d] + two * (k2.q[d] + k3.q[d]) + k4.q[d]);
                     y1.v[d] += sixth * (k1.v[d] + two * (k2.v[d] + k3.v[d]) + k4.v[d]);
-                    y1.g[d] += sixth * (k1.g[d] + two * (k2.g[d] + k3.g[d]) + k4.g[d]);
-                    y1.a[d] += sixth * (k1.a[d] + two * (k2.a[d] + k3.a[d]) + k4.a[d]);
                 }
-                (y1, f1)
+                (y1, f1, t1)
             }
         };
-        let acc = self.deriv(st, &k, s1, &f1, &y1).v;
+        let acc = self.deriv(st, &k, s1, &f1, &t1, &y1).v;
         let mut check = T::ZERO;
         for d in 0..DOF {
             check += y1.q[d] * T::ZERO + y1.v[d] * T::ZERO + acc[d] * T::ZERO;
@@ -383,8 +412,20 @@ impl<T: Real, const DOF: usize, const NB: usize> Dmp<T, DOF, NB> {
         st.q = y1.q;
         st.qd = y1.v;
         st.qdd = acc;
-        st.goal_eff = y1.g;
-        st.amp_eff = y1.a;
+        if !settled {
+            // Snap a filter to its target once the remaining offset is below rounding.
+            for d in 0..DOF {
+                let snap = |x: T, target: T| {
+                    if (x - target).abs() <= T::EPSILON * (T::ONE + target.abs()) {
+                        target
+                    } else {
+                        x
+                    }
+                };
+                st.goal_eff[d] = snap(t1.g[d], st.goal[d]);
+                st.amp_eff[d] = snap(t1.a[d], st.amp_target[d]);
+            }
+        }
         st.progress = s1;
         st.elapsed_s += h;
         st.cache_progress = s1;

@@ -1,5 +1,7 @@
 //! The `metaprim` command line: one subcommand per job, each in its own module.
 
+pub mod bench_dmp;
+
 use clap::{Parser, Subcommand};
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
@@ -17,6 +19,8 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the core's scalar types.
     Info,
+    /// Time DMP stepping (temporary wiring of `bench dmp`; see `bench_dmp`).
+    BenchDmp(bench_dmp::BenchDmpArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -26,5 +30,6 @@ pub fn run(cli: Cli) -> Result<(), String> {
             println!("metaprim {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::BenchDmp(a) => bench_dmp::run(&a),
     }
 }
