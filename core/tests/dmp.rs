@@ -709,3 +709,13 @@ fn bases_follow_the_documented_rule() {
         assert!((dmp.forcing(z)[0] - direct).abs() < 1e-13, "{z}");
     }
 }
+
+#[test]
+fn documented_sizes() {
+    use core::mem::size_of;
+    use metaprim_core::dmp::DmpState;
+    // The module docs state these sizes; keep them in sync.
+    assert_eq!(size_of::<Dmp<f64, 7, 25>>(), 1856);
+    assert_eq!(size_of::<DmpState<f64, 7>>(), 1120);
+    assert_eq!(size_of::<Fitter<f64, 7, 25>>(), 3232);
+}

@@ -14,8 +14,8 @@
 //!
 //! All degrees of freedom (DoF) share one phase. `DOF` and the number of bases per DoF `NB` are
 //! const generics; the scalar is any [`Real`] (`f32` on the board, `f64` on a PC). Nothing
-//! allocates: a `Dmp<f64, 7, 25>` is 1.5 KiB, a `DmpState<f64, 7>` about 0.8 KiB and a
-//! `Fitter<f64, 7, 25>` about 2.5 KiB, all plain values.
+//! allocates: a `Dmp<f64, 7, 25>` is 1856 bytes, a `DmpState<f64, 7>` 1120 bytes and a
+//! `Fitter<f64, 7, 25>` 3232 bytes (x86_64; about half at f32), all plain values.
 //!
 //! # The equations as implemented
 //!
