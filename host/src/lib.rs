@@ -6,3 +6,6 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod learn;
+pub mod report;
+pub mod sim;

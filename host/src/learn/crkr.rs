@@ -1,0 +1,248 @@
+//! Cost-regularized Kernel Regression (paper sec. 2.3, Algorithm 1) as a [`Learner`]: an adapter
+//! over the core's [`Crkr`] at f64 (host default) or f32 (the board's scalar).
+//!
+//! - Preparation (Algorithm 1): the buffer starts with the initial example (s⁰, γ⁰, C⁰) of the
+//!   task (for the cannon, [`crate::sim::cannon::initial_example`]).
+//! - Prior mean ([`Prior`]): by default the regression is on Γ − γ⁰ with γ⁰ added back, so far from
+//!   the data the policy falls back to the initial example's meta-parameters (the paper's "initial
+//!   costs are identical for all approaches"); [`Prior::Zero`] is the literal formula
+//!   k(s)ᵀ(K + λC)⁻¹Γ, which falls back to γ = 0 far from the data.
+//! - Acceptance ([`Acceptance`]): by default a shot is offered to the buffer only if it landed in
+//!   the task's range (paper sec. 3.1: "each trial is added as a new training point if it landed
+//!   in the desired distance range"); [`Acceptance::All`] offers every shot.
+//! - When the buffer is full, the core's eviction policy decides (default: local worst, k = 8).
+//! - Sampling uses the core's σ²(s) (text or box variance) and the learner's own generator.
+
+use super::gp::kernel;
+use super::{LearnError, Learner};
+use crate::sim::Outcome;
+use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
+use metaprim_core::{Real, Rng};
+use nalgebra::DMatrix;
+
+/// The prior mean of the regression.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Prior {
+    /// Regress Γ − γ⁰ and add γ⁰ back (default).
+    #[default]
+    Initial,
+    /// The literal zero-mean formula of the paper.
+    Zero,
+}
+
+/// Which shots are offered to the buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Acceptance {
+    /// Only shots whose outcome landed in range (default, the paper's rule).
+    #[default]
+    InRange,
+    /// Every shot.
+    All,
+}
+
+/// Options of the CrKR learner.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrkrOptions {
+    /// Kernel bandwidth per state dimension.
+    pub bandwidths: Vec<f64>,
+    /// λ (paper default 0.5).
+    pub lambda: f64,
+    /// Buffer capacity.
+    pub capacity: usize,
+    /// Eviction policy when full.
+    pub eviction: Eviction<f64>,
+    /// Variance formula.
+    pub variance: VarianceMode,
+    /// Prior mean.
+    pub prior: Prior,
+    /// Acceptance rule.
+    pub acceptance: Acceptance,
+    /// Per meta-parameter multiplier of the exploration σ.
+    pub exploration_scale: Vec<f64>,
+}
+
+impl Default for CrkrOptions {
+    fn default() -> Self {
+        Self {
+            bandwidths: vec![0.3, 0.3],
+            lambda: 0.5,
+            capacity: 1000,
+            eviction: Eviction::LocalWorst { k: 8 },
+            variance: VarianceMode::Text,
+            prior: Prior::Initial,
+            acceptance: Acceptance::InRange,
+            exploration_scale: vec![1.0, 1.0],
+        }
+    }
+}
+
+/// The initial example (s⁰, γ⁰, C⁰) of Algorithm 1's preparation step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialExample {
+    /// s⁰.
+    pub state: Vec<f64>,
+    /// γ⁰.
+    pub meta: Vec<f64>,
+    /// C⁰ (> 0).
+    pub cost: f64,
+}
+
+/// The CrKR learner at scalar `T` (f64 on the host, f32 as on the board).
+pub struct CrkrLearner<T: Real> {
+    crkr: Crkr<T, Vec<T>>,
+    rng: Rng,
+    acceptance: Acceptance,
+    s: Vec<T>,
+    g: Vec<T>,
+    label: String,
+}
+
+fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
+    dst.clear();
+    dst.extend(src.iter().map(|&v| T::from_f64(v)));
+}
+
+impl<T: Real> CrkrLearner<T> {
+    /// A CrKR learner holding the initial example, with its own generator seeded by `seed`.
+    pub fn new(opts: &CrkrOptions, init: &InitialExample, seed: u64) -> Result<Self, LearnError> {
+        let ds = init.state.len();
+        let dg = init.meta.len();
+        if opts.bandwidths.len() != ds || opts.exploration_scale.len() != dg {
+            return Err(LearnError::BadConfig(
+                "bandwidths / exploration scale do not match the task's dimensions".into(),
+            ));
+        }
+        let bw: Vec<T> = opts.bandwidths.iter().map(|&h| T::from_f64(h)).collect();
+        let mut cfg = Config::new(&bw, T::from_f64(opts.lambda))?;
+        cfg.variance = opts.variance;
+        cfg.eviction = match opts.eviction {
+            Eviction::Oldest => Eviction::Oldest,
+            Eviction::WorstCost => Eviction::WorstCost,
+            Eviction::LocalWorst { k } => Eviction::LocalWorst { k },
+            Eviction::Cell { width } => Eviction::Cell {
+                width: T::from_f64(width),
+            },
+        };
+        for (d, &e) in opts.exploration_scale.iter().enumerate() {
+            cfg.exploration_scale[d] = T::from_f64(e);
+        }
+        if opts.prior == Prior::Initial {
+            let mut p = [T::from_f64(0.0); metaprim_core::crkr::MAX_META_DIM];
+            for (d, &v) in init.meta.iter().enumerate() {
+                p[d] = T::from_f64(v);
+            }
+            cfg.prior_mean = Some(p);
+        }
+        let storage = vec![T::from_f64(0.0); Crkr::<T, Vec<T>>::storage_len(opts.capacity, ds, dg)];
+        let mut crkr = Crkr::new(storage, opts.capacity, ds, dg, cfg)?;
+        let (mut s, mut g) = (Vec::new(), Vec::new());
+        to_t(&init.state, &mut s);
+        to_t(&init.meta, &mut g);
+        crkr.push(&s, &g, T::from_f64(init.cost))?;
+        let label = if core::mem::size_of::<T>() == 4 {
+            "crkr-f32"
+        } else {
+            "crkr"
+        };
+        Ok(Self {
+            crkr,
+            rng: Rng::new(seed),
+            acceptance: opts.acceptance,
+            s,
+            g,
+            label: label.into(),
+        })
+    }
+
+    /// The core learner (samples held, evictions, ...).
+    pub fn inner(&self) -> &Crkr<T, Vec<T>> {
+        &self.crkr
+    }
+
+    /// Overrides the name written to files (e.g. `"crkr-lambda-0.25"`).
+    pub fn with_label(mut self, label: &str) -> Self {
+        self.label = label.into();
+        self
+    }
+}
+
+impl<T: Real + Send> Learner for CrkrLearner<T> {
+    fn name(&self) -> String {
+        self.label.clone()
+    }
+    fn sample(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        to_t(state, &mut self.s);
+        self.g.resize(meta_out.len(), T::from_f64(0.0));
+        self.crkr.sample(&self.s, &mut self.rng, &mut self.g)?;
+        for (o, v) in meta_out.iter_mut().zip(&self.g) {
+            *o = v.to_f64();
+        }
+        Ok(())
+    }
+    fn observe(
+        &mut self,
+        state: &[f64],
+        meta: &[f64],
+        outcome: &Outcome,
+    ) -> Result<(), LearnError> {
+        if self.acceptance == Acceptance::InRange && !outcome.in_range {
+            return Ok(());
+        }
+        to_t(state, &mut self.s);
+        to_t(meta, &mut self.g);
+        self.crkr
+            .insert(&self.s, &self.g, T::from_f64(outcome.cost))?;
+        Ok(())
+    }
+    fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        to_t(state, &mut self.s);
+        self.g.resize(meta_out.len(), T::from_f64(0.0));
+        self.crkr.predict(&self.s, &mut self.g)?;
+        for (o, v) in meta_out.iter_mut().zip(&self.g) {
+            *o = v.to_f64();
+        }
+        Ok(())
+    }
+}
+
+/// Chooses kernel bandwidths by leave-one-out cross-validation before a run (paper sec. 3.1:
+/// "the open parameters were optimized by cross-validation on a small test set prior to the
+/// experiment"; sec. 2.4: kernel hyper-parameters "can also be obtained by approximating the
+/// unweighted meta-parameter function").
+///
+/// `states` is a separate small set of states and `targets` the meta-parameters to approximate
+/// there (for the cannon, the per-state optimum), `costs` their costs. For each candidate pair
+/// of bandwidths, the closed-form LOO residuals of the CrKR mean (noise λC) are summed over the
+/// meta-parameters; the pair with the smallest total squared residual wins (ties: the first).
+pub fn cross_validate_bandwidths(
+    states: &[Vec<f64>],
+    targets: &[Vec<f64>],
+    costs: &[f64],
+    lambda: f64,
+    candidates: &[Vec<f64>],
+) -> Result<(Vec<f64>, f64), LearnError> {
+    let n = states.len();
+    let dg = targets.first().map_or(0, |t| t.len());
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for h in candidates {
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            kernel(&states[i], &states[j], h) + if i == j { lambda * costs[i] } else { 0.0 }
+        });
+        let Some(inv) = a.try_inverse() else { continue };
+        let mut err = 0.0;
+        for d in 0..dg {
+            let mean = targets.iter().map(|t| t[d]).sum::<f64>() / n as f64;
+            for i in 0..n {
+                let ai: f64 = (0..n).map(|j| inv[(i, j)] * (targets[j][d] - mean)).sum();
+                let r = ai / inv[(i, i)];
+                err += r * r;
+            }
+        }
+        if err.is_finite() && best.as_ref().is_none_or(|b| err < b.1) {
+            best = Some((h.clone(), err));
+        }
+    }
+    best.ok_or(LearnError::Numeric(
+        "no bandwidth candidate gave a finite CV error",
+    ))
+}

@@ -1,0 +1,1 @@
+//! Result files: learning curves as CSV, study summaries as JSON, and plots.
