@@ -1,5 +1,9 @@
 //! The `metaprim` command line: one subcommand per job, each in its own module.
 
+pub mod cannon;
+pub mod demo;
+pub mod plot;
+
 use clap::{Parser, Subcommand};
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
@@ -17,6 +21,12 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the core's scalar types.
     Info,
+    /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
+    Cannon(cannon::CannonArgs),
+    /// Plot learning curves of `cannon` result directories.
+    Plot(plot::PlotArgs),
+    /// A short CrKR learning demo (README's main job).
+    Demo(demo::DemoArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -26,5 +36,8 @@ pub fn run(cli: Cli) -> Result<(), String> {
             println!("metaprim {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Cannon(a) => cannon::run(&a),
+        Command::Plot(a) => plot::run(&a),
+        Command::Demo(a) => demo::run(&a),
     }
 }

@@ -1,0 +1,346 @@
+//! `metaprim cannon`: the toy-cannon benchmark of paper sec. 3.1 (Fig. 4, 5, 6).
+//!
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::report`]). With
+//! `--lambda-sweep` it runs CrKR for λ ∈ {0.25, 0.5, 1, 2} into `DIR/lambda-<λ>/` and writes the
+//! combined curve and a summary with all four into `DIR` (Fig. 6).
+//!
+//! Seam for a remote learner: the policy is built by [`crate::learn::experiment::make_learner`]
+//! behind the [`crate::learn::Learner`] trait; a `--via loopback|serial:..|tcp:..` option adds one
+//! more learner kind there (the policy living on a board) without touching the runner.
+
+use crate::learn::crkr::{Acceptance, Prior};
+use crate::learn::experiment::{run_study, Algo, Scalar, Spec, Study};
+use crate::learn::rwr::ShotSet;
+use crate::report;
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use metaprim_core::crkr::{Eviction, VarianceMode};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Learner choices of `--algo`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum AlgoArg {
+    /// Cost-regularized Kernel Regression.
+    Crkr,
+    /// Reward-weighted regression.
+    Rwr,
+    /// Finite-difference policy gradient.
+    Fd,
+    /// GP regression on demonstrations of the CrKR prior.
+    GprPrior,
+    /// GP regression on demonstrations of a final CrKR policy.
+    GprFinal,
+}
+
+/// Options of `metaprim cannon`.
+#[derive(Args, Debug, Clone)]
+pub struct CannonArgs {
+    /// Learner.
+    #[arg(long, value_enum, default_value = "crkr")]
+    pub algo: AlgoArg,
+    /// Independent learning runs (in parallel).
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Shots per run (GPR: demonstrations).
+    #[arg(long, default_value_t = 20_000)]
+    pub shots: u64,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// CrKR λ (> 0).
+    #[arg(long, default_value_t = 0.5)]
+    pub lambda: f64,
+    /// CrKR buffer capacity (also RWR's buffer with --rwr-set buffer).
+    #[arg(long, default_value_t = 1000)]
+    pub capacity: usize,
+    /// Eviction when full: oldest | worst-cost | local[:K] | cell:WIDTH.
+    #[arg(long, default_value = "local:8")]
+    pub eviction: String,
+    /// CrKR scalar type.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    pub scalar: String,
+    /// Output directory.
+    #[arg(long, default_value = "cannon-out")]
+    pub out: PathBuf,
+    /// Run CrKR at λ ∈ {0.25, 0.5, 1, 2} (Fig. 6) instead of one study.
+    #[arg(long)]
+    pub lambda_sweep: bool,
+    /// CrKR kernel bandwidths (distance m, wind m/s).
+    #[arg(long, value_delimiter = ',', default_value = "0.3,0.3")]
+    pub bandwidths: Vec<f64>,
+    /// Choose the bandwidths by cross-validation on a separate state set before the runs.
+    #[arg(long)]
+    pub cv: bool,
+    /// CrKR prior mean: initial (γ⁰) or zero (the literal formula).
+    #[arg(long, default_value = "initial", value_parser = ["initial", "zero"])]
+    pub prior: String,
+    /// Acceptance rule: in-range (shots landing in [1, 3] m only) or all.
+    #[arg(long, default_value = "in-range", value_parser = ["in-range", "all"])]
+    pub accept: String,
+    /// CrKR variance: text (with + λ) or box (Algorithm 1's box).
+    #[arg(long, default_value = "text", value_parser = ["text", "box"])]
+    pub variance: String,
+    /// Per meta-parameter multiplier of CrKR's exploration σ.
+    #[arg(long, value_delimiter = ',', default_value = "1,1")]
+    pub exploration_scale: Vec<f64>,
+    /// RWR regression set: window (recent shots) or buffer (CrKR-like sample buffer).
+    #[arg(long, default_value = "window", value_parser = ["window", "buffer"])]
+    pub rwr_set: String,
+    /// RWR window length in shots.
+    #[arg(long, default_value_t = 400)]
+    pub rwr_window: usize,
+    /// RWR initial exploration σ₀ (m/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub rwr_sigma: f64,
+    /// RWR σ decay per update.
+    #[arg(long, default_value_t = 0.995)]
+    pub rwr_decay: f64,
+    /// RWR σ floor (m/s).
+    #[arg(long, default_value_t = 0.05)]
+    pub rwr_sigma_min: f64,
+    /// RWR reward temperature β.
+    #[arg(long, default_value_t = 10.0)]
+    pub rwr_beta: f64,
+    /// RWR shots between updates.
+    #[arg(long, default_value_t = 20)]
+    pub rwr_update_every: usize,
+    /// FD learning rate α.
+    #[arg(long, default_value_t = 0.5)]
+    pub fd_alpha: f64,
+    /// FD perturbation half-width ε (m/s).
+    #[arg(long, default_value_t = 0.1)]
+    pub fd_epsilon: f64,
+    /// FD largest step norm per gradient.
+    #[arg(long, default_value_t = 1.0)]
+    pub fd_max_step: f64,
+    /// GPR noise variance σ_n².
+    #[arg(long, default_value_t = 0.1)]
+    pub gp_noise: f64,
+    /// Shots of the CrKR teacher run of gpr-final.
+    #[arg(long, default_value_t = 10_000)]
+    pub teacher_shots: u64,
+    /// Number of test states.
+    #[arg(long, default_value_t = 25)]
+    pub test_states: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+fn parse_eviction(s: &str) -> Result<Eviction<f64>, String> {
+    let bad = || format!("--eviction {s:?}: expected oldest, worst-cost, local[:K] or cell:WIDTH");
+    Ok(match s.split_once(':') {
+        None if s == "oldest" => Eviction::Oldest,
+        None if s == "worst-cost" => Eviction::WorstCost,
+        None if s == "local" => Eviction::LocalWorst { k: 8 },
+        Some(("local", k)) => {
+            let k: u16 = k.parse().map_err(|_| bad())?;
+            if k == 0 {
+                return Err(bad());
+            }
+            Eviction::LocalWorst { k }
+        }
+        Some(("cell", w)) => {
+            let w: f64 = w.parse().map_err(|_| bad())?;
+            if !(w > 0.0 && w.is_finite()) {
+                return Err(bad());
+            }
+            Eviction::Cell { width: w }
+        }
+        _ => return Err(bad()),
+    })
+}
+
+fn positive(name: &str, v: f64) -> Result<(), String> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{name} must be a positive finite number, got {v}"))
+    }
+}
+
+/// Validates the options and turns them into a study [`Spec`].
+pub fn spec_from_args(a: &CannonArgs) -> Result<Spec, String> {
+    if a.runs == 0 {
+        return Err("--runs must be at least 1".into());
+    }
+    if a.shots == 0 {
+        return Err("--shots must be at least 1".into());
+    }
+    if a.capacity < 2 {
+        return Err("--capacity must be at least 2".into());
+    }
+    if a.test_states == 0 {
+        return Err("--test-states must be at least 1".into());
+    }
+    positive("--lambda", a.lambda)?;
+    if a.bandwidths.len() != 2 || a.exploration_scale.len() != 2 {
+        return Err("--bandwidths and --exploration-scale take two comma-separated values".into());
+    }
+    for &h in a.bandwidths.iter().chain(&a.exploration_scale) {
+        positive("--bandwidths/--exploration-scale values", h)?;
+    }
+    for (n, v) in [
+        ("--rwr-sigma", a.rwr_sigma),
+        ("--rwr-decay", a.rwr_decay),
+        ("--rwr-sigma-min", a.rwr_sigma_min),
+        ("--fd-alpha", a.fd_alpha),
+        ("--fd-epsilon", a.fd_epsilon),
+        ("--fd-max-step", a.fd_max_step),
+        ("--gp-noise", a.gp_noise),
+    ] {
+        positive(n, v)?;
+    }
+    if a.rwr_decay > 1.0 {
+        return Err("--rwr-decay must be in (0, 1]".into());
+    }
+    if !(a.rwr_beta >= 0.0 && a.rwr_beta.is_finite()) {
+        return Err("--rwr-beta must be >= 0".into());
+    }
+    if a.rwr_window == 0 || a.rwr_update_every == 0 {
+        return Err("--rwr-window and --rwr-update-every must be at least 1".into());
+    }
+    if a.algo == AlgoArg::GprFinal && a.teacher_shots == 0 {
+        return Err("--teacher-shots must be at least 1".into());
+    }
+    if matches!(a.algo, AlgoArg::GprPrior | AlgoArg::GprFinal) && a.shots > 4000 {
+        return Err("GPR refits a dense GP at every evaluation: use --shots <= 4000".into());
+    }
+    let algo = match a.algo {
+        AlgoArg::Crkr => Algo::Crkr,
+        AlgoArg::Rwr => Algo::Rwr,
+        AlgoArg::Fd => Algo::Fd,
+        AlgoArg::GprPrior => Algo::GprPrior,
+        AlgoArg::GprFinal => Algo::GprFinal,
+    };
+    let mut spec = Spec::new(algo, a.runs, a.shots, a.seed);
+    spec.test_states = a.test_states;
+    spec.cv = a.cv;
+    spec.scalar = if a.scalar == "f32" { Scalar::F32 } else { Scalar::F64 };
+    let c = &mut spec.crkr;
+    c.lambda = a.lambda;
+    c.capacity = a.capacity;
+    c.eviction = parse_eviction(&a.eviction)?;
+    c.bandwidths = a.bandwidths.clone();
+    c.exploration_scale = a.exploration_scale.clone();
+    c.prior = if a.prior == "zero" { Prior::Zero } else { Prior::Initial };
+    c.acceptance = if a.accept == "all" { Acceptance::All } else { Acceptance::InRange };
+    c.variance = if a.variance == "box" { VarianceMode::Box } else { VarianceMode::Text };
+    let r = &mut spec.rwr;
+    r.sigma0 = a.rwr_sigma;
+    r.sigma_decay = a.rwr_decay;
+    r.sigma_min = a.rwr_sigma_min;
+    r.beta = a.rwr_beta;
+    r.update_every = a.rwr_update_every;
+    r.shots = if a.rwr_set == "buffer" {
+        ShotSet::Buffer {
+            capacity: a.capacity,
+            k: match spec.crkr.eviction {
+                Eviction::LocalWorst { k } => k as usize,
+                _ => 8,
+            },
+            bandwidths: spec.crkr.bandwidths.clone(),
+            in_range_only: spec.crkr.acceptance == Acceptance::InRange,
+        }
+    } else {
+        ShotSet::Window(a.rwr_window)
+    };
+    spec.fd.alpha = a.fd_alpha;
+    spec.fd.epsilon = a.fd_epsilon;
+    spec.fd.max_step = a.fd_max_step;
+    spec.gp_noise = a.gp_noise;
+    spec.teacher_shots = a.teacher_shots;
+    Ok(spec)
+}
+
+fn run_with_progress(spec: &Spec) -> Result<(Study, f64), String> {
+    let total = spec.runs as u64 * spec.shots;
+    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{msg} {elapsed_precise} [{bar:30}] {human_pos}/{human_len} shots ({per_sec}, eta {eta})",
+        )
+        .map_err(|e| e.to_string())?,
+    );
+    pb.set_message(spec.label.clone().unwrap_or_else(|| spec.algo.as_str().to_string()));
+    let t0 = Instant::now();
+    let st = run_study(spec, &|n| pb.inc(n)).map_err(|e| e.to_string())?;
+    let secs = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    Ok((st, secs))
+}
+
+fn report_line(st: &Study, secs: f64) {
+    let s = report::summary_json(st);
+    let m = &s["median"];
+    println!(
+        "{}: optimum_mean {:.6}  median final {:.6} ({:+.2}% over optimum)  median shots to 5% {}  to 1% {}",
+        st.label,
+        st.optimum.mean,
+        m["final_test_cost"].as_f64().unwrap_or(f64::NAN),
+        100.0 * m["final_excess_over_optimum"].as_f64().unwrap_or(f64::NAN),
+        m["shots_to_5pct"],
+        m["shots_to_1pct"],
+    );
+    let shots = st.spec.runs as f64 * st.spec.shots as f64;
+    eprintln!(
+        "{}: {} runs x {} shots in {:.2} s wall ({:.0} shots/s)",
+        st.label,
+        st.spec.runs,
+        st.spec.shots,
+        secs,
+        shots / secs
+    );
+}
+
+/// Runs `metaprim cannon`.
+pub fn run(a: &CannonArgs) -> Result<(), String> {
+    let spec = spec_from_args(a)?;
+    if a.lambda_sweep && a.algo != AlgoArg::Crkr {
+        return Err("--lambda-sweep runs CrKR: use it with --algo crkr".into());
+    }
+    let go = || -> Result<(), String> {
+        if a.lambda_sweep {
+            let mut studies = Vec::new();
+            for lambda in [0.25, 0.5, 1.0, 2.0] {
+                let mut s = spec.clone();
+                s.crkr.lambda = lambda;
+                s.label = Some(format!("crkr-lambda-{lambda}"));
+                let (st, secs) = run_with_progress(&s)?;
+                report::write_study(&a.out.join(format!("lambda-{lambda}")), &st).map_err(|e| e.to_string())?;
+                report_line(&st, secs);
+                studies.push(st);
+            }
+            let refs: Vec<&Study> = studies.iter().collect();
+            std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+            report::write_curve_csv(&a.out.join("curve.csv"), &refs).map_err(|e| e.to_string())?;
+            let first = report::summary_json(&studies[0]);
+            let all: Vec<_> = studies.iter().map(report::summary_json).collect();
+            let v = serde_json::json!({
+                "lambda_sweep": all,
+                "seed": spec.seed,
+                "test_seed": first["test_seed"],
+                "test_states": first["test_states"],
+                "optimum_per_state": first["optimum_per_state"],
+                "optimum_mean": first["optimum_mean"],
+            });
+            let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
+            std::fs::write(a.out.join("summary.json"), text + "\n").map_err(|e| e.to_string())?;
+        } else {
+            let (st, secs) = run_with_progress(&spec)?;
+            report::write_study(&a.out, &st).map_err(|e| format!("{}: {e}", a.out.display()))?;
+            report_line(&st, secs);
+        }
+        Ok(())
+    };
+    match a.threads {
+        Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| e.to_string())?
+            .install(go),
+        None => go(),
+    }
+}

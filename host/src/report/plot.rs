@@ -1,0 +1,157 @@
+//! The paper's learning-curve figures (Fig. 4, 5, 6) as PNG, drawn with plotters' bitmap backend.
+//!
+//! Input: directories written by `metaprim cannon` (each with `curve.csv`, optionally
+//! `summary.json`). One line per (directory, algo) pair: the median test cost over runs against
+//! shots on log-log axes, with ± one standard deviation error bars; a dashed line marks the
+//! physical optimum (`optimum_mean` of the first summary found). Shot count 0 (the initial
+//! policy) cannot be shown on a log axis and is skipped, as the paper skips its first rollouts.
+//! Text uses the DejaVu Sans font shipped in `host/assets/` (plotters' `ab_glyph` backend needs
+//! a font registered at run time; nothing is read from the system).
+
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+
+/// One line of a figure: per shot count, (median, standard deviation) over runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Line {
+    /// Legend text.
+    pub label: String,
+    /// (shots, median, std) sorted by shots.
+    pub points: Vec<(u64, f64, f64)>,
+}
+
+/// Reads the curve of a directory into one [`Line`] per algo. Errors name the file and line.
+pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
+    let path = dir.join("curve.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut it = text.lines();
+    if it.next().map(str::trim) != Some("algo,run,shots,test_cost") {
+        return Err(format!("{}: expected header algo,run,shots,test_cost", path.display()));
+    }
+    let mut by: BTreeMap<String, BTreeMap<u64, Vec<f64>>> = BTreeMap::new();
+    for (i, line) in it.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = || format!("{}:{}: malformed row {line:?}", path.display(), i + 2);
+        if f.len() != 4 {
+            return Err(bad());
+        }
+        let shots: u64 = f[2].parse().map_err(|_| bad())?;
+        let cost: f64 = f[3].parse().map_err(|_| bad())?;
+        if !cost.is_finite() {
+            return Err(bad());
+        }
+        by.entry(f[0].to_string()).or_default().entry(shots).or_default().push(cost);
+    }
+    if by.is_empty() {
+        return Err(format!("{}: no data rows", path.display()));
+    }
+    Ok(by
+        .into_iter()
+        .map(|(label, m)| Line {
+            label,
+            points: m
+                .into_iter()
+                .map(|(s, v)| {
+                    let med = super::median(&v).unwrap_or(f64::NAN);
+                    let mean = v.iter().sum::<f64>() / v.len() as f64;
+                    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
+                    (s, med, var.sqrt())
+                })
+                .collect(),
+        })
+        .collect())
+}
+
+fn optimum_of(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["optimum_mean"].as_f64()
+}
+
+/// Draws the figure of `dirs` into `out` (PNG). Lines of different directories with the same
+/// algo name get the directory name appended to the legend.
+pub fn plot(dirs: &[PathBuf], out: &Path, title: &str) -> Result<(), String> {
+    if dirs.is_empty() {
+        return Err("plot needs at least one result directory".into());
+    }
+    let mut lines = Vec::new();
+    let mut optimum = None;
+    for d in dirs {
+        let ls = read_lines(d)?;
+        let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        optimum = optimum.or_else(|| optimum_of(d));
+        for mut l in ls {
+            if dirs.len() > 1 && !l.label.contains(&name) && lines.iter().any(|x: &Line| x.label == l.label) {
+                l.label = format!("{} ({name})", l.label);
+            }
+            lines.push(l);
+        }
+    }
+    draw(&lines, optimum, out, title).map_err(|e| format!("plot {}: {e}", out.display()))
+}
+
+fn draw(lines: &[Line], optimum: Option<f64>, out: &Path, title: &str) -> Result<(), Box<dyn std::error::Error>> {
+    // Registering twice is harmless; an invalid font would be a build defect.
+    let _ = register_font("sans-serif", FontStyle::Normal, FONT);
+    let pts = lines.iter().flat_map(|l| l.points.iter().filter(|p| p.0 > 0));
+    let (mut xmax, mut ymin, mut ymax) = (1.0f64, f64::INFINITY, 0.0f64);
+    for p in pts {
+        xmax = xmax.max(p.0 as f64);
+        ymin = ymin.min(p.1);
+        ymax = ymax.max(p.1 + p.2);
+    }
+    if let Some(o) = optimum {
+        ymin = ymin.min(o);
+    }
+    if !(ymin.is_finite() && ymin > 0.0 && ymax > 0.0) {
+        return Err("no positive costs at shot counts > 0 to draw".into());
+    }
+    let (ymin, ymax) = (ymin * 0.8, ymax * 1.25);
+    let root = BitMapBackend::new(out, (1100, 750)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 26))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d((1.0f64..xmax * 1.1).log_scale(), (ymin..ymax).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("shots (log)")
+        .y_desc("mean test cost of the mean policy (log)")
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 18))
+        .draw()?;
+    for (i, l) in lines.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let p: Vec<&(u64, f64, f64)> = l.points.iter().filter(|p| p.0 > 0).collect();
+        chart
+            .draw_series(LineSeries::new(p.iter().map(|q| (q.0 as f64, q.1)), color.stroke_width(2)))?
+            .label(l.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 25, y)], color.stroke_width(3)));
+        let step = (p.len() / 20).max(1);
+        chart.draw_series(p.iter().enumerate().filter(|(j, _)| j % step == (i % step)).map(|(_, q)| {
+            let lo = (q.1 - q.2).max(ymin);
+            ErrorBar::new_vertical(q.0 as f64, lo, q.1, q.1 + q.2, color.stroke_width(1), 6)
+        }))?;
+    }
+    if let Some(o) = optimum {
+        chart
+            .draw_series(DashedLineSeries::new(vec![(1.0, o), (xmax * 1.1, o)], 8, 6, BLACK.stroke_width(1)))?
+            .label("physical optimum")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 25, y)], BLACK));
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
