@@ -6,4 +6,7 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod learn;
 pub mod link;
+pub mod report;
+pub mod sim;

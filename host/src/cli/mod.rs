@@ -1,5 +1,9 @@
 //! The `metaprim` command line: one subcommand per job, each in its own module.
 
+pub mod cannon;
+pub mod demo;
+pub mod plot;
+
 use clap::{Parser, Subcommand};
 
 pub mod bench;
@@ -31,6 +35,13 @@ pub enum Command {
     Qemu(qemu::QemuArgs),
     /// Talk to a board over a link: handshake, capabilities, latency; or serve a simulated one.
     Link(link::LinkArgs),
+
+    /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
+    Cannon(cannon::CannonArgs),
+    /// Plot learning curves of `cannon` result directories.
+    Plot(plot::PlotArgs),
+    /// A short CrKR learning demo (README's main job).
+    Demo(demo::DemoArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -44,5 +55,9 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Bench(a) => bench::run(a),
         Command::Qemu(args) => qemu::run(args),
         Command::Link(args) => link::run(args),
+
+        Command::Cannon(a) => cannon::run(&a),
+        Command::Plot(a) => plot::run(&a),
+        Command::Demo(a) => demo::run(&a),
     }
 }
