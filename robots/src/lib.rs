@@ -3,12 +3,25 @@
 //! Robot models used by the host simulations and by the firmware's safety clamps: joint position
 //! and velocity limits, and (per robot) kinematics. `#![no_std]`, no allocation.
 //!
+//! Layers:
+//! - [`Limits`] (this file): closed intervals and the clamp every command passes through.
+//! - [`kinematics`]: URDF-convention serial chains ([`JointSpec`], [`Origin`], [`Pose`]) and
+//!   forward kinematics generic over [`Real`]; DH tables convert into it exactly.
+//! - [`models`]: the paper's four robots as constants ([`BARRETT_WAM`], [`KUKA_KR6_R900_SIXX`],
+//!   [`CBI_ARM`], [`BIOROB`]) and the [`Robot`] trait a URDF-loaded arm implements on the host.
+//!
 //! The safety rule of metaprim lives here: a meta-parameter sent to a robot is clamped to its
 //! limits, always ([`Limits::clamp`]).
 #![no_std]
 #![deny(missing_docs)]
 
 use metaprim_core::Real;
+
+pub mod kinematics;
+pub mod models;
+
+pub use kinematics::{fk_chain, JointSpec, KinematicsError, Origin, Pose};
+pub use models::{Robot, RobotModel, BARRETT_WAM, BIOROB, CBI_ARM, KUKA_KR6_R900_SIXX};
 
 /// Closed interval limits for each of `N` values (joint positions, velocities, or any
 /// meta-parameter vector).
