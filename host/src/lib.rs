@@ -6,3 +6,4 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod robot_urdf;
