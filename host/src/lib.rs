@@ -9,4 +9,5 @@ pub mod cli;
 pub mod learn;
 pub mod link;
 pub mod report;
+pub mod robot_urdf;
 pub mod sim;
