@@ -6,4 +6,8 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod learn;
 pub mod link;
+pub mod report;
+pub mod robot_urdf;
+pub mod sim;

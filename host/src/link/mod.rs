@@ -7,6 +7,8 @@
 //!   the host), [`SerialLink`] (`serialport`, any baud rate), [`TcpLink`] (`std::net`, nodelay;
 //!   QEMU's emulated UART), and [`Faulty`], a wrapper that drops, duplicates, truncates and
 //!   bit-flips frames at a seeded rate in both directions;
+//! - [`qemu`]: the firmware image booted under `qemu-system-arm` (mps2-an386), its UART0 on a
+//!   local TCP socket: process management, port, waiting for the board's announce frame;
 //! - [`Client`]: requests with sequence numbers, a timeout and retries, typed errors;
 //! - [`serve`]: a simulated board that serves a handler over any `std::io` stream (tests, and
 //!   `metaprim link serve`).
@@ -17,6 +19,7 @@
 pub mod client;
 pub mod faults;
 pub mod loopback;
+pub mod qemu;
 pub mod serial;
 pub mod serve;
 pub mod tcp;
