@@ -697,7 +697,8 @@ impl<'a> Handler<'a> {
             Dmp::from_weights(DmpConfig::new(formulation), self.shapes.weights).map_err(map_dmp)?;
         let state = dmp.begin(&params).map_err(map_dmp)?;
         let steps = libm::ceilf(params.duration_s / dt_s);
-        if !(steps < DMP_MAX_STEPS as f32) {
+        // Also refuses a NaN step count (cannot happen: both operands are finite and dt > 0).
+        if steps.is_nan() || steps >= DMP_MAX_STEPS as f32 {
             return Err(WireError::BadRequest);
         }
         let total = steps as u32 + 1;

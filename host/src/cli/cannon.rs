@@ -4,13 +4,18 @@
 //! `--lambda-sweep` it runs CrKR for λ ∈ {0.25, 0.5, 1, 2} into `DIR/lambda-<λ>/` and writes the
 //! combined curve and a summary with all four into `DIR` (Fig. 6).
 //!
-//! Seam for a remote learner: the policy is built by [`crate::learn::experiment::make_learner`]
-//! behind the [`crate::learn::Learner`] trait; a `--via loopback|serial:..|tcp:..` option adds one
-//! more learner kind there (the policy living on a board) without touching the runner.
+//! With `--via loopback|serial:PATH[@BAUD]|tcp:HOST:PORT|qemu` the CrKR policy lives on a board
+//! behind a link ([`crate::learn::remote`]): the board computes in f32, so the files equal those
+//! of `--scalar f32` with the same seed, also with `--link-faults RATE`. A loopback board per run
+//! keeps the runs parallel; a port, a socket or QEMU is one board that the runs take in turn.
 
 use crate::learn::crkr::{Acceptance, Prior};
-use crate::learn::experiment::{run_study, Algo, Scalar, Spec, Study};
+use crate::learn::experiment::{
+    make_learner, run_study_with, Algo, LearnerFactory, Scalar, Spec, Study,
+};
+use crate::learn::remote::{self, Boards, MAX_FAULT_RATE};
 use crate::learn::rwr::ShotSet;
+use crate::link::{self, Via};
 use crate::report;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -57,9 +62,16 @@ pub struct CannonArgs {
     /// Eviction when full: oldest | worst-cost | local[:K] | cell:WIDTH.
     #[arg(long, default_value = "local:8")]
     pub eviction: String,
-    /// CrKR scalar type.
-    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
-    pub scalar: String,
+    /// CrKR scalar type (default f64; f32, the board's, with --via).
+    #[arg(long, value_parser = ["f64", "f32"])]
+    pub scalar: Option<String>,
+    /// Run the CrKR policy on a board: loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu.
+    #[arg(long)]
+    pub via: Option<Via>,
+    /// With --via: fraction of frames the link drops, duplicates, truncates or corrupts, in each
+    /// direction, in [0, 0.5] (the results stay the same).
+    #[arg(long, default_value_t = 0.0)]
+    pub link_faults: f64,
     /// Output directory.
     #[arg(long, default_value = "cannon-out")]
     pub out: PathBuf,
@@ -217,11 +229,38 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<Spec, String> {
     let mut spec = Spec::new(algo, a.runs, a.shots, a.seed);
     spec.test_states = a.test_states;
     spec.cv = a.cv;
-    spec.scalar = if a.scalar == "f32" {
-        Scalar::F32
-    } else {
-        Scalar::F64
+    spec.scalar = match (a.scalar.as_deref(), &a.via) {
+        (Some("f32"), _) | (None, Some(_)) => Scalar::F32,
+        (_, None) => Scalar::F64,
+        (Some(_), Some(_)) => {
+            return Err(
+                "--via runs the policy on the board, whose scalar is f32: drop --scalar f64".into(),
+            )
+        }
     };
+    if a.via.is_some() && a.algo != AlgoArg::Crkr {
+        return Err("--via runs the CrKR policy on a board: use it with --algo crkr".into());
+    }
+    if !(0.0..=MAX_FAULT_RATE).contains(&a.link_faults) {
+        return Err(format!(
+            "--link-faults must be in [0, {MAX_FAULT_RATE}], got {}",
+            a.link_faults
+        ));
+    }
+    if a.link_faults > 0.0 && a.via.is_none() {
+        return Err("--link-faults needs --via (it damages the board link's frames)".into());
+    }
+    if let Some(via) = &a.via {
+        if *via != Via::Loopback && a.capacity > link::BOARD_CAPACITY {
+            return Err(format!(
+                "--capacity {} exceeds the board's {} samples (pass --capacity {} or less with --via {})",
+                a.capacity,
+                link::BOARD_CAPACITY,
+                link::BOARD_CAPACITY,
+                via_name(via)
+            ));
+        }
+    }
     let c = &mut spec.crkr;
     c.lambda = a.lambda;
     c.capacity = a.capacity;
@@ -270,7 +309,16 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<Spec, String> {
     Ok(spec)
 }
 
-fn run_with_progress(spec: &Spec) -> Result<(Study, f64), String> {
+fn via_name(v: &Via) -> &'static str {
+    match v {
+        Via::Loopback => "loopback",
+        Via::Serial { .. } => "serial:..",
+        Via::Tcp { .. } => "tcp:..",
+        _ => "qemu",
+    }
+}
+
+fn run_with_progress(spec: &Spec, make: &LearnerFactory) -> Result<(Study, f64), String> {
     let total = spec.runs as u64 * spec.shots;
     let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
     pb.set_style(
@@ -285,7 +333,7 @@ fn run_with_progress(spec: &Spec) -> Result<(Study, f64), String> {
             .unwrap_or_else(|| spec.algo.as_str().to_string()),
     );
     let t0 = Instant::now();
-    let st = run_study(spec, &|n| pb.inc(n)).map_err(|e| e.to_string())?;
+    let st = run_study_with(spec, make, &|n| pb.inc(n)).map_err(|e| e.to_string())?;
     let secs = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
     Ok((st, secs))
@@ -320,6 +368,27 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
     if a.lambda_sweep && a.algo != AlgoArg::Crkr {
         return Err("--lambda-sweep runs CrKR: use it with --algo crkr".into());
     }
+    // The learners: in-process, or on boards behind a link.
+    let boards = match &a.via {
+        Some(via) => Some(Boards::new(
+            via.clone(),
+            a.link_faults,
+            a.capacity,
+            a.seed,
+            // A reply takes ~1 ms over TCP or QEMU's UART; a serial frame up to ~30 ms at 115200.
+            std::time::Duration::from_millis(match via {
+                Via::Serial { .. } => 200,
+                _ => 50,
+            }),
+        )?),
+        None => None,
+    };
+    let shared_board = boards.as_ref().is_some_and(|b| b.shared());
+    let make: Box<LearnerFactory> = match boards.clone() {
+        Some(b) => Box::new(remote::factory(b)),
+        None => Box::new(make_learner),
+    };
+    let make = make.as_ref();
     let go = || -> Result<(), String> {
         if a.lambda_sweep {
             let mut studies = Vec::new();
@@ -327,7 +396,7 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
                 let mut s = spec.clone();
                 s.crkr.lambda = lambda;
                 s.label = Some(format!("crkr-lambda-{lambda}"));
-                let (st, secs) = run_with_progress(&s)?;
+                let (st, secs) = run_with_progress(&s, make)?;
                 report::write_study(&a.out.join(format!("lambda-{lambda}")), &st)
                     .map_err(|e| e.to_string())?;
                 report_line(&st, secs);
@@ -349,19 +418,39 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
             let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
             std::fs::write(a.out.join("summary.json"), text + "\n").map_err(|e| e.to_string())?;
         } else {
-            let (st, secs) = run_with_progress(&spec)?;
+            let (st, secs) = run_with_progress(&spec, make)?;
             report::write_study(&a.out, &st).map_err(|e| format!("{}: {e}", a.out.display()))?;
             report_line(&st, secs);
         }
         Ok(())
     };
-    match a.threads {
-        Some(0) => Err("--threads must be at least 1".into()),
+    // One board (port, socket, QEMU): the runs take it in turn.
+    let threads = match a.threads {
+        Some(0) => return Err("--threads must be at least 1".into()),
+        _ if shared_board => Some(1),
+        t => t,
+    };
+    let r = match threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
             .map_err(|e| e.to_string())?
             .install(go),
         None => go(),
+    };
+    if let Some(b) = &boards {
+        let t = b.totals();
+        let shots = (t.runs * a.shots).max(1) as f64;
+        eprintln!(
+            "board link: {} runs, {} requests, {} resends, {} B to the board, {} B back ({:.1} B per shot, evaluation included), {} clamped",
+            t.runs,
+            t.requests,
+            t.resends,
+            t.bytes_tx,
+            t.bytes_rx,
+            (t.bytes_tx + t.bytes_rx) as f64 / shots,
+            t.clamps
+        );
     }
+    r
 }

@@ -252,8 +252,21 @@ pub fn default_label(spec: &Spec) -> String {
     }
 }
 
+/// Builds the learner of a run: `(spec, run) -> learner` ([`make_learner`] by default).
+pub type LearnerFactory = dyn Fn(&Spec, u64) -> Result<Box<dyn Learner>, LearnError> + Sync;
+
 /// Runs a study: R runs in parallel; `progress` receives shot counts as they are done.
 pub fn run_study(spec: &Spec, progress: &(dyn Fn(u64) + Sync)) -> Result<Study, LearnError> {
+    run_study_with(spec, &make_learner, progress)
+}
+
+/// [`run_study`] with the learners built by `make` (e.g. a policy living on a board,
+/// [`super::remote`]); everything else, seeds included, is the same.
+pub fn run_study_with(
+    spec: &Spec,
+    make: &LearnerFactory,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Study, LearnError> {
     let mut spec = spec.clone();
     if spec.runs == 0 || spec.test_states == 0 {
         return Err(LearnError::BadConfig(
@@ -275,7 +288,7 @@ pub fn run_study(spec: &Spec, progress: &(dyn Fn(u64) + Sync)) -> Result<Study, 
     let curves: Result<Vec<_>, LearnError> = (0..spec.runs as u64)
         .into_par_iter()
         .map(|r| {
-            let mut learner = make_learner(&spec, r)?;
+            let mut learner = make(&spec, r)?;
             let mut task = Cannon::new();
             let mut rng = Rng::new(derive_seed(spec.seed, stream::STATES, r));
             runner::run(

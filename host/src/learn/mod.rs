@@ -11,6 +11,7 @@
 //! more file here implementing [`Learner`]; see [`Learner`]'s docs for what it must preserve).
 //!
 //! - [`crkr`]: Cost-regularized Kernel Regression, the core's `Crkr` at f64 or f32.
+//! - [`remote`]: the same CrKR living on a board behind a link (loopback, serial, TCP, QEMU).
 //! - [`rwr`]: reward-weighted regression on a 5x5 RBF policy (Peters and Schaal 2008a).
 //! - [`fd`]: finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
 //! - [`gpr`]: supervised Gaussian process regression on demonstrations (paper Fig. 5).
@@ -22,6 +23,7 @@ pub mod fd;
 pub mod gp;
 pub mod gpr;
 pub mod rbf;
+pub mod remote;
 pub mod runner;
 pub mod rwr;
 
@@ -41,6 +43,8 @@ pub enum LearnError {
     Numeric(&'static str),
     /// A learner was configured with bad options (the message says which).
     BadConfig(String),
+    /// The link to the board holding the policy failed (the message says how).
+    Link(String),
 }
 
 impl fmt::Display for LearnError {
@@ -50,6 +54,7 @@ impl fmt::Display for LearnError {
             Self::Task(e) => write!(f, "task: {e}"),
             Self::Numeric(m) => write!(f, "numerical failure: {m}"),
             Self::BadConfig(m) => write!(f, "bad learner configuration: {m}"),
+            Self::Link(m) => write!(f, "board link: {m}"),
         }
     }
 }
@@ -122,4 +127,6 @@ pub mod stream {
     pub const CV: u64 = 4;
     /// The teacher run of `gpr-final`, per run.
     pub const TEACHER: u64 = 5;
+    /// The fault injector of a board link (`--link-faults`), per run.
+    pub const LINK: u64 = 6;
 }

@@ -64,6 +64,8 @@ pub enum Via {
         /// `HOST:PORT`.
         addr: String,
     },
+    /// The firmware image booted under QEMU (built first if needed; [`qemu::QemuBoard`]).
+    Qemu,
 }
 
 impl std::str::FromStr for Via {
@@ -72,6 +74,9 @@ impl std::str::FromStr for Via {
     fn from_str(s: &str) -> Result<Self, String> {
         if s == "loopback" {
             return Ok(Via::Loopback);
+        }
+        if s == "qemu" {
+            return Ok(Via::Qemu);
         }
         if let Some(rest) = s.strip_prefix("serial:") {
             let (path, baud) = match rest.rsplit_once('@') {
@@ -103,7 +108,7 @@ impl std::str::FromStr for Via {
             });
         }
         Err(format!(
-            "unknown --via '{s}' (want loopback, serial:PATH[@BAUD] or tcp:HOST:PORT)"
+            "unknown --via '{s}' (want loopback, serial:PATH[@BAUD], tcp:HOST:PORT or qemu)"
         ))
     }
 }
@@ -117,13 +122,29 @@ pub const BOARD_STATE_DIM: usize = 6;
 pub const BOARD_META_DIM: usize = 15;
 
 /// Opens a transport. A loopback gets a board with the given capacity (at least
-/// [`BOARD_CAPACITY`]) and the board's dimensions, seeded with `seed`.
+/// [`BOARD_CAPACITY`]) and the board's dimensions, seeded with `seed`. `qemu` builds the firmware
+/// image if needed and boots it (QEMU is killed when the transport is dropped).
 pub fn open(via: &Via, loopback_capacity: usize, seed: u64) -> Result<Box<dyn Transport>, String> {
     match via {
         Via::Loopback => Ok(Box::new(
-            Loopback::board(loopback_capacity.max(BOARD_CAPACITY), 16, 16, seed)
-                .map_err(|e| format!("loopback board: {e}"))?,
+            Loopback::board(
+                loopback_capacity.max(BOARD_CAPACITY),
+                BOARD_STATE_DIM,
+                BOARD_META_DIM,
+                seed,
+            )
+            .map_err(|e| format!("loopback board: {e}"))?,
         )),
+        Via::Qemu => {
+            let image =
+                qemu::build_image(&qemu::BuildOptions::default()).map_err(|e| e.to_string())?;
+            let board =
+                qemu::QemuBoard::boot(&qemu::QemuOptions::new(image)).map_err(|e| e.to_string())?;
+            board
+                .set_read_timeout(Some(Duration::from_millis(20)))
+                .map_err(|e| e.to_string())?;
+            Ok(Box::new(Polled(board)))
+        }
         Via::Serial { path, baud } => Ok(Box::new(
             SerialLink::open(path, *baud, Duration::from_millis(20))
                 .map_err(|e| format!("cannot open serial port {path}: {e}"))?,
@@ -132,6 +153,34 @@ pub fn open(via: &Via, loopback_capacity: usize, seed: u64) -> Result<Box<dyn Tr
             TcpLink::connect(addr, Duration::from_millis(20))
                 .map_err(|e| format!("cannot connect to {addr}: {e}"))?,
         )),
+    }
+}
+
+/// A `std::io` stream whose read timeout (`WouldBlock` on Unix sockets) shows as `TimedOut`,
+/// as the client expects of a transport: used for the QEMU board's UART socket.
+pub struct Polled<T>(pub T);
+
+impl<T> embedded_io::ErrorType for Polled<T> {
+    type Error = std::io::Error;
+}
+
+impl<T: std::io::Read> embedded_io::Read for Polled<T> {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, std::io::Error> {
+        match self.0.read(buf) {
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                Err(std::io::Error::from(std::io::ErrorKind::TimedOut))
+            }
+            r => r,
+        }
+    }
+}
+
+impl<T: std::io::Write> embedded_io::Write for Polled<T> {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, std::io::Error> {
+        self.0.write(buf)
+    }
+    fn flush(&mut self) -> Result<(), std::io::Error> {
+        self.0.flush()
     }
 }
 
@@ -157,6 +206,7 @@ mod tests {
     #[test]
     fn via_parses() {
         assert_eq!("loopback".parse::<Via>(), Ok(Via::Loopback));
+        assert_eq!("qemu".parse::<Via>(), Ok(Via::Qemu));
         assert_eq!(
             "serial:/dev/ttyUSB0@921600".parse::<Via>(),
             Ok(Via::Serial {
@@ -180,6 +230,8 @@ mod tests {
         for bad in [
             "",
             "qemu?",
+            "qemu:",
+            "nonsense",
             "serial:",
             "serial:/dev/x@0",
             "serial:/dev/x@fast",

@@ -1,0 +1,501 @@
+//! CrKR with the policy on a board: a [`Learner`] that forwards `sample`, `observe` and `predict`
+//! over a link ([`crate::link`]) to the firmware's request handler, which owns the f32 learner,
+//! clamps every meta-parameter to the robot's limits and keeps the samples.
+//!
+//! The board computes exactly what the in-process [`CrkrLearner<f32>`](super::crkr::CrkrLearner)
+//! computes, so with the same seed a run through a link writes the same files as `--scalar f32`:
+//! - the configuration is the same (bandwidths, λ, variance, prior mean γ⁰, exploration scale,
+//!   eviction, all as f32), and the initial example is the first report;
+//! - the random stream is the host's: the learner keeps the [`Rng`] an in-process learner would
+//!   own and passes it with every `Sample`, the board draws from it and hands it back advanced
+//!   (so the board's own source plays no part, and a host that replays reports after a board
+//!   reset needs nothing from the board's memory);
+//! - the acceptance rule (in range or all) is applied here, before a report; a sample the
+//!   buffer's policy refuses (`WireError::Refused`) counts as observed, as in-process;
+//! - the board clamps samples and means to [`META_LIMITS_MPS`]; they are wide enough that CrKR's
+//!   samples never reach them on the cannon (the learner counts clamps: [`RemoteCrkr::clamps`]).
+//!
+//! Exactly-once over a faulty link is the protocol's job: the client resends, the board answers
+//! a repeated sequence number from its cache.
+//!
+//! Boards ([`Boards`]): with `--via loopback` every run gets its own in-process board, so runs
+//! stay parallel; a serial port, a TCP socket or QEMU is one board, shared by the runs one after
+//! the other (each run resets it). [`RemoteCrkr::checkpoint`] and [`RemoteCrkr::recover`] keep
+//! what was learned across a board reset: a snapshot plus the reports made since.
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use metaprim_core::crkr::{CrkrError, Eviction as CoreEviction, VarianceMode};
+use metaprim_core::protocol::{
+    Capabilities, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
+};
+use metaprim_core::Rng;
+
+use super::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
+use super::experiment::{cannon_initial, Algo, Spec};
+use super::{derive_seed, stream, LearnError, Learner};
+use crate::link::{self, Client, ClientError, Faulty, Transport, Via};
+use crate::sim::Outcome;
+
+/// Limits of the cannon's meta-parameters (initial velocity `[vx0, vz0]`, m/s) that the board
+/// clamps to: a muzzle speed the toy cannon could have. CrKR's samples on the cannon stay within
+/// a few m/s of γ⁰ = (1, 10) m/s, so they never bind there.
+pub const META_LIMITS_MPS: [(f64, f64); 2] = [(-30.0, 30.0), (-30.0, 30.0)];
+
+/// Largest `--link-faults` rate: above it a request needs so many resends that runs stall.
+pub const MAX_FAULT_RATE: f64 = 0.5;
+
+/// A client over any transport.
+pub type BoardClient = Client<Box<dyn Transport>>;
+
+/// Where the runs' boards come from (see the module docs).
+pub struct Boards {
+    via: Via,
+    fault_rate: f64,
+    seed: u64,
+    capacity: usize,
+    timeout: Duration,
+    shared: Mutex<Option<BoardClient>>,
+    totals: Mutex<Totals>,
+}
+
+/// Traffic of all runs on [`Boards`] so far (added as each run's learner is dropped).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Totals {
+    /// Runs finished.
+    pub runs: u64,
+    /// Requests completed.
+    pub requests: u64,
+    /// Resends.
+    pub resends: u64,
+    /// Bytes host to board.
+    pub bytes_tx: u64,
+    /// Bytes board to host.
+    pub bytes_rx: u64,
+    /// Meta-parameters the board clamped.
+    pub clamps: u64,
+}
+
+impl Boards {
+    /// Boards for `via`, with `fault_rate` of frames damaged in both directions (seeded from
+    /// `seed`). `capacity` sizes loopback boards. Opens the shared link now (for QEMU: boots it).
+    pub fn new(
+        via: Via,
+        fault_rate: f64,
+        capacity: usize,
+        seed: u64,
+        timeout: Duration,
+    ) -> Result<Arc<Self>, String> {
+        if !(0.0..=MAX_FAULT_RATE).contains(&fault_rate) {
+            return Err(format!(
+                "--link-faults must be in [0, {MAX_FAULT_RATE}], got {fault_rate}"
+            ));
+        }
+        let b = Self {
+            via,
+            fault_rate,
+            seed,
+            capacity,
+            timeout,
+            shared: Mutex::new(None),
+            totals: Mutex::new(Totals::default()),
+        };
+        if b.via != Via::Loopback {
+            let c = b.open(0)?;
+            *b.shared.lock().map_err(|_| "board link poisoned")? = Some(c);
+        }
+        Ok(Arc::new(b))
+    }
+
+    /// Traffic of the runs so far.
+    pub fn totals(&self) -> Totals {
+        self.totals.lock().map(|t| *t).unwrap_or_default()
+    }
+
+    /// Whether runs must take turns on one board.
+    pub fn shared(&self) -> bool {
+        self.via != Via::Loopback
+    }
+
+    fn open(&self, run: u64) -> Result<BoardClient, String> {
+        let t = link::open(&self.via, self.capacity, 0)?;
+        let t: Box<dyn Transport> = if self.fault_rate > 0.0 {
+            Box::new(Faulty::new(
+                t,
+                self.fault_rate,
+                derive_seed(self.seed, stream::LINK, run),
+            ))
+        } else {
+            t
+        };
+        Ok(Client::new(t, link::client_config(&self.via, self.timeout)))
+    }
+
+    /// The board of run `run`: a fresh loopback, or the shared link (returned on drop).
+    fn lease(self: &Arc<Self>, run: u64) -> Result<Lease, LearnError> {
+        if !self.shared() {
+            return Ok(Lease {
+                client: Some(self.open(run).map_err(LearnError::Link)?),
+                home: None,
+                boards: self.clone(),
+                start: link::LinkStats::default(),
+                clamps: 0,
+            });
+        }
+        let client = self
+            .shared
+            .lock()
+            .map_err(|_| LearnError::Link("board link poisoned".into()))?
+            .take()
+            .ok_or_else(|| LearnError::Link("the board is busy with another run".into()))?;
+        Ok(Lease {
+            start: client.stats(),
+            client: Some(client),
+            home: Some(self.clone()),
+            boards: self.clone(),
+            clamps: 0,
+        })
+    }
+}
+
+/// A run's use of a board.
+struct Lease {
+    client: Option<BoardClient>,
+    /// Where a shared client goes back to.
+    home: Option<Arc<Boards>>,
+    /// Where the traffic is added up.
+    boards: Arc<Boards>,
+    /// The client's counters when the lease began.
+    start: link::LinkStats,
+    clamps: u64,
+}
+
+impl Drop for Lease {
+    fn drop(&mut self) {
+        if let (Some(c), Ok(mut t)) = (&self.client, self.boards.totals.lock()) {
+            let s = c.stats();
+            t.runs += 1;
+            t.requests += s.requests - self.start.requests;
+            t.resends += s.resends - self.start.resends;
+            t.bytes_tx += s.bytes_tx - self.start.bytes_tx;
+            t.bytes_rx += s.bytes_rx - self.start.bytes_rx;
+            t.clamps += self.clamps;
+        }
+        if let (Some(home), Some(c)) = (&self.home, self.client.take()) {
+            if let Ok(mut slot) = home.shared.lock() {
+                *slot = Some(c);
+            }
+        }
+    }
+}
+
+/// A vector on the wire (f32, as `Real::from_f64` converts for the in-process f32 learner).
+fn vector(v: &[f64]) -> Result<Vector, LearnError> {
+    let f: Vec<f32> = v.iter().map(|&x| x as f32).collect();
+    Vector::from_slice(&f).map_err(|_| LearnError::Crkr(CrkrError::DimensionMismatch))
+}
+
+fn to_learn_error(e: ClientError) -> LearnError {
+    match e {
+        ClientError::Board(w) => match w {
+            WireError::NumericFailure => LearnError::Crkr(CrkrError::NotPositiveDefinite),
+            WireError::WrongDims => LearnError::Crkr(CrkrError::DimensionMismatch),
+            WireError::NotFinite => LearnError::Crkr(CrkrError::NotFinite),
+            WireError::NonPositiveCost => LearnError::Crkr(CrkrError::NonPositiveCost),
+            other => LearnError::Link(format!("board error: {other}")),
+        },
+        other => LearnError::Link(other.to_string()),
+    }
+}
+
+/// The wire configuration of the in-process learner's options (f32, as the board computes).
+pub fn learner_config(
+    opts: &CrkrOptions,
+    init: &InitialExample,
+) -> Result<LearnerConfig, LearnError> {
+    let bad = |m: &str| LearnError::BadConfig(m.into());
+    let ds = init.state.len();
+    let dg = init.meta.len();
+    if opts.bandwidths.len() != ds || opts.exploration_scale.len() != dg {
+        return Err(bad(
+            "bandwidths / exploration scale do not match the task's dimensions",
+        ));
+    }
+    let capacity = u16::try_from(opts.capacity).map_err(|_| bad("capacity above 65535"))?;
+    Ok(LearnerConfig {
+        capacity,
+        state_dim: u8::try_from(ds).map_err(|_| bad("state dimension"))?,
+        meta_dim: u8::try_from(dg).map_err(|_| bad("meta dimension"))?,
+        bandwidths: vector(&opts.bandwidths)?,
+        lambda: opts.lambda as f32,
+        variance: match opts.variance {
+            VarianceMode::Box => Variance::Box,
+            _ => Variance::Text,
+        },
+        prior_mean: match opts.prior {
+            Prior::Initial => Some(vector(&init.meta)?),
+            Prior::Zero => None,
+        },
+        exploration_scale: vector(&opts.exploration_scale)?,
+        eviction: match opts.eviction {
+            CoreEviction::Oldest => Eviction::Oldest,
+            CoreEviction::WorstCost => Eviction::WorstCost,
+            CoreEviction::LocalWorst { k } => Eviction::LocalWorst { k },
+            CoreEviction::Cell { width } => Eviction::Cell {
+                width: width as f32,
+            },
+        },
+    })
+}
+
+/// A report the board applied since the last checkpoint (state, meta-parameters, cost).
+type Report = (Vector, Vector, f32);
+
+/// The CrKR policy on a board (see the module docs).
+pub struct RemoteCrkr {
+    lease: Lease,
+    caps: Capabilities,
+    config: LearnerConfig,
+    init: InitialExample,
+    rng: Rng,
+    acceptance: Acceptance,
+    checkpoint: Option<Vec<u8>>,
+    journal: Vec<Report>,
+}
+
+impl RemoteCrkr {
+    /// Configures run `run`'s board like [`CrkrLearner::new`](super::crkr::CrkrLearner::new)
+    /// with `seed`: handshake, reset, configuration, limits, and the initial example.
+    pub fn new(
+        boards: &Arc<Boards>,
+        run: u64,
+        opts: &CrkrOptions,
+        init: &InitialExample,
+        seed: u64,
+    ) -> Result<Self, LearnError> {
+        let config = learner_config(opts, init)?;
+        let mut lease = boards.lease(run)?;
+        let c = lease
+            .client
+            .as_mut()
+            .ok_or(LearnError::Link("no board".into()))?;
+        let caps = c
+            .hello()
+            .map_err(|e| LearnError::Link(format!("handshake: {e}")))?;
+        if usize::from(caps.capacity) < opts.capacity {
+            return Err(LearnError::BadConfig(format!(
+                "--capacity {} exceeds the board's {} samples",
+                opts.capacity, caps.capacity
+            )));
+        }
+        if usize::from(caps.max_state_dim) < init.state.len()
+            || usize::from(caps.max_meta_dim) < init.meta.len()
+        {
+            return Err(LearnError::BadConfig(
+                "the task's dimensions exceed the board's".into(),
+            ));
+        }
+        let mut me = Self {
+            lease,
+            caps,
+            config,
+            init: init.clone(),
+            rng: Rng::new(seed),
+            acceptance: opts.acceptance,
+            checkpoint: None,
+            journal: Vec::new(),
+        };
+        me.call(RequestBody::Reset)?;
+        me.setup()?;
+        let (s, g) = (vector(&me.init.state)?, vector(&me.init.meta)?);
+        let cost = me.init.cost as f32;
+        me.report(s, g, cost)?;
+        Ok(me)
+    }
+
+    /// Configuration and limits (a board forgets its limits on reset; a restore keeps them).
+    fn setup(&mut self) -> Result<(), LearnError> {
+        self.call(RequestBody::Configure(self.config.clone()))?;
+        self.load_limits()
+    }
+
+    fn load_limits(&mut self) -> Result<(), LearnError> {
+        let dg = self.init.meta.len();
+        let lim: Vec<(f64, f64)> = (0..dg)
+            .map(|d| META_LIMITS_MPS.get(d).copied().unwrap_or((-30.0, 30.0)))
+            .collect();
+        let lo: Vec<f64> = lim.iter().map(|l| l.0).collect();
+        let hi: Vec<f64> = lim.iter().map(|l| l.1).collect();
+        let (lo, hi) = (vector(&lo)?, vector(&hi)?);
+        self.call(RequestBody::LoadLimits { lo, hi })?;
+        Ok(())
+    }
+
+    fn client(&mut self) -> Result<&mut BoardClient, LearnError> {
+        self.lease
+            .client
+            .as_mut()
+            .ok_or(LearnError::Link("no board".into()))
+    }
+
+    fn call(&mut self, body: RequestBody) -> Result<Response, LearnError> {
+        self.client()?.call(body).map_err(to_learn_error)
+    }
+
+    /// Reports one sample; a refusal by the buffer's policy is not an error.
+    fn report(&mut self, state: Vector, meta: Vector, cost: f32) -> Result<(), LearnError> {
+        let body = RequestBody::Report {
+            state: state.clone(),
+            meta: meta.clone(),
+            cost,
+        };
+        match self.client()?.call(body) {
+            Ok(Response::Reported { .. }) | Err(ClientError::Board(WireError::Refused)) => {
+                self.journal.push((state, meta, cost));
+                Ok(())
+            }
+            Ok(other) => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
+            Err(e) => Err(to_learn_error(e)),
+        }
+    }
+
+    /// The board's capabilities (from the handshake).
+    pub fn capabilities(&self) -> Capabilities {
+        self.caps
+    }
+
+    /// How many sampled or predicted meta-parameters the board clamped to the limits.
+    pub fn clamps(&self) -> u64 {
+        self.lease.clamps
+    }
+
+    /// The link's traffic counters.
+    pub fn link_stats(&self) -> Option<link::LinkStats> {
+        self.lease.client.as_ref().map(|c| c.stats())
+    }
+
+    /// The board's counters.
+    pub fn board_stats(&mut self) -> Result<metaprim_core::protocol::Stats, LearnError> {
+        match self.call(RequestBody::Stats)? {
+            Response::Stats(s) => Ok(s),
+            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
+        }
+    }
+
+    /// The board's learner as snapshot bytes (with their CRC-32, see
+    /// [`Client::snapshot`]).
+    pub fn snapshot(&mut self) -> Result<Vec<u8>, LearnError> {
+        self.client()?.snapshot().map_err(to_learn_error)
+    }
+
+    /// Takes a snapshot and keeps it (the reports journal starts again from it).
+    pub fn checkpoint(&mut self) -> Result<(), LearnError> {
+        let snap = self.snapshot()?;
+        self.checkpoint = Some(snap);
+        self.journal.clear();
+        Ok(())
+    }
+
+    /// After a board reset: talks to the board over `transport` (a new connection, e.g. a
+    /// rebooted QEMU), restores the last checkpoint (or configures afresh), reloads the limits
+    /// and replays the reports made since. The board then holds what it held before the reset,
+    /// bit for bit, and the run continues with the same random stream (it lives here).
+    pub fn recover(&mut self, transport: Box<dyn Transport>, via: &Via) -> Result<(), LearnError> {
+        let timeout = Duration::from_millis(500);
+        let mut client = Client::new(transport, link::client_config(via, timeout));
+        client
+            .hello()
+            .map_err(|e| LearnError::Link(format!("handshake: {e}")))?;
+        self.lease.client = Some(client);
+        self.call(RequestBody::Reset)?;
+        match self.checkpoint.clone() {
+            Some(snap) => {
+                self.client()?.restore(&snap).map_err(to_learn_error)?;
+                self.load_limits()?;
+            }
+            None => self.setup()?,
+        }
+        for (s, g, c) in std::mem::take(&mut self.journal) {
+            self.report(s, g, c)?;
+        }
+        Ok(())
+    }
+
+    fn meta_out(&mut self, meta: &[f32], clamped: bool, out: &mut [f64]) -> Result<(), LearnError> {
+        if meta.len() != out.len() {
+            return Err(LearnError::Crkr(CrkrError::DimensionMismatch));
+        }
+        if clamped {
+            self.lease.clamps += 1;
+        }
+        for (o, &v) in out.iter_mut().zip(meta) {
+            *o = f64::from(v);
+        }
+        Ok(())
+    }
+}
+
+impl Learner for RemoteCrkr {
+    fn name(&self) -> String {
+        "crkr-f32".into()
+    }
+
+    fn sample(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        let body = RequestBody::Sample {
+            state: vector(state)?,
+            rng: Some(self.rng.clone()),
+        };
+        match self.call(body)? {
+            Response::Sampled {
+                meta,
+                clamped,
+                rng: Some(rng),
+                ..
+            } => {
+                self.rng = rng;
+                self.meta_out(&meta, clamped, meta_out)
+            }
+            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
+        }
+    }
+
+    fn observe(
+        &mut self,
+        state: &[f64],
+        meta: &[f64],
+        outcome: &Outcome,
+    ) -> Result<(), LearnError> {
+        if self.acceptance == Acceptance::InRange && !outcome.in_range {
+            return Ok(());
+        }
+        self.report(vector(state)?, vector(meta)?, outcome.cost as f32)
+    }
+
+    fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        match self.call(RequestBody::Predict {
+            state: vector(state)?,
+        })? {
+            Response::Prediction { mean, clamped, .. } => self.meta_out(&mean, clamped, meta_out),
+            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
+        }
+    }
+}
+
+/// A learner factory for [`run_study_with`](super::experiment::run_study_with): run `r`'s CrKR
+/// policy on a board from `boards`, seeded exactly as the in-process learner of run `r`.
+pub fn factory(
+    boards: Arc<Boards>,
+) -> impl Fn(&Spec, u64) -> Result<Box<dyn Learner>, LearnError> + Sync {
+    move |spec: &Spec, run: u64| {
+        if spec.algo != Algo::Crkr {
+            return Err(LearnError::BadConfig(format!(
+                "only CrKR runs on a board, not {}",
+                spec.algo.as_str()
+            )));
+        }
+        let seed = derive_seed(spec.seed, stream::LEARNER, run);
+        let l = RemoteCrkr::new(&boards, run, &spec.crkr, &cannon_initial(), seed)?;
+        Ok(Box::new(l) as Box<dyn Learner>)
+    }
+}
