@@ -3,6 +3,7 @@
 //! - `serve --listen HOST:PORT`: a simulated board (the firmware handler) on a TCP port, for
 //!   trying `--via tcp:...` without hardware.
 
+use std::io::Write as _;
 use std::net::TcpListener;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
@@ -125,10 +126,12 @@ fn serve(listen: &str, seed: u64) -> Result<(), String> {
         stream.set_nodelay(true).map_err(|e| e.to_string())?;
         let peer = stream.peer_addr().map_err(|e| e.to_string())?;
         let rx = stream.try_clone().map_err(|e| e.to_string())?;
-        match link::serve(&mut handler, rx, stream, &stop) {
-            Ok(bytes) => println!("{peer}: closed after {bytes} bytes"),
-            Err(e) => println!("{peer}: {e}"),
-        }
+        let line = match link::serve(&mut handler, rx, stream, &stop) {
+            Ok(bytes) => format!("{peer}: closed after {bytes} bytes"),
+            Err(e) => format!("{peer}: {e}"),
+        };
+        // A closed stdout (the caller stopped reading) must not stop the board.
+        let _ = writeln!(std::io::stdout(), "{line}");
     }
     Ok(())
 }
