@@ -29,6 +29,8 @@ pub enum BenchCommand {
     Crkr(BenchCrkrArgs),
     /// DMP stepping at 1 kHz.
     Dmp(crate::cli::bench_dmp::BenchDmpArgs),
+    /// The protocol over a link: round trips per second, bytes per episode, DMP streaming.
+    Link(crate::cli::bench_link::BenchLinkArgs),
 }
 
 /// Scalar type of the CrKR bench.
@@ -77,6 +79,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
             Precision::F32 => bench_crkr::<f32>(&a),
         },
         BenchCommand::Dmp(a) => crate::cli::bench_dmp::run(&a),
+        BenchCommand::Link(a) => crate::cli::bench_link::run(&a),
     }
 }
 

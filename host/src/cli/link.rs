@@ -27,7 +27,7 @@ pub struct LinkArgs {
 pub enum LinkCommand {
     /// Handshake with a board, print its capabilities and the round-trip latency.
     Check {
-        /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT
+        /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu
         #[arg(long)]
         via: Via,
         /// Round trips to time (Stats requests).

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod bench_dmp;
+pub mod bench_link;
 pub mod crkr;
 pub mod link;
 pub mod qemu;
@@ -29,7 +30,7 @@ pub enum Command {
     Info,
     /// Cost-regularized Kernel Regression tools (`crkr eval FILE.json`).
     Crkr(crkr::CrkrArgs),
-    /// Speed benchmarks, printed as JSON (`bench crkr`, `bench dmp`).
+    /// Speed benchmarks, printed as JSON (`bench crkr`, `bench dmp`, `bench link`).
     Bench(bench::BenchArgs),
     /// Boot the firmware image under QEMU (mps2-an386) and print the board's capabilities.
     Qemu(qemu::QemuArgs),

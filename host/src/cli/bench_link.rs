@@ -1,0 +1,249 @@
+//! `metaprim bench link`: the protocol's cost over a link, printed as JSON.
+//!
+//! - Round trips per second of a `Stats` request (a 3-byte request, a ~30-byte reply) and of a
+//!   cannon-sized `Sample` (2-D state, 2-D meta-parameters, the host's random stream both ways).
+//! - Bytes on the wire per learning episode of the cannon: one `Sample` and one `Report`, request
+//!   and reply frames (COBS, CRC and delimiter included), measured by the client's counters over
+//!   `--episodes` episodes of real CrKR learning (the buffer fills and evicts, so `Reported`
+//!   replies carry the evicted index). Evaluation traffic (`Predict`) is reported separately.
+//! - A streamed DMP rollout: bytes and frames per trajectory point (7 DoF, 25 bases).
+
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use metaprim_core::protocol::{
+    DmpShape, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, MAX_BASES, MAX_DOFS,
+};
+use metaprim_core::Rng;
+
+use crate::link::{self, Client, Transport, Via};
+use crate::sim::cannon::{self, Cannon};
+use crate::sim::Task;
+
+/// `metaprim bench link` arguments.
+#[derive(Args, Debug)]
+pub struct BenchLinkArgs {
+    /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu
+    #[arg(long, default_value = "loopback")]
+    pub via: Via,
+    /// Round trips timed per request kind.
+    #[arg(long, default_value_t = 20_000)]
+    pub count: u32,
+    /// Learning episodes whose bytes are counted (buffer capacity 128: it fills and evicts).
+    #[arg(long, default_value_t = 1000)]
+    pub episodes: u32,
+    /// Seed of the states and the learner's random stream.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+type BoardClient = Client<Box<dyn Transport>>;
+
+fn v(x: &[f32]) -> Vector {
+    Vector::from_slice(x).unwrap_or_default()
+}
+
+fn call(c: &mut BoardClient, body: RequestBody) -> Result<Response, String> {
+    c.call(body).map_err(|e| e.to_string())
+}
+
+/// Times `count` calls of `body()`; returns calls per second.
+fn rate(c: &mut BoardClient, count: u32, body: &dyn Fn() -> RequestBody) -> Result<f64, String> {
+    let t0 = Instant::now();
+    for _ in 0..count {
+        call(c, body())?;
+    }
+    Ok(f64::from(count) / t0.elapsed().as_secs_f64())
+}
+
+fn cannon_config() -> LearnerConfig {
+    let (_, g0, _) = cannon::initial_example();
+    LearnerConfig {
+        capacity: link::BOARD_CAPACITY as u16,
+        state_dim: 2,
+        meta_dim: 2,
+        bandwidths: v(&[0.3, 0.3]),
+        lambda: 0.5,
+        variance: Variance::Text,
+        prior_mean: Some(v(&[g0[0] as f32, g0[1] as f32])),
+        exploration_scale: v(&[1.0, 1.0]),
+        eviction: Eviction::LocalWorst { k: 8 },
+    }
+}
+
+/// Runs `metaprim bench link`.
+pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
+    if a.count == 0 || a.episodes == 0 {
+        return Err("--count and --episodes must be at least 1".into());
+    }
+    let t = link::open(&a.via, link::BOARD_CAPACITY, 0)?;
+    let mut c = Client::new(t, link::client_config(&a.via, Duration::from_millis(500)));
+    let caps = c.hello().map_err(|e| format!("handshake failed: {e}"))?;
+    call(&mut c, RequestBody::Reset)?;
+    call(&mut c, RequestBody::Configure(cannon_config()))?;
+    call(
+        &mut c,
+        RequestBody::LoadLimits {
+            lo: v(&[-30.0, -30.0]),
+            hi: v(&[30.0, 30.0]),
+        },
+    )?;
+    let (s0, g0, c0) = cannon::initial_example();
+    let f = |x: [f64; 2]| v(&[x[0] as f32, x[1] as f32]);
+    call(
+        &mut c,
+        RequestBody::Report {
+            state: f(s0),
+            meta: f(g0),
+            cost: c0 as f32,
+        },
+    )?;
+
+    // Bytes per episode of real learning.
+    let mut task = Cannon::new();
+    let mut states = Rng::new(a.seed);
+    let mut rng = Rng::new(a.seed ^ 0x5eed);
+    let (mut sample_b, mut report_b, mut refused) = (0u64, 0u64, 0u32);
+    let mut late_cost = 0.0;
+    let mut early_cost = 0.0;
+    for e in 0..a.episodes {
+        let mut s = [0.0; 2];
+        task.draw_state(&mut states, &mut s);
+        let before = c.stats();
+        let meta = match call(
+            &mut c,
+            RequestBody::Sample {
+                state: f(s),
+                rng: Some(rng.clone()),
+            },
+        )? {
+            Response::Sampled {
+                meta, rng: Some(r), ..
+            } => {
+                rng = r;
+                meta
+            }
+            other => return Err(format!("unexpected reply {other:?}")),
+        };
+        let mid = c.stats();
+        task.reset(&s).map_err(|e| e.to_string())?;
+        let g = [f64::from(meta[0]), f64::from(meta[1])];
+        let cost = task.run(&g).map_err(|e| e.to_string())?.cost;
+        if e < a.episodes / 5 {
+            early_cost += cost;
+        } else if e >= a.episodes - a.episodes / 5 {
+            late_cost += cost;
+        }
+        match c.call(RequestBody::Report {
+            state: f(s),
+            meta,
+            cost: cost as f32,
+        }) {
+            Ok(_) => {}
+            Err(link::ClientError::Board(metaprim_core::protocol::WireError::Refused)) => {
+                refused += 1
+            }
+            Err(e) => return Err(e.to_string()),
+        }
+        let after = c.stats();
+        sample_b += mid.bytes_tx + mid.bytes_rx - before.bytes_tx - before.bytes_rx;
+        report_b += after.bytes_tx + after.bytes_rx - mid.bytes_tx - mid.bytes_rx;
+    }
+    let n = f64::from(a.episodes);
+    let stats = match call(&mut c, RequestBody::Stats)? {
+        Response::Stats(s) => s,
+        other => return Err(format!("unexpected reply {other:?}")),
+    };
+    let before = c.stats();
+    call(&mut c, RequestBody::Predict { state: f(s0) })?;
+    let after = c.stats();
+    let predict_b = after.bytes_tx + after.bytes_rx - before.bytes_tx - before.bytes_rx;
+
+    // Round trips per second.
+    let stats_rate = rate(&mut c, a.count, &|| RequestBody::Stats)?;
+    let state = f(s0);
+    let sample_rate = rate(&mut c, a.count, &|| RequestBody::Sample {
+        state: state.clone(),
+        rng: Some(Rng::new(7)),
+    })?;
+
+    // A streamed DMP rollout: 7 DoF, duration 1 s at 2 ms (501 points, start included).
+    let mut cfg = cannon_config();
+    cfg.meta_dim = 1;
+    cfg.prior_mean = None;
+    cfg.exploration_scale = v(&[1.0]);
+    call(&mut c, RequestBody::Configure(cfg))?;
+    call(
+        &mut c,
+        RequestBody::LoadLimits {
+            lo: v(&[0.1]),
+            hi: v(&[5.0]),
+        },
+    )?;
+    for dof in 0..MAX_DOFS as u8 {
+        call(
+            &mut c,
+            RequestBody::LoadDmp(DmpShape {
+                dof,
+                weights: (0..MAX_BASES).map(|k| k as f32 * 0.1 - 1.2).collect(),
+                start: 0.0,
+                goal: 1.0,
+            }),
+        )?;
+    }
+    let before = c.stats();
+    let t0 = Instant::now();
+    let steps = match call(
+        &mut c,
+        RequestBody::RunDmp {
+            meta: v(&[1.0]),
+            dt_s: 0.002,
+        },
+    )? {
+        Response::DmpStarted { steps, .. } => steps,
+        other => return Err(format!("unexpected reply {other:?}")),
+    };
+    let mut got = 0u32;
+    let mut frames = 1u64;
+    while got < steps {
+        match call(&mut c, RequestBody::StepDmp { step: got })? {
+            Response::Trajectory { points, .. } if !points.is_empty() => got += points.len() as u32,
+            other => return Err(format!("unexpected reply {other:?}")),
+        }
+        frames += 1;
+    }
+    let dmp_s = t0.elapsed().as_secs_f64();
+    let after = c.stats();
+    let dmp_b = after.bytes_tx + after.bytes_rx - before.bytes_tx - before.bytes_rx;
+
+    let out = serde_json::json!({
+        "bench": "link",
+        "via": format!("{:?}", a.via),
+        "board": {"version": caps.version, "capacity": caps.capacity},
+        "round_trips_per_s": {"stats": stats_rate, "sample_cannon": sample_rate, "count": a.count},
+        "episode_bytes": {
+            "episodes": a.episodes,
+            "sample_request_and_reply": sample_b as f64 / n,
+            "report_request_and_reply": report_b as f64 / n,
+            "total": (sample_b + report_b) as f64 / n,
+            "refused_reports": refused,
+            "evictions": stats.evictions,
+            "early_mean_cost": early_cost / (n / 5.0).floor().max(1.0),
+            "late_mean_cost": late_cost / (n / 5.0).floor().max(1.0),
+        },
+        "predict_bytes": predict_b,
+        "dmp_stream": {
+            "points": steps,
+            "frames": frames,
+            "bytes": dmp_b,
+            "bytes_per_point": dmp_b as f64 / f64::from(steps),
+            "points_per_s": f64::from(steps) / dmp_s,
+        },
+        "resends": c.stats().resends,
+    });
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
+    );
+    Ok(())
+}
