@@ -22,7 +22,9 @@ impl Diag {
         let ticks = cycles::calibrate(N);
         hprintln!("diag calib iterations={} ticks={}", N, ticks);
         sqrt_check();
+        gaussian_check();
         crkr_episode();
+        dmp_steps();
         hprintln!(
             "diag boot_benchmarks_done stack_peak={}",
             stack::peak_bytes()
@@ -160,6 +162,30 @@ fn crkr_episode() {
         }
         let t3 = cycles::now();
         core::hint::black_box(z);
+        // The insert again, in its parts (a copy of the learner state is not needed: undo by
+        // re-inserting is not exact, so measure on the state after the insert above).
+        s.iter_mut().for_each(|v| *v = rng.uniform(0.0, 1.0));
+        let t4 = cycles::now();
+        let choice = learner.eviction_choice(&s, 0.05);
+        let t5 = cycles::now();
+        let index = choice.map(|c| c.index).unwrap_or(0);
+        let removed = learner.remove(index);
+        let t6 = cycles::now();
+        let pushed = learner.push(&s, &g, 0.05);
+        let t7 = cycles::now();
+        let mut mean = [0.0f32; DG];
+        let predicted = learner.predict(&s, &mut mean);
+        let t8 = cycles::now();
+        hprintln!(
+            "diag episode_parts policy={} choose_ticks={} remove_ticks={} index={} push_ticks={} predict_ticks={} ok={}",
+            name,
+            cycles::elapsed(t4, t5),
+            cycles::elapsed(t5, t6),
+            index,
+            cycles::elapsed(t6, t7),
+            cycles::elapsed(t7, t8),
+            removed.is_ok() && pushed.is_ok() && predicted.is_ok()
+        );
         hprintln!(
             "diag episode policy={} cap={} ds={} dg={} sample_ticks={} insert_ticks={} gaussian_x{}_ticks={} ok={}",
             name,
@@ -173,6 +199,69 @@ fn crkr_episode() {
             sampled.is_ok() && inserted.is_ok()
         );
         storage = Some(learner.into_storage());
+    }
+}
+
+/// The board's f32 Gaussian stream for seed 42, to compare with the host's
+/// (`core/src/rng.rs`, test `f32_stream_is_pinned`): `diag gaussian_f32 seed=42 bits=...`.
+fn gaussian_check() {
+    let mut rng = metaprim_core::Rng::new(42);
+    let b: [u32; 4] = core::array::from_fn(|_| rng.gaussian_f32().to_bits());
+    hprintln!(
+        "diag gaussian_f32 seed=42 bits={:#010x},{:#010x},{:#010x},{:#010x}",
+        b[0],
+        b[1],
+        b[2],
+        b[3]
+    );
+}
+
+/// DMP stepping cost at the board configuration: a `Dmp<f32, 7, 25>` (fixed goal, weights from
+/// a seeded stream), 1 s movement, dt = 1 ms, 1000 steps per integrator:
+/// `diag dmp dof=7 bases=25 integrator=I steps=N total_ticks=T max_step_ticks=M ok=B`.
+fn dmp_steps() {
+    use metaprim_core::dmp::{Dmp, DmpConfig, Formulation, Integrator, MetaParams};
+    use metaprim_core::rng::Rng;
+    const DOF: usize = 7;
+    const NB: usize = 25;
+    const STEPS: u32 = 1000;
+    let mut rng = Rng::new(11);
+    let weights: [[f32; DOF]; NB] =
+        core::array::from_fn(|_| core::array::from_fn(|_| rng.uniform(-50.0, 50.0)));
+    let Ok(dmp) =
+        Dmp::<f32, DOF, NB>::from_weights(DmpConfig::new(Formulation::FixedGoal), weights)
+    else {
+        hprintln!("diag dmp error=config");
+        return;
+    };
+    let start: [f32; DOF] = core::array::from_fn(|d| 0.1 * d as f32);
+    let goal: [f32; DOF] = core::array::from_fn(|d| 1.0 - 0.2 * d as f32);
+    for (name, integrator) in [("euler", Integrator::Euler), ("rk4", Integrator::Rk4)] {
+        let Ok(mut st) = dmp.begin(&MetaParams::new(start, goal, 1.0)) else {
+            hprintln!("diag dmp error=begin");
+            return;
+        };
+        let (mut total, mut max, mut ok) = (0u32, 0u32, true);
+        for _ in 0..STEPS {
+            let t0 = cycles::now();
+            let r = dmp.step(&mut st, 1e-3, integrator);
+            let dt = cycles::elapsed(t0, cycles::now());
+            ok &= r.is_ok();
+            total += dt;
+            max = max.max(dt);
+        }
+        core::hint::black_box(&st);
+        hprintln!(
+            "diag dmp dof={} bases={} integrator={} steps={} total_ticks={} max_step_ticks={} ok={} q0={}",
+            DOF,
+            NB,
+            name,
+            STEPS,
+            total,
+            max,
+            ok,
+            st.position()[0]
+        );
     }
 }
 

@@ -12,8 +12,11 @@
 //!
 //! Rules that compare costs replace only when the new cost is *strictly* lower than the
 //! candidate's; otherwise the new sample is rejected. Ties between candidates go to the oldest
-//! (lowest index). Neighbour search is O(k·n) with no extra memory (k passes over a distance
-//! array in scratch), which at k ≪ n is far below the O(n²) factor update that follows.
+//! (lowest index). Neighbour search is one pass over the samples keeping the k nearest in a
+//! small sorted array on the stack (for k ≤ 16; larger k falls back to k passes over a distance
+//! array in scratch); both give the same neighbours, and both are far below the O(n²) factor
+//! update that follows. The single pass is what keeps a board episode (Cortex-M4F, n = 128,
+//! k = 8) under its instruction budget: 8 passes cost ~38 k instructions, one pass ~10 k.
 
 use super::kernel::scaled_sq_dist;
 use super::Eviction;
@@ -49,6 +52,9 @@ fn worst_of<T: Real>(costs: &[T], idx: impl Iterator<Item = usize>) -> Option<us
     best
 }
 
+/// Largest k of the single-pass neighbour search.
+const FAST_K: usize = 16;
+
 /// The worst-cost sample among the `k` nearest (scaled distance, ties to lower index) to `state`.
 /// `dist` is scratch of length ≥ n. Requires n ≥ 1, k ≥ 1.
 fn local_worst<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) -> usize {
@@ -56,6 +62,46 @@ fn local_worst<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) 
     if k >= n {
         return worst_of(v.costs, 0..n).unwrap_or(0);
     }
+    if k > FAST_K {
+        return local_worst_passes(v, state, k, dist);
+    }
+    // The k nearest so far, ascending by (distance, index). Samples come in increasing index, so
+    // a new one goes before an entry exactly when its distance is strictly smaller. NaN
+    // distances are never neighbours (as in the k-pass search).
+    let mut near_d = [T::ZERO; FAST_K];
+    let mut near_j = [0usize; FAST_K];
+    let mut m = 0;
+    for j in 0..n {
+        let d = scaled_sq_dist(&v.states[j * v.ds..(j + 1) * v.ds], state, v.h);
+        if d.is_nan() || (m == k && d >= near_d[m - 1]) {
+            continue;
+        }
+        let mut p = if m == k { m - 1 } else { m };
+        while p > 0 && d < near_d[p - 1] {
+            near_d[p] = near_d[p - 1];
+            near_j[p] = near_j[p - 1];
+            p -= 1;
+        }
+        near_d[p] = d;
+        near_j[p] = j;
+        if m < k {
+            m += 1;
+        }
+    }
+    // Worst cost among them, ties to the lowest index.
+    let mut worst: Option<usize> = None;
+    for &j in &near_j[..m] {
+        worst = match worst {
+            Some(w) if v.costs[j] < v.costs[w] || (v.costs[j] == v.costs[w] && j > w) => Some(w),
+            _ => Some(j),
+        };
+    }
+    worst.unwrap_or(0)
+}
+
+/// [`local_worst`] by k selection passes over a distance array (any k).
+fn local_worst_passes<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) -> usize {
+    let n = v.costs.len();
     for j in 0..n {
         dist[j] = scaled_sq_dist(&v.states[j * v.ds..(j + 1) * v.ds], state, v.h);
     }
@@ -146,6 +192,42 @@ pub(crate) fn choose<T: Real>(
             EvictionChoice {
                 index: j,
                 accept: better(j),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Rng;
+
+    #[test]
+    fn single_pass_neighbours_equal_the_k_pass_search() {
+        let mut rng = Rng::new(17);
+        let (ds, h) = (3, [0.5f64, 0.3, 0.7]);
+        let mut dist = [0.0f64; 64];
+        for trial in 0..400 {
+            let n = 1 + rng.below(64);
+            // Coarse grids make distance and cost ties common.
+            let grid = if trial % 2 == 0 { 4.0 } else { 1e6 };
+            let q = |r: &mut Rng| libm::floor(r.uniform(0.0, grid)) / grid;
+            let states: [f64; 192] = core::array::from_fn(|_| q(&mut rng));
+            let costs: [f64; 64] = core::array::from_fn(|_| 0.1 + q(&mut rng));
+            let state: [f64; 3] = core::array::from_fn(|_| q(&mut rng));
+            let v = View {
+                states: &states[..n * ds],
+                costs: &costs[..n],
+                ds,
+                h: &h,
+            };
+            for k in [1usize, 2, 3, 8, 16] {
+                if k >= n {
+                    continue;
+                }
+                let fast = local_worst(&v, &state, k, &mut dist);
+                let slow = local_worst_passes(&v, &state, k, &mut dist);
+                assert_eq!(fast, slow, "trial {trial} n {n} k {k}");
             }
         }
     }
