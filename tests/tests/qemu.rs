@@ -1,40 +1,48 @@
 //! The firmware image under QEMU (mps2-an386): build it, boot it, talk to it over the emulated
-//! UART. Every wait has a timeout, so a hung board fails the test instead of blocking the suite.
+//! UART, learn the cannon through it, and survive a reset. Every wait has a timeout, so a hung
+//! board fails the test instead of blocking the suite.
 //!
-//! Skipped (with a message) only when `qemu-system-arm` is missing and `CI` is not set; in CI
-//! `.ci/test` installs QEMU, and a missing QEMU fails.
+//! The tests build the image themselves (`cargo build --release -p metaprim-firmware --target
+//! thumbv7em-none-eabihf`, a no-op when it is up to date) and fail with a clear message when
+//! `qemu-system-arm` or the target is missing (`.ci/test` installs both).
 
 use std::io::{Read, Write};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 use std::time::Duration;
 
+use metaprim_core::protocol::{
+    Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
+};
+use metaprim_core::Rng;
 use metaprim_host::link::qemu::{self, BuildOptions, QemuBoard, QemuOptions};
+use metaprim_host::link::{Client, ClientConfig, ClientError, Loopback, Transport};
+use metaprim_host::sim::{cannon::Cannon, Task};
 
-/// The image, built once per test binary; `None`: skip.
-fn image() -> Option<PathBuf> {
-    static IMAGE: OnceLock<Option<PathBuf>> = OnceLock::new();
+/// The image, built once per test binary.
+fn image() -> PathBuf {
+    static IMAGE: OnceLock<Result<PathBuf, String>> = OnceLock::new();
     IMAGE
         .get_or_init(|| {
             if !qemu::qemu_available() {
-                if std::env::var_os("CI").is_some() {
-                    panic!("qemu-system-arm is missing in CI (.ci/test installs it)");
-                }
-                eprintln!(
-                    "SKIPPED: qemu-system-arm is not installed (apt-get install qemu-system-arm)"
+                return Err(
+                    "qemu-system-arm is not installed: the firmware tests boot the image \
+                     under it (apt-get install -y --no-install-recommends qemu-system-arm; \
+                     .ci/test does this)"
+                        .into(),
                 );
-                return None;
             }
-            Some(qemu::build_image(&BuildOptions::default()).unwrap_or_else(|e| panic!("{e}")))
+            qemu::build_image(&BuildOptions::default()).map_err(|e| e.to_string())
         })
         .clone()
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn boot() -> Option<QemuBoard> {
-    let mut opts = QemuOptions::new(image()?);
+fn boot() -> QemuBoard {
+    let mut opts = QemuOptions::new(image());
     opts.boot_timeout = Duration::from_secs(30);
     opts.read_timeout = Some(Duration::from_secs(10));
-    Some(QemuBoard::boot(&opts).unwrap_or_else(|e| panic!("boot: {e}")))
+    QemuBoard::boot(&opts).unwrap_or_else(|e| panic!("boot: {e}"))
 }
 
 /// Reads up to and including the next 0x00 delimiter (the socket's read timeout bounds it).
@@ -55,7 +63,7 @@ fn read_frame(board: &mut QemuBoard) -> Vec<u8> {
 #[test]
 fn boots_announces_and_answers_hello() {
     use metaprim_core::protocol::{self, Reply, Request, RequestBody, Response, VERSION};
-    let Some(mut board) = boot() else { return };
+    let mut board = boot();
     let mut announce = board.announce().to_vec();
     assert_eq!(
         announce.last(),
@@ -89,5 +97,291 @@ fn boots_announces_and_answers_hello() {
     assert!(
         board.try_exit_status().unwrap().is_none(),
         "the board is still running"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// A cannon learning session through the link (Algorithm 1 with the policy on the board).
+
+/// Episodes of a session, and the buffer capacity it configures (small, so it fills and evicts).
+const EPISODES: usize = 60;
+const CAPACITY: u16 = 24;
+/// The host keeps a snapshot of the board's learner every this many episodes.
+const SNAPSHOT_EVERY: usize = 10;
+
+fn v(xs: &[f32]) -> Vector {
+    Vector::from_slice(xs).unwrap()
+}
+
+/// The cannon's CrKR setup (host defaults of `CrkrOptions`: bandwidths 0.3, λ 0.5, prior γ⁰,
+/// LocalWorst 8), as a wire configuration.
+fn config() -> LearnerConfig {
+    LearnerConfig {
+        capacity: CAPACITY,
+        state_dim: 2,
+        meta_dim: 2,
+        bandwidths: v(&[0.3, 0.3]),
+        lambda: 0.5,
+        variance: Variance::Text,
+        prior_mean: Some(v(&[1.0, 10.0])),
+        exploration_scale: v(&[1.0, 1.0]),
+        eviction: Eviction::LocalWorst { k: 8 },
+    }
+}
+
+/// Where a session stands on the host: enough to continue it from a kept snapshot.
+#[derive(Clone)]
+struct HostState {
+    episode: usize,
+    rng: Rng,
+    costs: Vec<f32>,
+}
+
+/// A client over any transport, handshake done; the board's own seed fixed so that snapshots
+/// (which hold the board's generator) compare across boards.
+fn connect<T: Transport>(link: T, timeout: Duration) -> Client<T> {
+    let mut c = Client::new(
+        link,
+        ClientConfig {
+            timeout,
+            retries: 5,
+        },
+    );
+    c.hello().expect("hello");
+    c.call(RequestBody::Seed { seed: 5 }).expect("seed");
+    c
+}
+
+fn load_limits<T: Transport>(c: &mut Client<T>) {
+    c.call(RequestBody::LoadLimits {
+        lo: v(&[-20.0, -20.0]),
+        hi: v(&[20.0, 20.0]),
+    })
+    .expect("limits");
+}
+
+/// A fresh learner holding the cannon's initial example (paper sec. 3.1).
+fn start_learner<T: Transport>(c: &mut Client<T>) {
+    c.call(RequestBody::Configure(config())).expect("configure");
+    load_limits(c);
+    let (s, g, cost) = metaprim_host::sim::cannon::initial_example();
+    let f = |x: &[f64]| v(&x.iter().map(|&y| y as f32).collect::<Vec<_>>());
+    c.call(RequestBody::Report {
+        state: f(&s),
+        meta: f(&g),
+        cost: cost as f32,
+    })
+    .expect("initial example");
+}
+
+/// One episode: draw a state, sample γ on the board (from the host's stream), shoot, report the
+/// in-range shots. Returns the cost.
+fn episode<T: Transport>(c: &mut Client<T>, h: &mut HostState) -> Result<f32, ClientError> {
+    let mut task = Cannon::new();
+    let mut s = [0.0f64; 2];
+    task.draw_state(&mut h.rng, &mut s);
+    let s32 = [s[0] as f32, s[1] as f32];
+    let meta = match c.call(RequestBody::Sample {
+        state: v(&s32),
+        rng: Some(h.rng.clone()),
+    })? {
+        Response::Sampled {
+            meta, rng: Some(r), ..
+        } => {
+            h.rng = r;
+            meta
+        }
+        other => panic!("{other:?}"),
+    };
+    task.reset(&s).unwrap();
+    let out = task.run(&[f64::from(meta[0]), f64::from(meta[1])]).unwrap();
+    let cost = out.cost as f32;
+    if out.in_range {
+        match c.call(RequestBody::Report {
+            state: v(&s32),
+            meta,
+            cost,
+        }) {
+            Ok(Response::Reported { .. }) | Err(ClientError::Board(WireError::Refused)) => {}
+            Ok(other) => panic!("{other:?}"),
+            Err(e) => return Err(e),
+        }
+    }
+    h.costs.push(cost);
+    h.episode += 1;
+    Ok(cost)
+}
+
+/// Mean cannon cost of the board's mean policy (Predict, no exploration) on a fixed test set.
+fn test_cost<T: Transport>(c: &mut Client<T>) -> f64 {
+    let mut rng = Rng::new(99);
+    let task = Cannon::new();
+    let mut total = 0.0;
+    const N: usize = 12;
+    for _ in 0..N {
+        let mut s = [0.0f64; 2];
+        task.draw_state(&mut rng, &mut s);
+        let mean = match c
+            .call(RequestBody::Predict {
+                state: v(&[s[0] as f32, s[1] as f32]),
+            })
+            .expect("predict")
+        {
+            Response::Prediction { mean, .. } => mean,
+            other => panic!("{other:?}"),
+        };
+        total += metaprim_host::sim::cannon::shot_cost(s, [f64::from(mean[0]), f64::from(mean[1])]);
+    }
+    total / N as f64
+}
+
+/// What a session ended with.
+#[derive(Debug, PartialEq)]
+struct End {
+    snapshot: Vec<u8>,
+    costs: Vec<f32>,
+    test_cost_bits: u64,
+}
+
+fn finish<T: Transport>(c: &mut Client<T>, h: HostState) -> End {
+    let test_cost_bits = test_cost(c).to_bits();
+    End {
+        snapshot: c.snapshot().expect("snapshot"),
+        costs: h.costs,
+        test_cost_bits,
+    }
+}
+
+/// A QEMU board ready for a client: a short socket poll, so the client's timeout governs.
+fn qemu_link() -> QemuBoard {
+    let board = boot();
+    board
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    board
+}
+
+const QEMU_TIMEOUT: Duration = Duration::from_secs(2);
+
+#[test]
+fn cannon_learns_on_the_board_and_equals_the_loopback_bit_for_bit() {
+    let seed = 31;
+    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    start_learner(&mut c);
+    let before = test_cost(&mut c);
+    let mut h = HostState {
+        episode: 0,
+        rng: Rng::new(seed),
+        costs: Vec::new(),
+    };
+    while h.episode < EPISODES {
+        episode(&mut c, &mut h).expect("episode");
+    }
+    let board = finish(&mut c, h);
+    let after = f64::from_bits(board.test_cost_bits);
+    eprintln!("cannon on the board: test cost {before:.4} -> {after:.4} after {EPISODES} episodes");
+    assert!(
+        after < 0.5 * before,
+        "test cost of the mean policy fell: {before} -> {after}"
+    );
+    let stats = match c.call(RequestBody::Stats).unwrap() {
+        Response::Stats(s) => s,
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(stats.samples as usize, EPISODES);
+    assert!(stats.len > 1);
+
+    // The in-process firmware handler (host f32) over the loopback, same seed: identical.
+    let mut l = connect(Loopback::board(128, 6, 15, 0).unwrap(), Duration::ZERO);
+    start_learner(&mut l);
+    assert_eq!(test_cost(&mut l).to_bits(), before.to_bits());
+    let mut h = HostState {
+        episode: 0,
+        rng: Rng::new(seed),
+        costs: Vec::new(),
+    };
+    while h.episode < EPISODES {
+        episode(&mut l, &mut h).unwrap();
+    }
+    let host = finish(&mut l, h);
+    assert_eq!(board.costs, host.costs, "every episode's cost, bit for bit");
+    assert_eq!(board.test_cost_bits, host.test_cost_bits);
+    assert_eq!(
+        board.snapshot, host.snapshot,
+        "the final learner, bit for bit"
+    );
+}
+
+#[test]
+fn killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing() {
+    let seed = 32;
+    // Uninterrupted, on the emulated board.
+    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    start_learner(&mut c);
+    let mut h = HostState {
+        episode: 0,
+        rng: Rng::new(seed),
+        costs: Vec::new(),
+    };
+    while h.episode < EPISODES {
+        episode(&mut c, &mut h).expect("episode");
+    }
+    let clean = finish(&mut c, h);
+    drop(c);
+
+    // Interrupted: the host keeps a snapshot (and its own position) every SNAPSHOT_EVERY
+    // episodes; QEMU is killed in the middle of episode 25, between the board's sample and the
+    // host's report, then booted again and given the kept snapshot.
+    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    start_learner(&mut c);
+    let mut h = HostState {
+        episode: 0,
+        rng: Rng::new(seed),
+        costs: Vec::new(),
+    };
+    let mut kept = (c.snapshot().unwrap(), h.clone());
+    while h.episode < 25 {
+        episode(&mut c, &mut h).expect("episode");
+        if h.episode % SNAPSHOT_EVERY == 0 {
+            kept = (c.snapshot().expect("snapshot"), h.clone());
+        }
+    }
+    let mut s = [0.0f64; 2];
+    Cannon::new().draw_state(&mut h.rng, &mut s);
+    c.call(RequestBody::Sample {
+        state: v(&[s[0] as f32, s[1] as f32]),
+        rng: Some(h.rng.clone()),
+    })
+    .expect("sample before the reset");
+    c.link_mut().kill();
+    let dead = c.call(RequestBody::Stats);
+    assert!(dead.is_err(), "the killed board cannot answer: {dead:?}");
+    drop(c);
+
+    let (snapshot, mut h) = kept;
+    assert_eq!(h.episode, 20);
+    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    assert_eq!(
+        c.call(RequestBody::Stats)
+            .map(|r| match r {
+                Response::Stats(s) => s.len,
+                _ => u16::MAX,
+            })
+            .unwrap(),
+        0,
+        "the rebooted board has forgotten everything"
+    );
+    let restored = c.restore(&snapshot).expect("restore");
+    assert!(restored > 1);
+    load_limits(&mut c); // limits are not part of a snapshot
+    while h.episode < EPISODES {
+        episode(&mut c, &mut h).expect("episode after the reset");
+    }
+    let resumed = finish(&mut c, h);
+    assert_eq!(resumed.costs, clean.costs);
+    assert_eq!(resumed.test_cost_bits, clean.test_cost_bits);
+    assert_eq!(
+        resumed.snapshot, clean.snapshot,
+        "the learner after a reset equals the uninterrupted one, bit for bit"
     );
 }

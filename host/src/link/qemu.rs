@@ -137,7 +137,11 @@ pub fn build_image(opts: &BuildOptions) -> Result<PathBuf, QemuError> {
         let err = String::from_utf8_lossy(&out.stderr);
         let tail: Vec<&str> = err.lines().rev().take(30).collect();
         let tail: Vec<&str> = tail.into_iter().rev().collect();
-        return Err(QemuError::Build(tail.join("\n")));
+        let mut msg = tail.join("\n");
+        if err.contains("target may not be installed") {
+            msg.push_str("\n(install the target: rustup target add thumbv7em-none-eabihf)");
+        }
+        return Err(QemuError::Build(msg));
     }
     Ok(target_dir
         .join(FIRMWARE_TARGET)
@@ -421,8 +425,15 @@ impl embedded_io::ErrorType for QemuBoard {
 }
 
 impl embedded_io::Read for QemuBoard {
+    /// As [`TcpLink`](super::TcpLink): nothing within the socket's read timeout is
+    /// `Err(TimedOut)`, which the [`Client`](super::Client) treats as "no reply yet".
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
-        self.stream.read(buf)
+        match self.stream.read(buf) {
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                Err(io::Error::from(io::ErrorKind::TimedOut))
+            }
+            r => r,
+        }
     }
 }
 
