@@ -29,6 +29,10 @@ impl Diag {
             "diag boot_benchmarks_done stack_peak={}",
             stack::peak_bytes()
         );
+        // From here on the peak is the serving path's (the request handler's, plus this
+        // module's semihosting formatting, so an upper bound).
+        stack::repaint();
+        hprintln!("diag repainted stack_peak={}", stack::peak_bytes());
         Self { requests: 0 }
     }
 

@@ -385,3 +385,206 @@ fn killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing() {
         "the learner after a reset equals the uninterrupted one, bit for bit"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Measurement (not a check; run on demand, numbers go to BENCHMARKS.md "Firmware"):
+// `cargo test -p metaprim-tests --test qemu -- --ignored --nocapture measure`.
+
+/// Boots the `diag` image with `-icount shift=0` and drives the board configuration through the
+/// handler: fill a 128-sample buffer (ds 6, dg 15), then sample-and-report episodes at the full
+/// buffer, a prediction, a snapshot and a restore. Prints the instructions (40 per SysTick tick,
+/// calibrated by the image) of every kind of request and the serving path's stack peak.
+#[test]
+#[ignore = "measurement: prints board instruction counts and the stack peak"]
+fn measure_board_requests_under_icount() {
+    assert!(qemu::qemu_available(), "qemu-system-arm is not installed");
+    let opts = BuildOptions {
+        features: vec!["diag".into()],
+        target_dir: Some(qemu::workspace_root().join("target").join("fw-diag")),
+    };
+    let diag_image = qemu::build_image(&opts).unwrap_or_else(|e| panic!("{e}"));
+    let mut q = QemuOptions::new(diag_image);
+    q.extra_args = vec!["-icount".into(), "shift=0".into()];
+    q.boot_timeout = Duration::from_secs(120);
+    let board = QemuBoard::boot(&q).unwrap_or_else(|e| panic!("boot: {e}"));
+    board
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let mut c = Client::new(
+        board,
+        ClientConfig {
+            timeout: Duration::from_secs(10),
+            retries: 0,
+        },
+    );
+    let mut labels: Vec<&'static str> = Vec::new();
+    let mut call = |c: &mut Client<QemuBoard>, label: &'static str, body: RequestBody| {
+        labels.push(label);
+        c.call(body).unwrap_or_else(|e| panic!("{label}: {e}"))
+    };
+    let (ds, dg) = (6usize, 15usize);
+    call(
+        &mut c,
+        "hello",
+        RequestBody::Hello {
+            version: metaprim_core::protocol::VERSION,
+        },
+    );
+    call(
+        &mut c,
+        "configure",
+        RequestBody::Configure(LearnerConfig {
+            capacity: 128,
+            state_dim: ds as u8,
+            meta_dim: dg as u8,
+            bandwidths: v(&[0.5; 6]),
+            lambda: 0.5,
+            variance: Variance::Text,
+            prior_mean: None,
+            exploration_scale: v(&[1.0; 15]),
+            eviction: Eviction::LocalWorst { k: 8 },
+        }),
+    );
+    call(
+        &mut c,
+        "limits",
+        RequestBody::LoadLimits {
+            lo: v(&[-10.0; 15]),
+            hi: v(&[10.0; 15]),
+        },
+    );
+    let mut rng = Rng::new(7);
+    let draw = |rng: &mut Rng, n: usize, lo: f32, hi: f32| {
+        v(&(0..n).map(|_| rng.uniform(lo, hi)).collect::<Vec<_>>())
+    };
+    for _ in 0..128 {
+        let (state, meta) = (draw(&mut rng, ds, 0.0, 1.0), draw(&mut rng, dg, -1.0, 1.0));
+        let cost = rng.uniform(0.1f32, 1.1);
+        call(
+            &mut c,
+            "report_append",
+            RequestBody::Report { state, meta, cost },
+        );
+    }
+    for _ in 0..5 {
+        let state = draw(&mut rng, ds, 0.0, 1.0);
+        let meta = match call(
+            &mut c,
+            "sample_full",
+            RequestBody::Sample {
+                state: state.clone(),
+                rng: Some(rng.clone()),
+            },
+        ) {
+            Response::Sampled {
+                meta, rng: Some(r), ..
+            } => {
+                rng = r;
+                meta
+            }
+            other => panic!("{other:?}"),
+        };
+        call(
+            &mut c,
+            "report_full",
+            RequestBody::Report {
+                state,
+                meta,
+                cost: 0.05,
+            },
+        );
+    }
+    let state = draw(&mut rng, ds, 0.0, 1.0);
+    call(&mut c, "predict_full", RequestBody::Predict { state });
+    call(&mut c, "stats", RequestBody::Stats);
+    let snapshot = c.snapshot().expect("snapshot");
+    // Begin + chunks (the client appends a 4-byte CRC to what it downloaded).
+    let chunks = (snapshot.len() - 4).div_ceil(metaprim_core::protocol::CHUNK_BYTES);
+    let snap_requests = chunks + 1;
+    labels.extend(std::iter::repeat_n("snapshot", snap_requests));
+    c.restore(&snapshot).expect("restore");
+    labels.extend(std::iter::repeat_n("restore", snap_requests + 1));
+    assert_eq!(
+        c.stats().resends,
+        0,
+        "no resends, so lines and requests pair up"
+    );
+    // The board prints a request's line after sending its reply: give the last one time.
+    std::thread::sleep(Duration::from_millis(500));
+    let out = c.into_inner().shutdown();
+    let mut reqs: Vec<(u32, usize)> = Vec::new();
+    for line in out.lines() {
+        if line.starts_with("diag req=") {
+            let field = |k: &str| -> usize {
+                line.split_whitespace()
+                    .find_map(|f| f.strip_prefix(k))
+                    .and_then(|x| x.parse().ok())
+                    .unwrap()
+            };
+            reqs.push((field("ticks=") as u32, field("stack_peak=")));
+        } else {
+            println!("{line}");
+        }
+    }
+    assert_eq!(reqs.len(), labels.len(), "one diag line per request");
+    let mut kinds: Vec<&str> = Vec::new();
+    for l in &labels {
+        if !kinds.contains(l) {
+            kinds.push(l);
+        }
+    }
+    for kind in kinds {
+        let t: Vec<u32> = labels
+            .iter()
+            .zip(&reqs)
+            .filter(|(l, _)| **l == kind)
+            .map(|(_, r)| r.0)
+            .collect();
+        let (min, max) = (t.iter().min().unwrap(), t.iter().max().unwrap());
+        println!(
+            "request {kind:14} n={:4} ticks min {min:6} max {max:6} = instructions {:7} .. {:7}",
+            t.len(),
+            min * 40,
+            max * 40
+        );
+    }
+    let episodes: Vec<u32> = labels
+        .iter()
+        .zip(&reqs)
+        .filter(|(l, _)| l.ends_with("_full") && !l.starts_with("predict"))
+        .map(|(_, r)| r.0)
+        .collect::<Vec<_>>()
+        .chunks(2)
+        .map(|p| p[0] + p[1])
+        .collect();
+    println!(
+        "episode (Sample + Report request at the full buffer) ticks {episodes:?} = max {} instructions",
+        episodes.iter().max().unwrap() * 40
+    );
+    println!(
+        "serving stack peak (after the boot benchmarks, incl. diag formatting) {} bytes",
+        reqs.iter().map(|r| r.1).max().unwrap()
+    );
+}
+
+/// Round-trip latency over the emulated UART (plain image, no icount): 1000 `Stats` requests
+/// through the client; prints the median and the 99th percentile.
+#[test]
+#[ignore = "measurement: prints the round-trip latency"]
+fn measure_round_trip_latency() {
+    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    let mut t: Vec<f64> = (0..1000)
+        .map(|_| {
+            let t0 = std::time::Instant::now();
+            c.call(RequestBody::Stats).expect("stats");
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    println!(
+        "round trip (Stats, client over the emulated UART): median {:.3} ms, p99 {:.3} ms, n {}",
+        t[t.len() / 2],
+        t[t.len() * 99 / 100],
+        t.len()
+    );
+}

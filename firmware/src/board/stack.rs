@@ -22,3 +22,20 @@ pub fn peak_bytes() -> usize {
     }
     top - p
 }
+
+/// Paints the unused stack again (everything from `_stack_end` to just below the caller's
+/// frame), so that [`peak_bytes`] from now on measures only what runs afterwards: the `diag`
+/// image calls it after its boot benchmarks, so the per-request peaks are the serving path's.
+#[inline(never)]
+pub fn repaint() {
+    let bottom = core::ptr::addr_of!(_stack_end) as usize;
+    // Everything below this function's own stack pointer is free (interrupts are masked and
+    // the loop below calls nothing); keep a few words of margin.
+    let sp = cortex_m::register::msp::read() as usize - 16;
+    let mut p = bottom;
+    while p < sp {
+        // SAFETY: `[_stack_end, sp)` is unused stack memory below every live frame.
+        unsafe { core::ptr::write_volatile(p as *mut u32, cortex_m_rt::STACK_PAINT_VALUE) };
+        p += 4;
+    }
+}
