@@ -183,20 +183,35 @@ pub(crate) fn remove<T: Real>(
         }
         // Columns i..r0: rotations 0..q0 are known; interleave the group's rows.
         if g == G {
-            let (s0, s1, s2, s3) = (src[0] + 1, src[1] + 1, src[2] + 1, src[3] + 1);
-            let (d0, d1, d2, d3) = (dst[0], dst[1], dst[2], dst[3]);
+            // Disjoint segments: row a is written in [dst[a], dst[a + 1]) and read from the next
+            // segment (dst[a + 1] = src[a]); row 3 reads from src[3] on. Sliced once, with their
+            // lengths checked up front, the loop below runs without per-element bounds checks
+            // (same operations in the same order as indexing `l` directly).
+            let (head, tail) = l.split_at_mut(src[3]);
+            let (head, seg3) = head.split_at_mut(dst[3]);
+            let (head, seg2) = head.split_at_mut(dst[2]);
+            let (head, seg1) = head.split_at_mut(dst[1]);
+            let seg0 = &mut head[dst[0]..];
+            let (cs, sn) = (&cs[..r0 - i], &sn[..r0 - i]);
+            let (w0, w1, w2, w3) = (
+                &mut seg0[i..r0],
+                &mut seg1[..r0 + 1],
+                &mut seg2[..r0 + 1],
+                &mut seg3[..r0 + 1],
+            );
+            let r4 = &tail[1 + i..1 + r0];
             let (mut x0, mut x1, mut x2, mut x3) = (x[0], x[1], x[2], x[3]);
-            for k in i..r0 {
-                let q = k - i;
+            for q in 0..r0 - i {
+                let k = q + i;
                 let (c, s) = (cs[q], sn[q]);
-                let v0 = l[s0 + k];
-                l[d0 + k] = rot(c, s, v0, &mut x0);
-                let v1 = l[s1 + k];
-                l[d1 + k] = rot(c, s, v1, &mut x1);
-                let v2 = l[s2 + k];
-                l[d2 + k] = rot(c, s, v2, &mut x2);
-                let v3 = l[s3 + k];
-                l[d3 + k] = rot(c, s, v3, &mut x3);
+                let v0 = w1[k + 1];
+                w0[q] = rot(c, s, v0, &mut x0);
+                let v1 = w2[k + 1];
+                w1[k] = rot(c, s, v1, &mut x1);
+                let v2 = w3[k + 1];
+                w2[k] = rot(c, s, v2, &mut x2);
+                let v3 = r4[q];
+                w3[k] = rot(c, s, v3, &mut x3);
             }
             x = [x0, x1, x2, x3];
         } else {
