@@ -37,7 +37,7 @@ pub enum Command {
     Link(link::LinkArgs),
 
     /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
-    Cannon(cannon::CannonArgs),
+    Cannon(Box<cannon::CannonArgs>),
     /// Plot learning curves of `cannon` result directories.
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).
