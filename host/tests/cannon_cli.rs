@@ -41,9 +41,9 @@ fn bad_input_exits_2_with_a_message() {
     }
 }
 
-fn run_to(dir: &Path, extra: &[&str]) {
+fn run_to(dir: &Path, seed: &str, extra: &[&str]) {
     let mut args = vec![
-        "cannon", "--runs", "3", "--shots", "600", "--seed", "9", "--out",
+        "cannon", "--runs", "3", "--shots", "600", "--seed", seed, "--out",
     ];
     let d = dir.to_str().unwrap();
     args.push(d);
@@ -55,9 +55,9 @@ fn run_to(dir: &Path, extra: &[&str]) {
 #[test]
 fn same_seed_same_files_whatever_the_threads() {
     let (a, b, c) = (tmp("cannon-a"), tmp("cannon-b"), tmp("cannon-c"));
-    run_to(&a, &[]);
-    run_to(&b, &["--threads", "1"]);
-    run_to(&c, &["--seed", "10"]);
+    run_to(&a, "9", &[]);
+    run_to(&b, "9", &["--threads", "1"]);
+    run_to(&c, "10", &[]);
     for f in ["curve.csv", "summary.json"] {
         let x = std::fs::read(a.join(f)).unwrap();
         assert_eq!(
@@ -136,6 +136,11 @@ fn every_algo_and_the_sweep_write_their_files() {
         assert!(csv.contains(&format!("crkr-lambda-{l},")), "{l}");
         assert!(d.join(format!("lambda-{l}/summary.json")).exists());
     }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["runs"].as_array().unwrap().len(), 4);
+    assert_eq!(s["optimum_per_state"].as_array().unwrap().len(), 25);
+    assert!(s["median"]["crkr-lambda-2"].get("shots_to_5pct").is_some());
 }
 
 #[test]

@@ -17,9 +17,10 @@ fn finals(st: &Study) -> Vec<f64> {
         .collect()
 }
 
-/// The stated factor: after 3000 shots CrKR's test cost is at most a quarter of the initial
-/// policy's, in every run (measured: about 1/7, see BENCHMARKS.md).
-const CRKR_FACTOR: f64 = 4.0;
+/// The stated factor: after 3000 shots CrKR's test cost is at most a fifth of the initial
+/// policy's, in every run (measured with these seeds: 1/6.7 to 1/7.9, at f64 and f32; the
+/// full study is in BENCHMARKS.md "Toy cannon (issue 3)").
+const CRKR_FACTOR: f64 = 5.0;
 
 #[test]
 fn crkr_test_cost_falls_by_the_stated_factor_at_f64_and_f32() {
@@ -41,7 +42,8 @@ fn crkr_beats_rwr_at_equal_shots() {
         median(&finals(&crkr)).unwrap(),
         median(&finals(&rwr)).unwrap(),
     );
-    assert!(c < r, "CrKR {c} vs RWR {r}");
+    // Measured: 0.162 against 0.346 (median of 3 runs at 3000 shots), a factor 2.1.
+    assert!(1.5 * c < r, "CrKR {c} vs RWR {r}");
     // RWR learns too (it is a real competitor, not a strawman).
     assert!(r < rwr.curves[0][0].test_cost, "RWR did not improve: {r}");
 }

@@ -1,8 +1,42 @@
 //! `metaprim cannon`: the toy-cannon benchmark of paper sec. 3.1 (Fig. 4, 5, 6).
 //!
-//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::report`]). With
-//! `--lambda-sweep` it runs CrKR for λ ∈ {0.25, 0.5, 1, 2} into `DIR/lambda-<λ>/` and writes the
-//! combined curve and a summary with all four into `DIR` (Fig. 6).
+//! `metaprim cannon --algo crkr|rwr|fd|gpr-prior|gpr-final --runs R --shots N --seed S
+//! [--lambda L] [--capacity C] [--eviction POLICY] [--scalar f64|f32] [--out DIR]`
+//!
+//! Behaviour:
+//! - R independent runs of N shots each (GPR: N demonstrations), in parallel over the cores
+//!   (rayon; `--threads` to limit). Each run draws its learning states and its learner's noise
+//!   from its own seed stream, the 25 test states from a stream no run learns from, so the same
+//!   `--seed` gives byte-identical files whatever the thread count.
+//! - Writes `DIR/curve.csv` (`algo,run,shots,test_cost`, the mean policy's mean cost on the test
+//!   set at ~20 log-spaced shot counts per decade and at N) and `DIR/summary.json` (test states,
+//!   per-state physical optimum, `optimum_mean`, per run `final_test_cost`, `shots_to_5pct`,
+//!   `shots_to_1pct`, and their `median`; formats: [`crate::report`]). Prints one line with the
+//!   medians and one with the wall time and shots per second; a progress bar (stderr) shows
+//!   shots done and shots per second.
+//! - `--lambda-sweep` runs CrKR for λ ∈ {0.25, 0.5, 1, 2} into `DIR/lambda-<λ>/` and writes the
+//!   combined curve and a summary (all runs, `median` keyed by `crkr-lambda-<λ>`) into `DIR`
+//!   (Fig. 6).
+//! - Bad options: a message and exit code 2 (checked before anything runs).
+//!
+//! Defaults and why (measured on the cannon, BENCHMARKS.md "Toy cannon (issue 3)"):
+//! - `--runs 10 --shots 20000`: the paper's study size and its CrKR horizon.
+//! - CrKR: `--lambda 0.5` (the paper's); bandwidths cross-validated before the runs unless
+//!   `--bandwidths` is given (the paper's way; it picks wider kernels, (0.5, 1.2), than a hand
+//!   choice of 0.3, 0.3, which needed over 10 000 shots to 5 % where CV took 3548, 2 runs);
+//!   `--capacity 100 --eviction cell:0.5 --exploration-scale 3,3`
+//!   (a small buffer turns over fast, cells keep every region covered, a wide search finds
+//!   better shots sooner; see [`crate::learn::crkr`]); `--prior initial` (the initial example is
+//!   the prior mean, so all learners start from the same policy, as in the paper);
+//!   `--accept in-range` (the paper's rule); `--variance text`.
+//! - RWR: window of the last 400 shots, update every 20, σ₀ = 1 m/s decaying 0.1 % per update to
+//!   0.3 m/s, β = 20 (tuned by hand on 2-run x 50 000-shot sweeps, BENCHMARKS.md: the earlier
+//!   0.5 % decay to 0.05 m/s froze the policy at +126 %); `--rwr-set buffer` regresses on a
+//!   CrKR-like buffer (`--capacity`, local k-nearest eviction at bandwidths 0.3) instead.
+//! - FD: α = 20, ε = 0.1 m/s, step norm ≤ 5 (51 perturbations x 25 states per gradient; tuned
+//!   on 2-run x 500 000-shot sweeps, see [`crate::learn::fd::FdConfig`]).
+//! - GPR: noise 0.1; `gpr-final`'s teacher is a 10 000-shot CrKR run; N is capped at 4000
+//!   (a dense refit at every evaluation point).
 //!
 //! Seam for a remote learner: the policy is built by [`crate::learn::experiment::make_learner`]
 //! behind the [`crate::learn::Learner`] trait; a `--via loopback|serial:..|tcp:..` option adds one
@@ -52,10 +86,10 @@ pub struct CannonArgs {
     #[arg(long, default_value_t = 0.5)]
     pub lambda: f64,
     /// CrKR buffer capacity (also RWR's buffer with --rwr-set buffer).
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 100)]
     pub capacity: usize,
     /// Eviction when full: oldest | worst-cost | local[:K] | cell:WIDTH.
-    #[arg(long, default_value = "local:8")]
+    #[arg(long, default_value = "cell:0.5")]
     pub eviction: String,
     /// CrKR scalar type.
     #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
@@ -66,12 +100,10 @@ pub struct CannonArgs {
     /// Run CrKR at λ ∈ {0.25, 0.5, 1, 2} (Fig. 6) instead of one study.
     #[arg(long)]
     pub lambda_sweep: bool,
-    /// CrKR kernel bandwidths (distance m, wind m/s).
-    #[arg(long, value_delimiter = ',', default_value = "0.3,0.3")]
-    pub bandwidths: Vec<f64>,
-    /// Choose the bandwidths by cross-validation on a separate state set before the runs.
-    #[arg(long)]
-    pub cv: bool,
+    /// CrKR kernel bandwidths (distance m, wind m/s). Default: chosen by leave-one-out
+    /// cross-validation on 40 separate states before the runs (the paper's way).
+    #[arg(long, value_delimiter = ',')]
+    pub bandwidths: Option<Vec<f64>>,
     /// CrKR prior mean: initial (γ⁰) or zero (the literal formula).
     #[arg(long, default_value = "initial", value_parser = ["initial", "zero"])]
     pub prior: String,
@@ -82,7 +114,7 @@ pub struct CannonArgs {
     #[arg(long, default_value = "text", value_parser = ["text", "box"])]
     pub variance: String,
     /// Per meta-parameter multiplier of CrKR's exploration σ.
-    #[arg(long, value_delimiter = ',', default_value = "1,1")]
+    #[arg(long, value_delimiter = ',', default_value = "3,3")]
     pub exploration_scale: Vec<f64>,
     /// RWR regression set: window (recent shots) or buffer (CrKR-like sample buffer).
     #[arg(long, default_value = "window", value_parser = ["window", "buffer"])]
@@ -94,25 +126,25 @@ pub struct CannonArgs {
     #[arg(long, default_value_t = 1.0)]
     pub rwr_sigma: f64,
     /// RWR σ decay per update.
-    #[arg(long, default_value_t = 0.995)]
+    #[arg(long, default_value_t = 0.999)]
     pub rwr_decay: f64,
     /// RWR σ floor (m/s).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.3)]
     pub rwr_sigma_min: f64,
     /// RWR reward temperature β.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 20.0)]
     pub rwr_beta: f64,
     /// RWR shots between updates.
     #[arg(long, default_value_t = 20)]
     pub rwr_update_every: usize,
     /// FD learning rate α.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 20.0)]
     pub fd_alpha: f64,
     /// FD perturbation half-width ε (m/s).
     #[arg(long, default_value_t = 0.1)]
     pub fd_epsilon: f64,
     /// FD largest step norm per gradient.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 5.0)]
     pub fd_max_step: f64,
     /// GPR noise variance σ_n².
     #[arg(long, default_value_t = 0.1)]
@@ -175,10 +207,11 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<Spec, String> {
         return Err("--test-states must be at least 1".into());
     }
     positive("--lambda", a.lambda)?;
-    if a.bandwidths.len() != 2 || a.exploration_scale.len() != 2 {
+    let bandwidths = a.bandwidths.clone().unwrap_or_else(|| vec![0.3, 0.3]);
+    if bandwidths.len() != 2 || a.exploration_scale.len() != 2 {
         return Err("--bandwidths and --exploration-scale take two comma-separated values".into());
     }
-    for &h in a.bandwidths.iter().chain(&a.exploration_scale) {
+    for &h in bandwidths.iter().chain(&a.exploration_scale) {
         positive("--bandwidths/--exploration-scale values", h)?;
     }
     for (n, v) in [
@@ -216,7 +249,7 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<Spec, String> {
     };
     let mut spec = Spec::new(algo, a.runs, a.shots, a.seed);
     spec.test_states = a.test_states;
-    spec.cv = a.cv;
+    spec.cv = a.bandwidths.is_none();
     spec.scalar = if a.scalar == "f32" {
         Scalar::F32
     } else {
@@ -226,7 +259,7 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<Spec, String> {
     c.lambda = a.lambda;
     c.capacity = a.capacity;
     c.eviction = parse_eviction(&a.eviction)?;
-    c.bandwidths = a.bandwidths.clone();
+    c.bandwidths = bandwidths;
     c.exploration_scale = a.exploration_scale.clone();
     c.prior = if a.prior == "zero" {
         Prior::Zero
@@ -336,15 +369,31 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
             let refs: Vec<&Study> = studies.iter().collect();
             std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
             report::write_curve_csv(&a.out.join("curve.csv"), &refs).map_err(|e| e.to_string())?;
-            let first = report::summary_json(&studies[0]);
             let all: Vec<_> = studies.iter().map(report::summary_json).collect();
+            let first = &all[0];
+            // The contract's fields at the top level too: `runs` of every λ (each row names its
+            // `algo` and `lambda`) and `median` keyed by the `algo` label.
+            let mut runs = Vec::new();
+            let mut median = serde_json::Map::new();
+            for (st, s) in studies.iter().zip(&all) {
+                for r in s["runs"].as_array().into_iter().flatten() {
+                    let mut r = r.clone();
+                    r["algo"] = st.label.clone().into();
+                    r["lambda"] = st.spec.crkr.lambda.into();
+                    runs.push(r);
+                }
+                median.insert(st.label.clone(), s["median"].clone());
+            }
             let v = serde_json::json!({
-                "lambda_sweep": all,
+                "algo": "crkr-lambda-sweep",
                 "seed": spec.seed,
                 "test_seed": first["test_seed"],
                 "test_states": first["test_states"],
                 "optimum_per_state": first["optimum_per_state"],
                 "optimum_mean": first["optimum_mean"],
+                "runs": runs,
+                "median": median,
+                "lambda_sweep": all,
             });
             let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
             std::fs::write(a.out.join("summary.json"), text + "\n").map_err(|e| e.to_string())?;

@@ -10,7 +10,23 @@
 //! - Acceptance ([`Acceptance`]): by default a shot is offered to the buffer only if it landed in
 //!   the task's range (paper sec. 3.1: "each trial is added as a new training point if it landed
 //!   in the desired distance range"); [`Acceptance::All`] offers every shot.
-//! - When the buffer is full, the core's eviction policy decides (default: local worst, k = 8).
+//! - When the buffer is full, the core's eviction policy decides. Default here: state-space cells
+//!   half a bandwidth wide (`Cell { width: 0.5 }`; at the bandwidths cross-validation picks for
+//!   the cannon, (0.5 m, 1.2 m/s), that is 8 x 2 cells over the state box): a new sample replaces
+//!   the worst of its own cell if it is better, else it is rejected. A cell never loses its last
+//!   sample, so coverage of the state space cannot drift away; with `LocalWorst { k: 16 }` at
+//!   capacity 100 we saw a run reach +4 % excess and then jump back to +86 % when a far,
+//!   cheap-by-nature sample replaced the only one of a region.
+//! - Defaults tuned on the cannon by short sweeps (2 or 10 runs, seeds 1-3; the numbers are in
+//!   BENCHMARKS.md "Toy cannon (issue 3)"): capacity 100 (a small buffer turns over fast; 300 and
+//!   1000 end closer to the optimum but need more shots), cells of 0.5 bandwidths (at
+//!   exploration scale 4, cells of 1.0 ended at +1.9 % after 20 000 shots, 0.5 at +0.7 %), exploration scale 3 on both
+//!   meta-parameters (the text variance keeps σ ≥ √λ ≈ 0.7 m/s per unit of scale; progress
+//!   comes from shots better than the buffer's, and a wider search finds them sooner: at
+//!   capacity 300 and fixed bandwidths, scale 0.1 / 1 / 2 gave +465 % / +105 % / +64 % at 5000
+//!   shots; 4 and 5 converged later than 3), λ = 0.5 (the paper's). Bandwidths:
+//!   cross-validated before the run (see [`cross_validate_bandwidths`]); the fixed fallback of
+//!   [`CrkrOptions::default`] is 0.3, 0.3.
 //! - Sampling uses the core's σ²(s) (text or box variance) and the learner's own generator.
 
 use super::gp::kernel;
@@ -66,12 +82,12 @@ impl Default for CrkrOptions {
         Self {
             bandwidths: vec![0.3, 0.3],
             lambda: 0.5,
-            capacity: 1000,
-            eviction: Eviction::LocalWorst { k: 8 },
+            capacity: 100,
+            eviction: Eviction::Cell { width: 0.5 },
             variance: VarianceMode::Text,
             prior: Prior::Initial,
             acceptance: Acceptance::InRange,
-            exploration_scale: vec![1.0, 1.0],
+            exploration_scale: vec![3.0, 3.0],
         }
     }
 }

@@ -71,7 +71,8 @@ pub struct Spec {
     pub crkr: CrkrOptions,
     /// CrKR scalar.
     pub scalar: Scalar,
-    /// Choose CrKR bandwidths by cross-validation before the runs.
+    /// Choose CrKR bandwidths by cross-validation before the runs (default `true`, the paper's
+    /// way; `false` uses `crkr.bandwidths` as given).
     pub cv: bool,
     /// RWR options.
     pub rwr: RwrConfig,
@@ -96,7 +97,7 @@ impl Spec {
             test_states: 25,
             crkr: CrkrOptions::default(),
             scalar: Scalar::F64,
-            cv: false,
+            cv: true,
             rwr: RwrConfig::default(),
             fd: FdConfig::default(),
             gp_noise: 0.1,

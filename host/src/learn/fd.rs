@@ -15,7 +15,9 @@ use crate::sim::Outcome;
 use metaprim_core::Rng;
 use nalgebra::{DMatrix, DVector};
 
-/// Options of the FD learner.
+/// Options of the FD learner. Defaults tuned on 2-run x 500 000-shot sweeps of the cannon
+/// (BENCHMARKS.md): α ∈ {0.1 .. 50}, ε ∈ {0.03, 0.1, 0.3}, step clip ∈ {1 .. 50}; α = 20, ε = 0.1,
+/// clip 5 was best (+14 % over the optimum at 500 000 shots, against +166 % for α = 0.5, clip 1).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FdConfig {
     /// Learning rate α.
@@ -33,11 +35,11 @@ pub struct FdConfig {
 impl Default for FdConfig {
     fn default() -> Self {
         Self {
-            alpha: 0.5,
+            alpha: 20.0,
             epsilon: 0.1,
             perturbations: 51,
             batch: 25,
-            max_step: 1.0,
+            max_step: 5.0,
         }
     }
 }

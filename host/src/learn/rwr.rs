@@ -69,10 +69,10 @@ impl Default for RwrConfig {
         Self {
             sigma0: 1.0,
             sigma_scale: vec![1.0, 1.0],
-            sigma_decay: 0.995,
-            sigma_min: 0.05,
+            sigma_decay: 0.999,
+            sigma_min: 0.3,
             update_every: 20,
-            beta: 10.0,
+            beta: 20.0,
             ridge: 1e-3,
             shots: ShotSet::Window(400),
             rbf_width: 1.0,
