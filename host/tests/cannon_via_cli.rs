@@ -152,6 +152,22 @@ fn tcp_board_equals_in_process_f32() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("capacity 128 samples"), "{out}");
     assert!(out.contains("round trips/s"), "{out}");
+    // `bench link` over it: JSON with the byte counts.
+    let o = metaprim(&[
+        "bench",
+        "link",
+        "--via",
+        &via,
+        "--count",
+        "20",
+        "--episodes",
+        "30",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let per_episode = j["episode_bytes"]["total"].as_f64().unwrap();
+    assert!((100.0..300.0).contains(&per_episode), "{j}");
+    assert_eq!(j["dmp_stream"]["points"].as_u64(), Some(501));
 }
 
 #[test]
@@ -198,6 +214,10 @@ fn bad_link_input_exits_2_with_a_message() {
         vec!["cannon", "--via", "tcp:127.0.0.1:1", "--capacity", "64"],
         vec!["link", "check", "--via", "nonsense"],
         vec!["link", "check", "--via", "tcp:127.0.0.1:1"],
+        vec!["bench", "link", "--via", "nonsense"],
+        vec!["bench", "link", "--count", "0"],
+        vec!["bench", "link", "--episodes", "0"],
+        vec!["bench", "link", "--via", "tcp:127.0.0.1:1"],
     ] {
         let o = metaprim(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
