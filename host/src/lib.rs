@@ -7,3 +7,4 @@
 
 pub mod cli;
 pub mod robot_urdf;
+pub mod sim;

@@ -285,7 +285,9 @@ pub const CBI_SHOULDER_HEIGHT_M: f64 = 0.818 * CBI_HEIGHT_M;
 /// 0.054 H = 0.084 m); a human joint order (shoulder flexion about y, abduction about x, humeral
 /// rotation about z, elbow flexion about y, forearm rotation about z, wrist flexion about y, wrist
 /// deviation about x); human ranges of motion rounded (shoulder flexion -60°..180°, elbow
-/// 0..145°, ...) and joint speeds of 6 rad/s (an assumption in line with fast hydraulic drives).
+/// 0..145°, ...) and joint speeds of 12 rad/s (an assumption: human elbows reach 15-20 rad/s in
+/// throwing, and CBi's hydraulic drives were built for human-like speed; a dart thrown from CBi's
+/// short forearm needs about this much).
 /// At q = 0 the arm hangs straight down (-z): the hand is 0.598 m below the shoulder.
 pub const CBI_ARM: RobotModel<7> = RobotModel {
     name: "sarcos_cbi_right_arm",
@@ -304,49 +306,49 @@ pub const CBI_ARM: RobotModel<7> = RobotModel {
             [0.0, -1.0, 0.0],
             -60.0 * DEG,
             180.0 * DEG,
-            6.0,
+            12.0,
         ),
         joint(
             Origin::IDENTITY,
             [-1.0, 0.0, 0.0],
             -10.0 * DEG,
             120.0 * DEG,
-            6.0,
+            12.0,
         ),
         joint(
             Origin::IDENTITY,
             [0.0, 0.0, 1.0],
             -90.0 * DEG,
             90.0 * DEG,
-            6.0,
+            12.0,
         ),
         joint(
             Origin::xyz(0.0, 0.0, -0.186 * CBI_HEIGHT_M),
             [0.0, -1.0, 0.0],
             0.0,
             145.0 * DEG,
-            6.0,
+            12.0,
         ),
         joint(
             Origin::IDENTITY,
             [0.0, 0.0, 1.0],
             -90.0 * DEG,
             90.0 * DEG,
-            6.0,
+            12.0,
         ),
         joint(
             Origin::xyz(0.0, 0.0, -0.146 * CBI_HEIGHT_M),
             [0.0, -1.0, 0.0],
             -70.0 * DEG,
             80.0 * DEG,
-            6.0,
+            12.0,
         ),
         joint(
             Origin::IDENTITY,
             [1.0, 0.0, 0.0],
             -20.0 * DEG,
             30.0 * DEG,
-            6.0,
+            12.0,
         ),
     ],
     tool: Origin::xyz(0.0, 0.0, -0.054 * CBI_HEIGHT_M),

@@ -1,0 +1,880 @@
+//! Robot dart throwing (paper section 3.2, Fig. 7-10): a rapier2d simulation of the vertical
+//! throwing plane.
+//!
+//! What is simulated, in order:
+//! 1. **The arm.** Three joints of the robot that turn about axes perpendicular to the throwing
+//!    plane (the WAM's J2, J4, J6; the KR 6's A2, A3, A5; the CBi's shoulder, elbow and wrist
+//!    flexion) with every other joint held. Their planar geometry is *derived from the 3D model*
+//!    of `metaprim-robots` ([`PlanarArm::from_robot`]; a test checks it against the 3D forward
+//!    kinematics). Each link is a rapier2d rigid body (a capsule with an assumed mass) joined by
+//!    revolute joints whose motors track the joint reference with a PD law (rapier's
+//!    acceleration-based motor: stiffness `kp`, damping `kd`). The reference is clamped to the
+//!    robot's position and velocity limits before it reaches the motors, and the rapier joints
+//!    carry the position limits as well.
+//! 2. **The dart** is carried by the hand until release. *WAM*: it lies in a launcher, a grooved sled
+//!    across the last link pointing forward with a stop behind the dart, held by static
+//!    friction; it slides off forward when the sled's deceleration along its axis needs more
+//!    than `mu` times the normal load (from gravity and the centripetal acceleration, taken on
+//!    either wall of the groove). It is pushed by the stop while the sled accelerates forward. *CBi, Kuka*: the hand (gripper) opens
+//!    at a commanded time, a fixed fraction of the movement's duration. The dart's 20 g do not
+//!    act back on the arm (they are < 1 % of the last link's mass).
+//! 3. **Free flight.** After release the dart is a rapier2d body under gravity with quadratic air
+//!    drag `F = -½ ρ c_d A |v| v` applied each step.
+//! 4. **The board.** A wall at horizontal distance `D` from the robot's vertical (yaw) axis. The
+//!    yaw angle ψ turns the whole throwing plane about that axis, so in the plane the wall is at
+//!    `D / cos ψ` and the dart's horizontal position on the board is `D tan ψ`; its height is the
+//!    in-plane height where the path crosses the wall (interpolated between steps).
+//!
+//! Coordinates: in the plane, `x` horizontal away from the robot's yaw axis, `z` up from the
+//! floor. On the board, `h` to the thrower's left (world +y) and `v` up, both from the bull, in
+//! metres.
+
+use metaprim_robots::{fk_chain, Robot, RobotModel, BARRETT_WAM, CBI_ARM, KUKA_KR6_R900_SIXX};
+use rapier2d::prelude::*;
+
+/// Gravity, m/s².
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// Errors of the dart simulation.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum DartsError {
+    /// A meta-parameter, time or setup value is NaN or infinite.
+    NotFinite(&'static str),
+    /// The yaw angle turns the plane away from the wall (|ψ| ≥ 80°).
+    YawOutOfRange(f64),
+    /// The time scale is not positive.
+    BadTimeScale(f64),
+    /// The robot's active joints are not all perpendicular to one vertical plane.
+    NotPlanar(String),
+}
+
+impl std::fmt::Display for DartsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DartsError::NotFinite(w) => write!(f, "{w} is NaN or infinite"),
+            DartsError::YawOutOfRange(y) => write!(f, "yaw {y} rad turns away from the wall"),
+            DartsError::BadTimeScale(t) => write!(f, "time scale {t} must be positive"),
+            DartsError::NotPlanar(w) => write!(f, "the throwing joints are not planar: {w}"),
+        }
+    }
+}
+
+impl std::error::Error for DartsError {}
+
+// ---------------------------------------------------------------------------------------------
+// The dartboard.
+
+/// The numbers around a standard board, clockwise from the top as the thrower sees it.
+pub const BOARD_NUMBERS: [u8; 20] = [
+    20, 1, 18, 4, 13, 6, 10, 15, 2, 17, 3, 19, 7, 16, 8, 11, 14, 9, 12, 5,
+];
+
+/// Outer radius of the bull (the 25 ring, which we count as the bull's eye), m. Standard board
+/// (World Darts Federation rules): inner bull 12.7 mm, outer bull 31.8 mm diameter.
+pub const BULL_RADIUS_M: f64 = 0.0159;
+/// Outer radius of the double ring: the scoring area, m (340 mm diameter).
+pub const BOARD_RADIUS_M: f64 = 0.170;
+/// Radius at which [`field_centre`] puts a number's field: the middle of its wedge between the
+/// bull and the double ring.
+pub const FIELD_CENTRE_RADIUS_M: f64 = 0.5 * (BULL_RADIUS_M + BOARD_RADIUS_M);
+
+/// Where a dart landed on the board.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    /// Off the scoring area (or short of the wall).
+    Miss,
+    /// A numbered field 1..=20 (single, double or triple alike).
+    Number(u8),
+    /// The bull's eye (inner or outer bull).
+    Bull,
+}
+
+impl Field {
+    /// The code written to `curve.csv`: 0 miss, 1..20, 25 bull.
+    pub fn code(self) -> u8 {
+        match self {
+            Field::Miss => 0,
+            Field::Number(n) => n,
+            Field::Bull => 25,
+        }
+    }
+}
+
+/// The field at board position `(h, v)` (metres from the bull; `h` to the thrower's left).
+pub fn field_at(h: f64, v: f64) -> Field {
+    if !(h.is_finite() && v.is_finite()) {
+        return Field::Miss;
+    }
+    let r = h.hypot(v);
+    if r <= BULL_RADIUS_M {
+        return Field::Bull;
+    }
+    if r > BOARD_RADIUS_M {
+        return Field::Miss;
+    }
+    // Clockwise from the top as seen by the thrower: the thrower's right is -h.
+    let theta = (-h).atan2(v).rem_euclid(std::f64::consts::TAU);
+    let sector = std::f64::consts::PI / 10.0;
+    let idx = ((theta + sector / 2.0) / sector).floor() as usize % 20;
+    Field::Number(BOARD_NUMBERS[idx])
+}
+
+/// Centre of a field on the board, `(h, v)` in metres: for 1..=20 the middle of its wedge, for
+/// [`Field::Bull`] (or anything else) the bull.
+pub fn field_centre(field: Field) -> [f64; 2] {
+    match field {
+        Field::Number(n) => match BOARD_NUMBERS.iter().position(|&b| b == n) {
+            Some(i) => {
+                let theta = i as f64 * std::f64::consts::PI / 10.0;
+                [
+                    -FIELD_CENTRE_RADIUS_M * theta.sin(),
+                    FIELD_CENTRE_RADIUS_M * theta.cos(),
+                ]
+            }
+            None => [0.0, 0.0],
+        },
+        _ => [0.0, 0.0],
+    }
+}
+
+/// The order of Around the Clock: 1 to 20, then the bull.
+pub fn around_the_clock() -> [Field; 21] {
+    std::array::from_fn(|i| {
+        if i < 20 {
+            Field::Number(i as u8 + 1)
+        } else {
+            Field::Bull
+        }
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Planar arm from a 3D model.
+
+/// The three throwing joints of a robot reduced to the vertical plane: joint points and link
+/// vectors at the reference configuration (active joints at zero), and the sign that maps each
+/// joint angle to a counter-clockwise rotation in the `(x, z)` plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanarArm {
+    /// Indices of the active joints in the robot's joint vector.
+    pub active: [usize; 3],
+    /// Position of the first active joint (the shoulder) in the plane, `(x, z)` m.
+    pub shoulder: [f64; 2],
+    /// Link vectors joint 0 → joint 1 → joint 2 → tool at the reference configuration, m.
+    pub links: [[f64; 2]; 3],
+    /// `+1` if a positive joint angle turns counter-clockwise in `(x, z)`, else `-1`.
+    pub sign: [f64; 3],
+    /// Direction of the tool's z axis (launcher axis, fingers) at the reference configuration.
+    pub tool_dir: [f64; 2],
+    /// Position limits of the active joints, rad.
+    pub lower: [f64; 3],
+    /// Position limits of the active joints, rad.
+    pub upper: [f64; 3],
+    /// Velocity limits of the active joints, rad/s.
+    pub velocity: [f64; 3],
+}
+
+fn rot2(v: [f64; 2], a: f64) -> [f64; 2] {
+    let (s, c) = a.sin_cos();
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+impl PlanarArm {
+    /// Derives the planar arm from `robot` with all joints at `hold` except `active` (set to 0),
+    /// the robot's base at height `base_height_m`. Fails if an active axis is not parallel to
+    /// the world y axis (then the joint does not move in the x-z plane).
+    pub fn from_robot<const N: usize>(
+        robot: &RobotModel<N>,
+        hold: &[f64; N],
+        active: [usize; 3],
+        base_height_m: f64,
+    ) -> Result<Self, DartsError> {
+        let mut q = *hold;
+        for &a in &active {
+            if a >= N {
+                return Err(DartsError::NotPlanar(format!("joint index {a} >= {N}")));
+            }
+            q[a] = 0.0;
+        }
+        let mut frames = Vec::with_capacity(N + 1);
+        fk_chain(&robot.joints, &robot.tool, &q, |_, p| frames.push(*p))
+            .map_err(|e| DartsError::NotPlanar(e.to_string()))?;
+        let mut pts = [[0.0; 2]; 4];
+        let mut sign = [0.0; 3];
+        for (k, &a) in active.iter().enumerate() {
+            let f = &frames[a];
+            let ax = robot.joints[a].axis;
+            let n = (ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]).sqrt();
+            let world: Vec<f64> = (0..3)
+                .map(|r| (0..3).map(|c| f.rot[r][c] * ax[c]).sum::<f64>() / n)
+                .collect();
+            if (world[1].abs() - 1.0).abs() > 1e-9 {
+                return Err(DartsError::NotPlanar(format!(
+                    "joint {} axis {:?} is not along y",
+                    robot.joint_name(a).unwrap_or("?"),
+                    world
+                )));
+            }
+            // Rotation about +y turns x towards -z: clockwise in (x, z).
+            sign[k] = -world[1].signum();
+            pts[k] = [f.pos[0], f.pos[2] + base_height_m];
+        }
+        let tool = frames[N];
+        pts[3] = [tool.pos[0], tool.pos[2] + base_height_m];
+        let links = [0, 1, 2].map(|k| [pts[k + 1][0] - pts[k][0], pts[k + 1][1] - pts[k][1]]);
+        let tool_dir = [tool.rot[0][2], tool.rot[2][2]];
+        let j = |k: usize| robot.joints[active[k]];
+        Ok(PlanarArm {
+            active,
+            shoulder: pts[0],
+            links,
+            sign,
+            tool_dir,
+            lower: [0, 1, 2].map(|k| j(k).lower_rad),
+            upper: [0, 1, 2].map(|k| j(k).upper_rad),
+            velocity: [0, 1, 2].map(|k| j(k).velocity_rad_s),
+        })
+    }
+
+    /// World angle of each link (accumulated signed joint angles), rad.
+    pub fn link_angles(&self, q: &[f64; 3]) -> [f64; 3] {
+        let mut acc = 0.0;
+        [0, 1, 2].map(|k| {
+            acc += self.sign[k] * q[k];
+            acc
+        })
+    }
+
+    /// Joint points and tool point in the plane for active joint angles `q`.
+    pub fn points(&self, q: &[f64; 3]) -> [[f64; 2]; 4] {
+        let ang = self.link_angles(q);
+        let mut p = [self.shoulder; 4];
+        for k in 0..3 {
+            let l = rot2(self.links[k], ang[k]);
+            p[k + 1] = [p[k][0] + l[0], p[k][1] + l[1]];
+        }
+        p
+    }
+
+    /// Launcher / finger direction in the plane for active joint angles `q`.
+    pub fn tool_direction(&self, q: &[f64; 3]) -> [f64; 2] {
+        rot2(self.tool_dir, self.link_angles(q)[2])
+    }
+
+    /// Axis of the WAM's launcher sled: perpendicular to the tool's z axis, pointing forward
+    /// (clockwise in `(x, z)`) so that it lies along the hand's velocity in a forward swing.
+    pub fn launcher_direction(&self, q: &[f64; 3]) -> [f64; 2] {
+        rot2(self.tool_direction(q), -std::f64::consts::FRAC_PI_2)
+    }
+
+    /// Clamps a reference to the position and velocity limits.
+    pub fn clamp(&self, q: &mut [f64; 3], qd: &mut [f64; 3]) {
+        for k in 0..3 {
+            q[k] = if q[k].is_finite() {
+                q[k].clamp(self.lower[k], self.upper[k])
+            } else {
+                0.0
+            };
+            let v = self.velocity[k];
+            qd[k] = if qd[k].is_finite() {
+                qd[k].clamp(-v, v)
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Setups of the three robots.
+
+/// Which of the paper's dart throwers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DartRobot {
+    /// Barrett WAM with a launcher (dart held by friction), the paper's simulated setup.
+    Wam,
+    /// JST-ICORP/SARCOS CBi, dart released from the hand.
+    Cbi,
+    /// Kuka KR 6 R900 sixx with a pneumatic gripper, noisy release timing and drift.
+    Kuka,
+}
+
+impl std::str::FromStr for DartRobot {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "wam" => Ok(DartRobot::Wam),
+            "cbi" => Ok(DartRobot::Cbi),
+            "kuka" => Ok(DartRobot::Kuka),
+            _ => Err(format!("unknown robot {s:?} (wam, cbi, kuka)")),
+        }
+    }
+}
+
+/// How the dart leaves the hand.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Release {
+    /// On a launcher, held by static friction coefficient `mu`.
+    Launcher {
+        /// Static friction coefficient dart/launcher.
+        mu: f64,
+    },
+    /// The gripper opens at `fraction` of the movement's duration.
+    Timed {
+        /// Fraction of the (time-scaled) duration at which the hand opens.
+        fraction: f64,
+    },
+}
+
+/// Everything fixed about one robot's dart setup.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DartSetup {
+    /// Which robot.
+    pub robot: DartRobot,
+    /// The arm in the throwing plane.
+    pub arm: PlanarArm,
+    /// Masses of the three moving links, kg (assumed, see [`DartSetup::new`]).
+    pub link_mass_kg: [f64; 3],
+    /// PD stiffness of the joint motors, 1/s² (acceleration-based).
+    pub kp: f64,
+    /// PD damping of the joint motors, 1/s.
+    pub kd: f64,
+    /// How the dart is released.
+    pub release: Release,
+    /// Horizontal distance from the yaw axis to the wall, m.
+    pub board_distance_m: f64,
+    /// Height of the bull above the floor, m.
+    pub board_height_m: f64,
+    /// Dart mass, kg.
+    pub dart_mass_kg: f64,
+    /// Drag coefficient times reference area `c_d·A`, m².
+    pub dart_cda_m2: f64,
+    /// Simulation step, s.
+    pub dt_s: f64,
+    /// The human-like demonstration of the throw.
+    pub demo: HumanThrow,
+}
+
+impl DartSetup {
+    /// The setup of one robot. Assumptions, all stated here:
+    /// - link masses: WAM 3.9/2.1/0.6 kg (Barrett's inertial specification rounded: upper arm,
+    ///   forearm, wrist); KR 6 9/6/1 kg (an assumption for a 52 kg arm); CBi 2/1.2/0.4 kg
+    ///   (human-like segment masses, an assumption);
+    /// - mounting: WAM base 0.60 m and KR 6 base 0.60 m above the floor (a pedestal), CBi's
+    ///   shoulder at [`metaprim_robots::models::CBI_SHOULDER_HEIGHT_M`];
+    /// - PD: kp = 10000 /s², kd = 200 /s (critically damped at 100 rad/s), the same for all;
+    /// - launcher friction mu = 0.8 (a rubber-lined groove; an assumption);
+    /// - release of CBi and Kuka at 89 % and 85 % of the movement's duration: the moments at
+    ///   which the demonstration's hand moves fast, forward and slightly upward (found by a scan
+    ///   of the release fraction in steps of 0.01 with the demonstration);
+    /// - dart: 20 g, c_d·A = 1.0e-4 m² (a steel dart with flights, an assumption), air 1.2 kg/m³;
+    /// - the board: WAM and CBi 2.0 m from the yaw axis, Kuka 2.37 m (the official throw line);
+    ///   the bull at 1.73 m for the Kuka (the official height), lower for the WAM (1.00 m: the
+    ///   paper too lowered the board because the launcher's darts fly low) and the CBi (1.45 m),
+    ///   near where their demonstrations land.
+    pub fn new(robot: DartRobot) -> Result<Self, DartsError> {
+        let (arm, link_mass_kg, release, board_distance_m, board_height_m, demo) = match robot {
+            DartRobot::Wam => {
+                let arm = PlanarArm::from_robot(&BARRETT_WAM, &[0.0; 7], [1, 3, 5], 0.60)?;
+                (
+                    arm,
+                    [3.9, 2.1, 0.6],
+                    Release::Launcher { mu: 0.8 },
+                    2.0,
+                    1.00,
+                    HumanThrow::wam(),
+                )
+            }
+            DartRobot::Kuka => {
+                let arm = PlanarArm::from_robot(&KUKA_KR6_R900_SIXX, &[0.0; 6], [1, 2, 4], 0.60)?;
+                (
+                    arm,
+                    [9.0, 6.0, 1.0],
+                    Release::Timed { fraction: 0.85 },
+                    2.37,
+                    1.73,
+                    HumanThrow::kuka(),
+                )
+            }
+            DartRobot::Cbi => {
+                let arm = PlanarArm::from_robot(
+                    &CBI_ARM,
+                    &[0.0; 7],
+                    [0, 3, 5],
+                    metaprim_robots::models::CBI_SHOULDER_HEIGHT_M,
+                )?;
+                (
+                    arm,
+                    [2.0, 1.2, 0.4],
+                    Release::Timed { fraction: 0.89 },
+                    2.0,
+                    1.45,
+                    HumanThrow::cbi(),
+                )
+            }
+        };
+        Ok(DartSetup {
+            robot,
+            arm,
+            link_mass_kg,
+            kp: 10000.0,
+            kd: 200.0,
+            release,
+            board_distance_m,
+            board_height_m,
+            dart_mass_kg: 0.020,
+            dart_cda_m2: 1.0e-4,
+            dt_s: 0.001,
+            demo,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The demonstration: a human-like throw.
+
+/// A human-like throwing motion of the three planar joints, the demonstration the DMP imitates.
+///
+/// How it is made: two minimum-jerk segments (Flash and Hogan 1985: human point-to-point arm
+/// movements follow minimum jerk), a slow *wind-up* from the start posture back to a cocked
+/// posture (`t_back_s`), then the fast *throw* forward to the follow-through posture. The throw
+/// is sequenced *proximal to distal* as in human overarm throwing: the shoulder starts first, the
+/// elbow `delay_s` later and the wrist `2·delay_s` later, all ending together, so the distal
+/// joints move faster (the whip-like summation of speed seen in throwing studies).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HumanThrow {
+    /// Start posture (active joints), rad.
+    pub q_start: [f64; 3],
+    /// Cocked posture at the end of the wind-up, rad.
+    pub q_back: [f64; 3],
+    /// Follow-through posture, rad.
+    pub q_end: [f64; 3],
+    /// Duration of the wind-up, s.
+    pub t_back_s: f64,
+    /// Duration of the throw (shoulder), s.
+    pub t_throw_s: f64,
+    /// Proximal-to-distal delay between joints, s.
+    pub delay_s: f64,
+}
+
+/// Minimum-jerk blend 0→1 and its derivative at normalised time `u`.
+fn min_jerk(u: f64) -> (f64, f64) {
+    let u = u.clamp(0.0, 1.0);
+    let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+    let ds = 30.0 * u * u * (1.0 - u) * (1.0 - u);
+    (s, ds)
+}
+
+impl HumanThrow {
+    fn wam() -> Self {
+        HumanThrow {
+            q_start: [0.2, 0.8, -1.0],
+            q_back: [-1.0, 0.0, -1.2],
+            q_end: [-0.2, 0.8, 0.2],
+            t_back_s: 1.0,
+            t_throw_s: 0.5,
+            delay_s: 0.02,
+        }
+    }
+    fn kuka() -> Self {
+        HumanThrow {
+            q_start: [-1.5, 1.4, 0.0],
+            q_back: [-1.7, -0.9, -0.6],
+            q_end: [-1.3, 0.3, 0.6],
+            t_back_s: 1.0,
+            t_throw_s: 0.4,
+            delay_s: 0.02,
+        }
+    }
+    fn cbi() -> Self {
+        HumanThrow {
+            q_start: [1.7, 1.4, 0.0],
+            q_back: [1.9, 2.3, 0.6],
+            q_end: [1.5, 0.6, -0.6],
+            t_back_s: 1.0,
+            t_throw_s: 0.3,
+            delay_s: 0.02,
+        }
+    }
+
+    /// Total duration, s.
+    pub fn duration_s(&self) -> f64 {
+        self.t_back_s + self.t_throw_s
+    }
+
+    /// Joint positions and velocities at time `t_s`.
+    pub fn sample(&self, t_s: f64) -> ([f64; 3], [f64; 3]) {
+        let mut q = [0.0; 3];
+        let mut qd = [0.0; 3];
+        for k in 0..3 {
+            if t_s < self.t_back_s {
+                let (s, ds) = min_jerk(t_s / self.t_back_s);
+                q[k] = self.q_start[k] + (self.q_back[k] - self.q_start[k]) * s;
+                qd[k] = (self.q_back[k] - self.q_start[k]) * ds / self.t_back_s;
+            } else {
+                let start = self.t_back_s + k as f64 * self.delay_s;
+                let len = self.t_throw_s - k as f64 * self.delay_s;
+                let (s, ds) = min_jerk((t_s - start) / len);
+                q[k] = self.q_back[k] + (self.q_end[k] - self.q_back[k]) * s;
+                qd[k] = (self.q_end[k] - self.q_back[k]) * ds / len;
+            }
+        }
+        (q, qd)
+    }
+}
+
+/// A joint reference the simulation tracks: the DMP's output in the learning runs.
+pub trait JointReference {
+    /// Desired positions and velocities of the three active joints at time `t_s` (hold the last
+    /// value after the end).
+    fn sample(&mut self, t_s: f64) -> ([f64; 3], [f64; 3]);
+    /// Duration of the movement, s (the release time of the CBi and Kuka is a fraction of it).
+    fn duration_s(&self) -> f64;
+}
+
+impl JointReference for HumanThrow {
+    fn sample(&mut self, t_s: f64) -> ([f64; 3], [f64; 3]) {
+        HumanThrow::sample(self, t_s)
+    }
+    fn duration_s(&self) -> f64 {
+        HumanThrow::duration_s(self)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// One throw.
+
+/// Per-throw disturbances (the Kuka variant's release noise and drift).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ThrowNoise {
+    /// Added to the commanded release time, s (ignored by the launcher).
+    pub release_delay_s: f64,
+    /// Added to the impact height on the board, m (the Kuka's slow upward drift).
+    pub drift_up_m: f64,
+}
+
+/// One recorded frame of a throw, for pictures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceFrame {
+    /// Time, s.
+    pub t_s: f64,
+    /// Joint points and tool point (simulated bodies), `(x, z)` m.
+    pub arm: [[f64; 2]; 4],
+    /// Dart position, `(x, z)` m.
+    pub dart: [f64; 2],
+    /// Whether the dart has left the hand.
+    pub released: bool,
+}
+
+/// The outcome of one throw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThrowOutcome {
+    /// Impact on the board plane `(h, v)` from the bull, m. A dart that falls short gets the
+    /// board point below where it landed: `v` minus the remaining horizontal distance, so the
+    /// miss still says how far off it was.
+    pub impact: [f64; 2],
+    /// Whether the dart reached the wall (and not the floor first).
+    pub reached_wall: bool,
+    /// The field hit.
+    pub field: Field,
+    /// Release time, s (None if the dart never left the hand).
+    pub release_time_s: Option<f64>,
+    /// Release velocity `(x, z)`, m/s.
+    pub release_velocity: [f64; 2],
+    /// Simulation steps taken.
+    pub steps: usize,
+    /// Largest tracking error of any joint during the movement, rad.
+    pub max_tracking_error_rad: f64,
+    /// Frames every `trace_every` steps, if asked for.
+    pub trace: Vec<TraceFrame>,
+}
+
+/// Simulates one throw of `setup` tracking `reference`, with the throwing plane turned by
+/// `yaw_rad`. `trace_every` > 0 records a frame every that many steps.
+pub fn simulate_throw(
+    setup: &DartSetup,
+    reference: &mut dyn JointReference,
+    yaw_rad: f64,
+    noise: ThrowNoise,
+    trace_every: usize,
+) -> Result<ThrowOutcome, DartsError> {
+    if !yaw_rad.is_finite() {
+        return Err(DartsError::NotFinite("yaw"));
+    }
+    if yaw_rad.abs() >= 80f64.to_radians() {
+        return Err(DartsError::YawOutOfRange(yaw_rad));
+    }
+    let duration = reference.duration_s();
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(DartsError::BadTimeScale(duration));
+    }
+    if !(noise.release_delay_s.is_finite() && noise.drift_up_m.is_finite()) {
+        return Err(DartsError::NotFinite("noise"));
+    }
+    let arm = &setup.arm;
+    let dt = setup.dt_s;
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, -GRAVITY_M_S2 as Real);
+    world.integration_parameters.dt = dt as Real;
+    world.integration_parameters.num_solver_iterations = 8;
+
+    let v2 = |p: [f64; 2]| Vector::new(p[0] as Real, p[1] as Real);
+    let none = InteractionGroups::none();
+
+    // Start posture.
+    let (mut q_ref, mut qd_ref) = reference.sample(0.0);
+    arm.clamp(&mut q_ref, &mut qd_ref);
+    let pts = arm.points(&q_ref);
+    let angles = arm.link_angles(&q_ref);
+
+    let base = world
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(v2(arm.shoulder)));
+    let mut links = [base; 3];
+    for k in 0..3 {
+        let body = RigidBodyBuilder::dynamic()
+            .translation(v2(pts[k]))
+            .rotation(angles[k] as Real)
+            .build();
+        let h = world.bodies.insert(body);
+        // The link in its own frame: the reference link vector rotated back by nothing (the body
+        // angle is the accumulated joint angle, the link vector is given at angle 0).
+        let col =
+            ColliderBuilder::capsule_from_endpoints(Vector::new(0.0, 0.0), v2(arm.links[k]), 0.04)
+                .mass(setup.link_mass_kg[k] as Real)
+                .collision_groups(none)
+                .build();
+        world
+            .colliders
+            .insert_with_parent(col, h, &mut world.bodies);
+        links[k] = h;
+    }
+    let mut joints = Vec::with_capacity(3);
+    for k in 0..3 {
+        let (parent, anchor1) = if k == 0 {
+            (base, Vector::new(0.0, 0.0))
+        } else {
+            (links[k - 1], v2(arm.links[k - 1]))
+        };
+        let (lo, hi) = {
+            let a = arm.sign[k] * arm.lower[k];
+            let b = arm.sign[k] * arm.upper[k];
+            (a.min(b), a.max(b))
+        };
+        // Joint frames are aligned with the bodies, so rapier's joint angle is the difference of
+        // the link angles, `sign[k]·q[k]`.
+        let rel0 = arm.sign[k] * q_ref[k];
+        let j = RevoluteJointBuilder::new()
+            .local_anchor1(anchor1)
+            .local_anchor2(Vector::new(0.0, 0.0))
+            .limits([lo as Real, hi as Real])
+            .motor(rel0 as Real, 0.0, setup.kp as Real, setup.kd as Real)
+            .build();
+        joints.push(world.impulse_joints.insert(parent, links[k], j, true));
+    }
+
+    let wall_x = setup.board_distance_m / yaw_rad.cos();
+    // The wall, a fixed collider the dart can hit, its face 2 cm behind the board plane so the
+    // crossing is detected before any contact.
+    let wall = world
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(Vector::new(wall_x as Real + 0.07, 1.5)));
+    world.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.05, 1.5).build(),
+        wall,
+        &mut world.bodies,
+    );
+
+    let hand_point = |world: &PhysicsWorld| -> ([f64; 2], [f64; 2]) {
+        let b = &world.bodies[links[2]];
+        let p = b.position().transform_point(v2(arm.links[2]));
+        let v = b.velocity_at_point(p);
+        ([p.x as f64, p.y as f64], [v.x as f64, v.y as f64])
+    };
+
+    let release_time = match setup.release {
+        Release::Timed { fraction } => Some(fraction * duration + noise.release_delay_s),
+        Release::Launcher { .. } => None,
+    };
+    let air_density = 1.2;
+    let drag_k = 0.5 * air_density * setup.dart_cda_m2;
+    let mut dart: Option<RigidBodyHandle> = None;
+    let mut release_t = None;
+    let mut release_v = [0.0; 2];
+    let mut prev_hand_v: Option<[f64; 2]> = None;
+    let mut prev_dart = hand_point(&world).0;
+    let mut trace = Vec::new();
+    let mut max_err: f64 = 0.0;
+    let t_max = duration + 3.0;
+    let max_steps = (t_max / dt).ceil() as usize;
+    let mut steps = 0;
+    let mut outcome: Option<([f64; 2], bool)> = None;
+
+    while steps < max_steps {
+        let t = steps as f64 * dt;
+        let (mut q, mut qd) = reference.sample(t);
+        arm.clamp(&mut q, &mut qd);
+        for k in 0..3 {
+            if let Some(j) = world.impulse_joints.get_mut(joints[k], true) {
+                j.data.set_motor(
+                    JointAxis::AngX,
+                    (arm.sign[k] * q[k]) as Real,
+                    (arm.sign[k] * qd[k]) as Real,
+                    setup.kp as Real,
+                    setup.kd as Real,
+                );
+            }
+        }
+        // Tracking error from the bodies' angles.
+        if t <= duration {
+            let mut prev_angle = 0.0;
+            for k in 0..3 {
+                let a = world.bodies[links[k]].rotation().angle() as f64;
+                let rel = a - prev_angle;
+                prev_angle = a;
+                let want = arm.sign[k] * q[k];
+                let e = (rel - want + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                max_err = max_err.max(e.abs());
+            }
+        }
+
+        // Release?
+        if dart.is_none() {
+            let (p, v) = hand_point(&world);
+            let go = match setup.release {
+                Release::Timed { .. } => release_time.is_some_and(|rt| t >= rt),
+                Release::Launcher { mu } => match prev_hand_v {
+                    Some(pv) if t > 0.05 => {
+                        let a = [(v[0] - pv[0]) / dt, (v[1] - pv[1]) / dt];
+                        // Force per unit mass the launcher must apply: a - g.
+                        let f = [a[0], a[1] + GRAVITY_M_S2];
+                        let mut q_now = [0.0; 3];
+                        let mut prev_angle = 0.0;
+                        for k in 0..3 {
+                            let ang = world.bodies[links[k]].rotation().angle() as f64;
+                            q_now[k] = (ang - prev_angle) * arm.sign[k];
+                            prev_angle = ang;
+                        }
+                        let u = arm.launcher_direction(&q_now);
+                        let f_t = f[0] * u[0] + f[1] * u[1];
+                        let f_n = (-f[0] * u[1] + f[1] * u[0]).abs();
+                        f_t < -mu * f_n
+                    }
+                    _ => false,
+                },
+            };
+            prev_hand_v = Some(v);
+            if go {
+                let body = RigidBodyBuilder::dynamic()
+                    .translation(v2(p))
+                    .linvel(v2(v))
+                    .ccd_enabled(true)
+                    .build();
+                let h = world.bodies.insert(body);
+                world.colliders.insert_with_parent(
+                    ColliderBuilder::ball(0.003)
+                        .mass(setup.dart_mass_kg as Real)
+                        .build(),
+                    h,
+                    &mut world.bodies,
+                );
+                dart = Some(h);
+                release_t = Some(t);
+                release_v = v;
+                prev_dart = p;
+            } else {
+                prev_dart = p;
+            }
+        }
+        // Drag.
+        if let Some(h) = dart {
+            let b = &mut world.bodies[h];
+            let v = b.linvel();
+            let speed = (v.x as f64).hypot(v.y as f64);
+            b.reset_forces(true);
+            let f = [-drag_k * speed * v.x as f64, -drag_k * speed * v.y as f64];
+            b.add_force(v2(f), true);
+        }
+
+        if trace_every > 0 && steps % trace_every == 0 {
+            let mut a = [[0.0; 2]; 4];
+            a[0] = arm.shoulder;
+            for k in 0..3 {
+                let b = &world.bodies[links[k]];
+                let p = b.position().transform_point(v2(arm.links[k]));
+                a[k + 1] = [p.x as f64, p.y as f64];
+            }
+            trace.push(TraceFrame {
+                t_s: t,
+                arm: a,
+                dart: prev_dart,
+                released: dart.is_some(),
+            });
+        }
+
+        world.step();
+        steps += 1;
+
+        if let Some(h) = dart {
+            let p = world.bodies[h].translation();
+            let p = [p.x as f64, p.y as f64];
+            if p[0] >= wall_x {
+                let s = (wall_x - prev_dart[0]) / (p[0] - prev_dart[0]);
+                let z = prev_dart[1] + s * (p[1] - prev_dart[1]);
+                outcome = Some(([wall_x, z], true));
+                prev_dart = p;
+                break;
+            }
+            if p[1] <= 0.0 {
+                outcome = Some((p, false));
+                prev_dart = p;
+                break;
+            }
+            prev_dart = p;
+        }
+    }
+    if trace_every > 0 {
+        trace.push(TraceFrame {
+            t_s: steps as f64 * dt,
+            arm: trace.last().map(|f| f.arm).unwrap_or([arm.shoulder; 4]),
+            dart: prev_dart,
+            released: dart.is_some(),
+        });
+    }
+
+    let h = setup.board_distance_m * yaw_rad.tan();
+    let (impact, reached) = match outcome {
+        Some((p, true)) => ([h, p[1] - setup.board_height_m + noise.drift_up_m], true),
+        Some((p, false)) => (
+            [
+                h,
+                p[1] - setup.board_height_m - (wall_x - p[0]).max(0.0) + noise.drift_up_m,
+            ],
+            false,
+        ),
+        None => {
+            let p = prev_dart;
+            (
+                [h, p[1] - setup.board_height_m - (wall_x - p[0]).abs()],
+                false,
+            )
+        }
+    };
+    let field = if reached {
+        field_at(impact[0], impact[1])
+    } else {
+        Field::Miss
+    };
+    Ok(ThrowOutcome {
+        impact,
+        reached_wall: reached,
+        field,
+        release_time_s: release_t,
+        release_velocity: release_v,
+        steps,
+        max_tracking_error_rad: max_err,
+        trace,
+    })
+}

@@ -1,0 +1,3 @@
+//! The paper's tasks as simulations, one file per task.
+
+pub mod darts;
