@@ -12,6 +12,7 @@
 //!   every target).
 //! - [`dmp`]: discrete dynamical movement primitives (paper eq. 1-4 and Appendix A): phase,
 //!   forcing term, transformation system, imitation fitting, meta-parameters, integration.
+//! - [`protocol`]: the wire protocol between host and board (messages, COBS+CRC framing).
 //! - [`crkr`]: Cost-regularized Kernel Regression (paper section 2.3, Algorithm 1): a bounded
 //!   sample buffer with explicit eviction and an incrementally updated Cholesky factor.
 //!
@@ -19,6 +20,9 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod crkr;
+pub mod dmp;
+pub mod protocol;
 pub mod real;
 pub mod rng;
 
@@ -31,5 +35,69 @@ pub use rng::Rng;
 pub fn guard_entry(seed: u32) -> u32 {
     let mut rng = Rng::new(u64::from(seed));
     let g: f32 = rng.gaussian();
-    g.to_bits() ^ (rng.next_u64() as u32)
+    let mut frame = [0u8; protocol::MAX_FRAME];
+    let hello = protocol::Request {
+        seq: seed,
+        body: protocol::RequestBody::Hello { version: 1 },
+    };
+    let n = protocol::encode(&hello, &mut frame).unwrap_or(0) as u32;
+    g.to_bits() ^ (rng.next_u64() as u32) ^ n ^ guard_crkr(&mut rng) ^ guard_dmp(g)
+}
+
+/// The CrKR path for the guard: a small `Crkr<f32, [f32; N]>` on the stack, insert (with
+/// eviction), remove, sample, refactorize.
+fn guard_crkr(rng: &mut Rng) -> u32 {
+    use crkr::{Config, Crkr};
+    const CAP: usize = 8;
+    const LEN: usize = Crkr::<f32, [f32; 0]>::storage_len(CAP, 2, 2);
+    let Ok(cfg) = Config::new(&[0.5f32, 0.5], 0.5) else {
+        return 1;
+    };
+    let Ok(mut c) = Crkr::new([0.0f32; LEN], CAP, 2, 2, cfg) else {
+        return 2;
+    };
+    let mut acc = 0u32;
+    let mut out = [0.0f32; 2];
+    for _ in 0..2 * CAP {
+        let s = [rng.uniform(-1.0f32, 1.0), rng.uniform(-1.0f32, 1.0)];
+        if c.sample(&s, rng, &mut out).is_err() {
+            return 3;
+        }
+        let cost = 0.1 + out[0] * out[0];
+        if c.insert(&s, &out, cost).is_err() {
+            return 4;
+        }
+    }
+    if c.remove(0).is_err() || c.refactorize().is_err() {
+        return 5;
+    }
+    if let Ok(v) = c.predict(&[0.0, 0.0], &mut out) {
+        acc ^= v.to_bits() ^ out[1].to_bits();
+    }
+    acc
+}
+
+/// Fits, starts and steps a small DMP (both integrators, a mid-run goal and duration change) so
+/// the guard links the DMP paths.
+fn guard_dmp(x: f32) -> u32 {
+    use dmp::{DmpConfig, Fitter, Formulation, Integrator};
+    let Ok(mut fit) = Fitter::<f32, 2, 5>::new(DmpConfig::new(Formulation::MovingGoal), 0.1) else {
+        return 0;
+    };
+    for i in 0..=100u8 {
+        let s = f32::from(i) / 100.0;
+        let q = [x * s, s * s];
+        let _ = fit.feed(s * 0.1, &q, &[x * 10.0, 20.0 * s], &[0.0, 200.0]);
+    }
+    let Ok((dmp, meta)) = fit.finish() else {
+        return 1;
+    };
+    let Ok(mut st) = dmp.begin(&meta) else {
+        return 2;
+    };
+    let _ = dmp.step(&mut st, 1e-3, Integrator::Euler);
+    let _ = dmp.set_goal(&mut st, &[x, 2.0]);
+    let _ = dmp.set_duration(&mut st, 0.2);
+    let _ = dmp.step(&mut st, 1e-3, Integrator::Rk4);
+    st.position()[0].to_bits() ^ st.acceleration()[1].to_bits()
 }

@@ -1,6 +1,16 @@
 //! The `metaprim` command line: one subcommand per job, each in its own module.
 
+pub mod cannon;
+pub mod demo;
+pub mod plot;
+
 use clap::{Parser, Subcommand};
+
+pub mod bench;
+pub mod bench_dmp;
+pub mod crkr;
+pub mod link;
+pub mod qemu;
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
 /// Regression (Kober et al. 2012).
@@ -17,6 +27,21 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the core's scalar types.
     Info,
+    /// Cost-regularized Kernel Regression tools (`crkr eval FILE.json`).
+    Crkr(crkr::CrkrArgs),
+    /// Speed benchmarks, printed as JSON (`bench crkr`, `bench dmp`).
+    Bench(bench::BenchArgs),
+    /// Boot the firmware image under QEMU (mps2-an386) and print the board's capabilities.
+    Qemu(qemu::QemuArgs),
+    /// Talk to a board over a link: handshake, capabilities, latency; or serve a simulated one.
+    Link(link::LinkArgs),
+
+    /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
+    Cannon(cannon::CannonArgs),
+    /// Plot learning curves of `cannon` result directories.
+    Plot(plot::PlotArgs),
+    /// A short CrKR learning demo (README's main job).
+    Demo(demo::DemoArgs),
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.
@@ -26,5 +51,13 @@ pub fn run(cli: Cli) -> Result<(), String> {
             println!("metaprim {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Crkr(a) => crkr::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Qemu(args) => qemu::run(args),
+        Command::Link(args) => link::run(args),
+
+        Command::Cannon(a) => cannon::run(&a),
+        Command::Plot(a) => plot::run(&a),
+        Command::Demo(a) => demo::run(&a),
     }
 }
