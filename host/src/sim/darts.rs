@@ -29,6 +29,11 @@
 //! floor. On the board, `h` to the thrower's left (world +y) and `v` up, both from the bull, in
 //! metres.
 
+use super::{Outcome, Task, TaskError};
+use metaprim_core::dmp::{
+    Amplitude, Dmp, DmpConfig, DmpState, Fitter, Formulation, Integrator, MetaParams,
+};
+use metaprim_core::Rng;
 use metaprim_robots::{fk_chain, Robot, RobotModel, BARRETT_WAM, CBI_ARM, KUKA_KR6_R900_SIXX};
 use rapier2d::prelude::*;
 
@@ -47,6 +52,8 @@ pub enum DartsError {
     BadTimeScale(f64),
     /// The robot's active joints are not all perpendicular to one vertical plane.
     NotPlanar(String),
+    /// The imitation fit or the DMP refused (the message says why).
+    Fit(String),
 }
 
 impl std::fmt::Display for DartsError {
@@ -56,6 +63,7 @@ impl std::fmt::Display for DartsError {
             DartsError::YawOutOfRange(y) => write!(f, "yaw {y} rad turns away from the wall"),
             DartsError::BadTimeScale(t) => write!(f, "time scale {t} must be positive"),
             DartsError::NotPlanar(w) => write!(f, "the throwing joints are not planar: {w}"),
+            DartsError::Fit(w) => write!(f, "throwing primitive: {w}"),
         }
     }
 }
@@ -370,9 +378,9 @@ impl DartSetup {
     ///   of the release fraction in steps of 0.01 with the demonstration);
     /// - dart: 20 g, c_d·A = 1.0e-4 m² (a steel dart with flights, an assumption), air 1.2 kg/m³;
     /// - the board: WAM and CBi 2.0 m from the yaw axis, Kuka 2.37 m (the official throw line);
-    ///   the bull at 1.73 m for the Kuka (the official height), lower for the WAM (1.00 m: the
-    ///   paper too lowered the board because the launcher's darts fly low) and the CBi (1.45 m),
-    ///   near where their demonstrations land.
+    ///   the bull at 1.73 m for the Kuka (the official height), lower for the WAM (0.92 m: the
+    ///   paper too lowered the board because the launcher's darts fly low) and the CBi (1.25 m),
+    ///   near where the DMP reproductions of their demonstrations land.
     pub fn new(robot: DartRobot) -> Result<Self, DartsError> {
         let (arm, link_mass_kg, release, board_distance_m, board_height_m, demo) = match robot {
             DartRobot::Wam => {
@@ -382,7 +390,7 @@ impl DartSetup {
                     [3.9, 2.1, 0.6],
                     Release::Launcher { mu: 0.8 },
                     2.0,
-                    1.00,
+                    0.92,
                     HumanThrow::wam(),
                 )
             }
@@ -409,7 +417,7 @@ impl DartSetup {
                     [2.0, 1.2, 0.4],
                     Release::Timed { fraction: 0.89 },
                     2.0,
-                    1.45,
+                    1.25,
                     HumanThrow::cbi(),
                 )
             }
@@ -458,12 +466,13 @@ pub struct HumanThrow {
     pub delay_s: f64,
 }
 
-/// Minimum-jerk blend 0→1 and its derivative at normalised time `u`.
-fn min_jerk(u: f64) -> (f64, f64) {
+/// Minimum-jerk blend 0→1 and its first and second derivatives at normalised time `u`.
+fn min_jerk(u: f64) -> (f64, f64, f64) {
     let u = u.clamp(0.0, 1.0);
     let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
     let ds = 30.0 * u * u * (1.0 - u) * (1.0 - u);
-    (s, ds)
+    let dds = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u);
+    (s, ds, dds)
 }
 
 impl HumanThrow {
@@ -505,22 +514,34 @@ impl HumanThrow {
 
     /// Joint positions and velocities at time `t_s`.
     pub fn sample(&self, t_s: f64) -> ([f64; 3], [f64; 3]) {
+        let (q, qd, _) = self.sample_with_acceleration(t_s);
+        (q, qd)
+    }
+
+    /// Joint positions, velocities and accelerations at time `t_s` (exact derivatives of the
+    /// minimum-jerk segments; the imitation fit needs all three).
+    pub fn sample_with_acceleration(&self, t_s: f64) -> ([f64; 3], [f64; 3], [f64; 3]) {
         let mut q = [0.0; 3];
         let mut qd = [0.0; 3];
+        let mut qdd = [0.0; 3];
         for k in 0..3 {
-            if t_s < self.t_back_s {
-                let (s, ds) = min_jerk(t_s / self.t_back_s);
-                q[k] = self.q_start[k] + (self.q_back[k] - self.q_start[k]) * s;
-                qd[k] = (self.q_back[k] - self.q_start[k]) * ds / self.t_back_s;
+            let (from, to, start, len) = if t_s < self.t_back_s {
+                (self.q_start[k], self.q_back[k], 0.0, self.t_back_s)
             } else {
                 let start = self.t_back_s + k as f64 * self.delay_s;
-                let len = self.t_throw_s - k as f64 * self.delay_s;
-                let (s, ds) = min_jerk((t_s - start) / len);
-                q[k] = self.q_back[k] + (self.q_end[k] - self.q_back[k]) * s;
-                qd[k] = (self.q_end[k] - self.q_back[k]) * ds / len;
-            }
+                (
+                    self.q_back[k],
+                    self.q_end[k],
+                    start,
+                    self.t_throw_s - k as f64 * self.delay_s,
+                )
+            };
+            let (s, ds, dds) = min_jerk((t_s - start) / len);
+            q[k] = from + (to - from) * s;
+            qd[k] = (to - from) * ds / len;
+            qdd[k] = (to - from) * dds / (len * len);
         }
-        (q, qd)
+        (q, qd, qdd)
     }
 }
 
@@ -877,4 +898,484 @@ pub fn simulate_throw(
         max_tracking_error_rad: max_err,
         trace,
     })
+}
+
+// ---------------------------------------------------------------------------------------------
+// The motor primitive: a joint-space DMP imitating the demonstration.
+
+/// Bases per joint of the throwing DMP.
+pub const DART_BASES: usize = 25;
+
+/// Sampling period of the demonstration fed to the imitation fit, s (1 kHz, a typical
+/// kinesthetic-teach-in recording rate).
+pub const DEMO_SAMPLE_S: f64 = 0.001;
+
+/// Range of the time-scale meta-parameter τ (1 = the demonstration's speed).
+pub const TIME_SCALE_RANGE: (f64, f64) = (0.5, 2.0);
+
+/// Largest |yaw| the task accepts as a meta-parameter, rad (±17°; the board subtends ±5°).
+pub const YAW_LIMIT_RAD: f64 = 0.3;
+
+/// The throwing movement as a joint-space DMP of the three planar joints, fitted by the core's
+/// imitation learning ([`Fitter`](metaprim_core::dmp::Fitter)) from a [`HumanThrow`], plus the
+/// demonstration's own meta-parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThrowPrimitive {
+    /// The fitted DMP (fixed-goal formulation: the demonstration ends at rest).
+    pub dmp: Dmp<f64, 3, DART_BASES>,
+    /// Meta-parameters that reproduce the demonstration (amplitude fixed to each joint's
+    /// excursion in the demonstration, so that changing the goal shifts the movement's end instead of rescaling its
+    /// shape).
+    pub demo: MetaParams<f64, 3>,
+}
+
+impl ThrowPrimitive {
+    /// Fits the DMP to `demo` sampled every [`DEMO_SAMPLE_S`] with exact derivatives.
+    pub fn imitate(demo: &HumanThrow) -> Result<Self, DartsError> {
+        let t = demo.duration_s();
+        let mut fit = Fitter::<f64, 3, DART_BASES>::new(DmpConfig::new(Formulation::FixedGoal), t)
+            .map_err(|e| DartsError::Fit(format!("{e:?}")))?;
+        let n = (t / DEMO_SAMPLE_S).round() as usize;
+        for i in 0..=n {
+            let ts = t * i as f64 / n as f64;
+            let (q, qd, qdd) = demo.sample_with_acceleration(ts);
+            fit.feed(ts, &q, &qd, &qdd)
+                .map_err(|e| DartsError::Fit(format!("{e:?}")))?;
+        }
+        // Amplitude: the joint's excursion in the demonstration (a throw may end where it started,
+        // so `g − x0` can be zero).
+        let a = [0, 1, 2].map(|k| {
+            let (s, b, e) = (demo.q_start[k], demo.q_back[k], demo.q_end[k]);
+            (b - s).abs().max((e - b).abs()).max((e - s).abs())
+        });
+        let (dmp, meta) = fit
+            .finish_with(Amplitude::Explicit(a))
+            .map_err(|e| DartsError::Fit(format!("{e:?}")))?;
+        Ok(Self { dmp, demo: meta })
+    }
+
+    /// The demonstration's meta-parameters in the task's terms: `[g, τ, ψ]` with `g` the goal of
+    /// the last throwing joint (the wrist), τ = 1 and ψ = 0.
+    pub fn demo_meta(&self) -> [f64; 3] {
+        [self.demo.goal[2], 1.0, 0.0]
+    }
+
+    /// The DMP execution for task meta-parameters `[g, τ, ψ]` (clamped first, see
+    /// [`clamp_meta`]): the wrist's goal replaced by `g`, the duration divided by τ.
+    pub fn reference(
+        &self,
+        arm: &PlanarArm,
+        meta: [f64; 3],
+        dt_s: f64,
+    ) -> Result<DmpReference, DartsError> {
+        let m = clamp_meta(arm, meta);
+        let mut p = self.demo;
+        p.goal[2] = m[0];
+        p.duration_s = self.demo.duration_s / m[1];
+        let state = self
+            .dmp
+            .begin(&p)
+            .map_err(|e| DartsError::Fit(format!("{e:?}")))?;
+        Ok(DmpReference {
+            dmp: self.dmp,
+            state,
+            dt_s,
+            t_s: 0.0,
+            duration_s: p.duration_s,
+        })
+    }
+}
+
+/// Clamps task meta-parameters `[g, τ, ψ]`: `g` to the wrist's position limits, τ to
+/// [`TIME_SCALE_RANGE`], ψ to ±[`YAW_LIMIT_RAD`]; a NaN becomes the range's lower end.
+pub fn clamp_meta(arm: &PlanarArm, meta: [f64; 3]) -> [f64; 3] {
+    let c = |v: f64, lo: f64, hi: f64| if v.is_nan() { lo } else { v.clamp(lo, hi) };
+    [
+        c(meta[0], arm.lower[2], arm.upper[2]),
+        c(meta[1], TIME_SCALE_RANGE.0, TIME_SCALE_RANGE.1),
+        c(meta[2], -YAW_LIMIT_RAD, YAW_LIMIT_RAD),
+    ]
+}
+
+/// A running DMP as a [`JointReference`]: integrated with RK4 at the simulation step, queried at
+/// increasing times.
+#[derive(Clone, Debug)]
+pub struct DmpReference {
+    dmp: Dmp<f64, 3, DART_BASES>,
+    state: DmpState<f64, 3>,
+    dt_s: f64,
+    t_s: f64,
+    duration_s: f64,
+}
+
+impl JointReference for DmpReference {
+    fn sample(&mut self, t_s: f64) -> ([f64; 3], [f64; 3]) {
+        while self.t_s + 0.5 * self.dt_s <= t_s {
+            if self
+                .dmp
+                .step(&mut self.state, self.dt_s, Integrator::Rk4)
+                .is_err()
+            {
+                break; // keeps the last finite state (the reference holds still)
+            }
+            self.t_s += self.dt_s;
+        }
+        (*self.state.position(), *self.state.velocity())
+    }
+    fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The task: state = target on the board, meta-parameters = (g, τ, ψ).
+
+/// Standard deviation of the Kuka's release-timing noise, s. Calibrated so that the vertical
+/// impact spreads over about 10 cm (±2σ; see the test `kuka_release_noise_spreads_about_10cm`).
+pub const KUKA_RELEASE_NOISE_S: f64 = 0.0015;
+
+/// The Kuka's upward drift of the outcome over a whole run: a third of the board's diameter.
+pub const KUKA_DRIFT_M: f64 = 2.0 * BOARD_RADIUS_M / 3.0;
+
+/// The cost of paper sec. 3.2: `c = 10 ||d − s|| + τ`.
+pub fn dart_cost(impact: [f64; 2], target: [f64; 2], tau: f64) -> f64 {
+    10.0 * (impact[0] - target[0]).hypot(impact[1] - target[1]) + tau
+}
+
+/// One throw of the task, as the study records it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DartThrow {
+    /// The meta-parameters actually used (after clamping).
+    pub meta: [f64; 3],
+    /// Impact `(h, v)` on the board plane, m.
+    pub impact: [f64; 2],
+    /// The field hit.
+    pub field: Field,
+    /// Cost `10 ||d − s|| + τ`.
+    pub cost: f64,
+    /// Whether the dart reached the wall.
+    pub reached_wall: bool,
+    /// Simulation steps.
+    pub steps: usize,
+}
+
+/// The dart task of one robot as a [`Task`]: the state is the target `(h, v)` on the board (m,
+/// from the bull), drawn uniformly on the scoring disc; the meta-parameters are `[g, τ, ψ]`.
+/// For the Kuka, every throw draws a release-timing error from the task's own generator, and
+/// [`DartTask::set_drift`] sets the current upward drift.
+pub struct DartTask {
+    setup: DartSetup,
+    primitive: ThrowPrimitive,
+    target: [f64; 2],
+    rng: Rng,
+    drift_up_m: f64,
+    last: Option<DartThrow>,
+}
+
+static BOARD_BOUNDS: [(f64, f64); 2] = [(-BOARD_RADIUS_M, BOARD_RADIUS_M); 2];
+
+impl DartTask {
+    /// The task of `robot`, its noise drawn from a generator seeded with `noise_seed`.
+    pub fn new(robot: DartRobot, noise_seed: u64) -> Result<Self, DartsError> {
+        let setup = DartSetup::new(robot)?;
+        let primitive = ThrowPrimitive::imitate(&setup.demo)?;
+        Ok(Self {
+            setup,
+            primitive,
+            target: [0.0; 2],
+            rng: Rng::new(noise_seed),
+            drift_up_m: 0.0,
+            last: None,
+        })
+    }
+
+    /// The fixed setup.
+    pub fn setup(&self) -> &DartSetup {
+        &self.setup
+    }
+
+    /// The fitted primitive.
+    pub fn primitive(&self) -> &ThrowPrimitive {
+        &self.primitive
+    }
+
+    /// Sets the upward drift added to the outcome of the following throws, m.
+    pub fn set_drift(&mut self, drift_up_m: f64) {
+        self.drift_up_m = if drift_up_m.is_finite() {
+            drift_up_m
+        } else {
+            0.0
+        };
+    }
+
+    /// The last throw, if any.
+    pub fn last_throw(&self) -> Option<&DartThrow> {
+        self.last.as_ref()
+    }
+
+    /// Draws the per-throw noise from `rng` (Kuka: release timing; others: none) with the current
+    /// drift.
+    pub fn draw_noise(&self, rng: &mut Rng) -> ThrowNoise {
+        match self.setup.robot {
+            DartRobot::Kuka => ThrowNoise {
+                release_delay_s: KUKA_RELEASE_NOISE_S * rng.gaussian_f64(),
+                drift_up_m: self.drift_up_m,
+            },
+            _ => ThrowNoise::default(),
+        }
+    }
+
+    /// Throws at the current target with meta-parameters `meta` and the given noise;
+    /// `trace_every` > 0 also returns the frames (see [`simulate_throw`]).
+    pub fn throw_with(
+        &mut self,
+        meta: [f64; 3],
+        noise: ThrowNoise,
+        trace_every: usize,
+    ) -> Result<(DartThrow, ThrowOutcome), DartsError> {
+        let m = clamp_meta(&self.setup.arm, meta);
+        let mut r = self
+            .primitive
+            .reference(&self.setup.arm, m, self.setup.dt_s)?;
+        let out = simulate_throw(&self.setup, &mut r, m[2], noise, trace_every)?;
+        let t = DartThrow {
+            meta: m,
+            impact: out.impact,
+            field: out.field,
+            cost: dart_cost(out.impact, self.target, m[1]),
+            reached_wall: out.reached_wall,
+            steps: out.steps,
+        };
+        self.last = Some(t);
+        Ok((t, out))
+    }
+}
+
+impl Task for DartTask {
+    fn name(&self) -> &'static str {
+        "darts"
+    }
+    fn state_dim(&self) -> usize {
+        2
+    }
+    fn meta_dim(&self) -> usize {
+        3
+    }
+    fn state_bounds(&self) -> &[(f64, f64)] {
+        &BOARD_BOUNDS
+    }
+    /// Uniform on the scoring disc (rejection sampling from its bounding square).
+    fn draw_state(&self, rng: &mut Rng, out: &mut [f64]) {
+        loop {
+            let h = rng.uniform(-BOARD_RADIUS_M, BOARD_RADIUS_M);
+            let v = rng.uniform(-BOARD_RADIUS_M, BOARD_RADIUS_M);
+            if h.hypot(v) <= BOARD_RADIUS_M {
+                out[0] = h;
+                out[1] = v;
+                return;
+            }
+        }
+    }
+    fn reset(&mut self, state: &[f64]) -> Result<(), TaskError> {
+        if state.len() != 2 {
+            return Err(TaskError::DimensionMismatch);
+        }
+        if !state.iter().all(|v| v.is_finite()) {
+            return Err(TaskError::NotFinite);
+        }
+        self.target = [state[0], state[1]];
+        Ok(())
+    }
+    fn run(&mut self, meta: &[f64]) -> Result<Outcome, TaskError> {
+        if meta.len() != 3 {
+            return Err(TaskError::DimensionMismatch);
+        }
+        if !meta.iter().all(|v| v.is_finite()) {
+            return Err(TaskError::NotFinite);
+        }
+        let mut rng = self.rng.clone();
+        let noise = self.draw_noise(&mut rng);
+        self.rng = rng;
+        let (t, _) = self
+            .throw_with([meta[0], meta[1], meta[2]], noise, 0)
+            .map_err(|_| TaskError::NoOutcome)?;
+        if !t.cost.is_finite() {
+            return Err(TaskError::NoOutcome);
+        }
+        Ok(Outcome {
+            cost: t.cost,
+            in_range: t.reached_wall,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ROBOTS: [DartRobot; 3] = [DartRobot::Wam, DartRobot::Cbi, DartRobot::Kuka];
+
+    /// Joint angles recovered from the simulated bodies' points of a trace frame.
+    fn joint_angles(arm: &PlanarArm, pts: &[[f64; 2]; 4]) -> [f64; 3] {
+        let mut prev = 0.0;
+        [0, 1, 2].map(|k| {
+            let d = [pts[k + 1][0] - pts[k][0], pts[k + 1][1] - pts[k][1]];
+            let a = d[1].atan2(d[0]) - arm.links[k][1].atan2(arm.links[k][0]);
+            let rel = (a - prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            prev = a;
+            arm.sign[k] * rel
+        })
+    }
+
+    #[test]
+    fn the_imitated_dmp_reproduces_the_demonstration() {
+        for robot in ROBOTS {
+            let setup = DartSetup::new(robot).unwrap();
+            let p = ThrowPrimitive::imitate(&setup.demo).unwrap();
+            let mut r = p.reference(&setup.arm, p.demo_meta(), 0.001).unwrap();
+            let mut worst: f64 = 0.0;
+            for i in 0..=(setup.demo.duration_s() / 0.001) as usize {
+                let t = i as f64 * 0.001;
+                let (q, _) = r.sample(t);
+                let (qd, _) = setup.demo.sample(t);
+                for k in 0..3 {
+                    worst = worst.max((q[k] - qd[k]).abs());
+                }
+            }
+            // 25 bases over the whole throw: the CBi's 0.3 s strike is the hardest part (0.054 rad).
+            assert!(
+                worst < 0.08,
+                "{robot:?}: DMP off the demonstration by {worst} rad"
+            );
+        }
+    }
+
+    #[test]
+    fn the_demonstration_hits_the_board() {
+        for robot in ROBOTS {
+            let mut task = DartTask::new(robot, 1).unwrap();
+            let g0 = task.primitive().demo_meta();
+            let (t, o) = task.throw_with(g0, ThrowNoise::default(), 0).unwrap();
+            assert!(t.reached_wall, "{robot:?}: {t:?}");
+            assert_ne!(t.field, Field::Miss, "{robot:?}: {t:?}");
+            assert!(o.release_time_s.is_some());
+            // Forward and a plausible dart speed (humans throw at 5-7 m/s).
+            let v = o.release_velocity;
+            assert!(v[0] > 2.0 && v[0].hypot(v[1]) < 10.0, "{robot:?}: {v:?}");
+        }
+    }
+
+    #[test]
+    fn yaw_moves_the_impact_horizontally_only() {
+        for robot in ROBOTS {
+            let mut task = DartTask::new(robot, 1).unwrap();
+            let g0 = task.primitive().demo_meta();
+            let (a, _) = task.throw_with(g0, ThrowNoise::default(), 0).unwrap();
+            let (b, _) = task
+                .throw_with([g0[0], g0[1], 0.04], ThrowNoise::default(), 0)
+                .unwrap();
+            let d = task.setup().board_distance_m;
+            assert_eq!(a.impact[0], 0.0);
+            assert!((b.impact[0] - d * 0.04f64.tan()).abs() < 1e-12);
+            // The plane turned by ψ puts the wall D (1/cos ψ − 1) ≈ 1.6 mm further away.
+            assert!(
+                (b.impact[1] - a.impact[1]).abs() < 0.01,
+                "{robot:?}: {a:?} {b:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn joint_limits_hold_in_simulation_and_meta_parameters_are_clamped() {
+        for robot in ROBOTS {
+            let mut task = DartTask::new(robot, 1).unwrap();
+            let arm = task.setup().arm.clone();
+            for meta in [[100.0, 5.0, 2.0], [-100.0, 0.0, -2.0], [f64::NAN, 1.0, 0.0]] {
+                let m = clamp_meta(&arm, meta);
+                assert!(m[0] >= arm.lower[2] && m[0] <= arm.upper[2]);
+                assert!(m[1] >= TIME_SCALE_RANGE.0 && m[1] <= TIME_SCALE_RANGE.1);
+                assert!(m[2].abs() <= YAW_LIMIT_RAD);
+                let (t, o) = task.throw_with(meta, ThrowNoise::default(), 1).unwrap();
+                assert_eq!(t.meta, m);
+                for f in &o.trace {
+                    let q = joint_angles(&arm, &f.arm);
+                    for k in 0..3 {
+                        assert!(
+                            q[k] >= arm.lower[k] - 0.03 && q[k] <= arm.upper[k] + 0.03,
+                            "{robot:?} {meta:?} t={} joint {k}: {} not in [{}, {}]",
+                            f.t_s,
+                            q[k],
+                            arm.lower[k],
+                            arm.upper[k]
+                        );
+                    }
+                }
+            }
+            // The reference itself is clamped in position and velocity.
+            let (mut q, mut qd) = ([9.0, -9.0, f64::NAN], [99.0, -99.0, f64::INFINITY]);
+            arm.clamp(&mut q, &mut qd);
+            for k in 0..3 {
+                assert!(q[k] >= arm.lower[k] && q[k] <= arm.upper[k]);
+                assert!(qd[k].abs() <= arm.velocity[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn kuka_release_noise_spreads_about_10cm() {
+        let mut task = DartTask::new(DartRobot::Kuka, 7).unwrap();
+        let g0 = task.primitive().demo_meta();
+        let mut rng = Rng::new(3);
+        let v: Vec<f64> = (0..40)
+            .map(|_| {
+                let n = task.draw_noise(&mut rng);
+                task.throw_with(g0, n, 0).unwrap().0.impact[1]
+            })
+            .collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
+        // ±2σ = 10 cm: σ ≈ 2.5 cm.
+        assert!(sd > 0.015 && sd < 0.04, "vertical sd {sd}");
+        task.set_drift(KUKA_DRIFT_M);
+        let (t, _) = task
+            .throw_with(
+                g0,
+                ThrowNoise {
+                    release_delay_s: 0.0,
+                    drift_up_m: KUKA_DRIFT_M,
+                },
+                0,
+            )
+            .unwrap();
+        let (u, _) = task.throw_with(g0, ThrowNoise::default(), 0).unwrap();
+        assert!((t.impact[1] - u.impact[1] - KUKA_DRIFT_M).abs() < 1e-9);
+    }
+
+    #[test]
+    fn fields_and_cost() {
+        for f in around_the_clock() {
+            let c = field_centre(f);
+            assert_eq!(field_at(c[0], c[1]), f);
+        }
+        assert_eq!(field_at(0.0, 0.1), Field::Number(20));
+        assert_eq!(field_at(0.0, -0.1), Field::Number(3));
+        // The thrower's right is -h: 6 is at 3 o'clock.
+        assert_eq!(field_at(-0.1, 0.0), Field::Number(6));
+        assert_eq!(field_at(0.0, 0.2), Field::Miss);
+        assert_eq!(dart_cost([0.03, 0.04], [0.0, 0.0], 1.2), 10.0 * 0.05 + 1.2);
+    }
+
+    #[test]
+    fn the_task_rejects_bad_input() {
+        let mut task = DartTask::new(DartRobot::Wam, 1).unwrap();
+        assert_eq!(task.reset(&[0.0]), Err(TaskError::DimensionMismatch));
+        assert_eq!(task.reset(&[f64::NAN, 0.0]), Err(TaskError::NotFinite));
+        task.reset(&[0.0, 0.0]).unwrap();
+        assert_eq!(task.run(&[0.0, 1.0]), Err(TaskError::DimensionMismatch));
+        assert_eq!(
+            task.run(&[0.0, f64::INFINITY, 0.0]),
+            Err(TaskError::NotFinite)
+        );
+    }
 }
