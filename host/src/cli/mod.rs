@@ -1,6 +1,7 @@
 //! The `metaprim` command line: one subcommand per job, each in its own module.
 
 pub mod cannon;
+pub mod darts;
 pub mod demo;
 pub mod plot;
 
@@ -38,7 +39,9 @@ pub enum Command {
 
     /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
     Cannon(cannon::CannonArgs),
-    /// Plot learning curves of `cannon` result directories.
+    /// Robot dart throwing, Around the Clock (paper sec. 3.2, Fig. 9).
+    Darts(darts::DartsArgs),
+    /// Plot learning curves of `cannon` or `darts` result directories.
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).
     Demo(demo::DemoArgs),
@@ -57,6 +60,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Link(args) => link::run(args),
 
         Command::Cannon(a) => cannon::run(&a),
+        Command::Darts(a) => darts::run(&a),
         Command::Plot(a) => plot::run(&a),
         Command::Demo(a) => demo::run(&a),
     }

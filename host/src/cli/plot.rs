@@ -23,6 +23,15 @@ pub struct PlotArgs {
 
 /// Runs `metaprim plot`.
 pub fn run(a: &PlotArgs) -> Result<(), String> {
+    if a.dirs
+        .iter()
+        .all(|d| crate::report::plot_darts::is_darts_dir(d))
+    {
+        let title = "Darts: cost of a game of Around the Clock (mean ± std over runs)";
+        crate::report::plot_darts::plot(&a.dirs, &a.out, title)?;
+        println!("wrote {}", a.out.display());
+        return Ok(());
+    }
     crate::report::plot::plot(&a.dirs, &a.out, &a.title)?;
     println!("wrote {}", a.out.display());
     Ok(())

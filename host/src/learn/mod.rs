@@ -14,9 +14,11 @@
 //! - [`rwr`]: reward-weighted regression on a 5x5 RBF policy (Peters and Schaal 2008a).
 //! - [`fd`]: finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
 //! - [`gpr`]: supervised Gaussian process regression on demonstrations (paper Fig. 5).
+//! - [`darts`]: the dart study of paper sec. 3.2 (CrKR or RWR, games of Around the Clock).
 //! - [`rbf`]: the shared parametric RBF policy; [`gp`]: dense kernel regression (nalgebra).
 
 pub mod crkr;
+pub mod darts;
 pub mod experiment;
 pub mod fd;
 pub mod gp;

@@ -13,7 +13,7 @@
 //! - [`ShotSet::Buffer`]: the CrKR sample buffer (same acceptance rule, capacity and eviction as
 //!   the CrKR learner: only shots that landed in range are offered to it).
 
-use super::rbf::{RbfFeatures, RbfPolicy, BASES};
+use super::rbf::{RbfFeatures, RbfPolicy, NODES};
 use super::{LearnError, Learner};
 use crate::sim::Outcome;
 use metaprim_core::Rng;
@@ -41,6 +41,8 @@ pub struct RwrConfig {
     pub shots: ShotSet,
     /// Width of the RBFs in units of the grid spacing.
     pub rbf_width: f64,
+    /// Grid nodes per state dimension (5: 25 bases, the cannon; 15: 225 bases, the darts).
+    pub grid_nodes: usize,
 }
 
 /// The regression set of RWR.
@@ -76,6 +78,7 @@ impl Default for RwrConfig {
             ridge: 1e-3,
             shots: ShotSet::Window(400),
             rbf_width: 1.0,
+            grid_nodes: NODES,
         }
     }
 }
@@ -83,7 +86,7 @@ impl Default for RwrConfig {
 #[derive(Clone, Debug)]
 struct Shot {
     state: Vec<f64>,
-    phi: [f64; BASES],
+    phi: Vec<f64>,
     meta: Vec<f64>,
     cost: f64,
 }
@@ -115,6 +118,7 @@ impl Rwr {
             && cfg.beta >= 0.0
             && cfg.ridge > 0.0
             && cfg.rbf_width > 0.0
+            && (2..=super::rbf::MAX_NODES).contains(&cfg.grid_nodes)
             && cfg.sigma_scale.len() == initial.len()
             && bounds.len() == 2;
         let ok = ok
@@ -137,7 +141,10 @@ impl Rwr {
                 "invalid RWR options {cfg:?}"
             )));
         }
-        let policy = RbfPolicy::constant(RbfFeatures::new(bounds, cfg.rbf_width), initial);
+        let policy = RbfPolicy::constant(
+            RbfFeatures::grid(bounds, cfg.rbf_width, cfg.grid_nodes),
+            initial,
+        );
         Ok(Self {
             sigma: cfg.sigma0,
             cfg,
@@ -216,18 +223,19 @@ impl Rwr {
                 (a.min(s.cost), b.max(s.cost))
             });
         let span = (cmax - cmin).max(1e-300);
-        let mut a = DMatrix::<f64>::identity(BASES, BASES) * self.cfg.ridge;
-        let mut b = DMatrix::<f64>::zeros(BASES, dg);
-        for j in 0..BASES {
+        let nb = self.policy.features.len();
+        let mut a = DMatrix::<f64>::identity(nb, nb) * self.cfg.ridge;
+        let mut b = DMatrix::<f64>::zeros(nb, dg);
+        for j in 0..nb {
             for d in 0..dg {
                 b[(j, d)] = self.cfg.ridge * self.policy.weights[j * dg + d];
             }
         }
         for s in &self.set {
             let r = (-self.cfg.beta * (s.cost - cmin) / span).exp();
-            for i in 0..BASES {
+            for i in 0..nb {
                 let ri = r * s.phi[i];
-                for j in 0..BASES {
+                for j in 0..nb {
                     a[(i, j)] += ri * s.phi[j];
                 }
                 for d in 0..dg {
@@ -242,7 +250,7 @@ impl Rwr {
         if w.iter().any(|v| !v.is_finite()) {
             return Err(LearnError::Numeric("RWR weights not finite"));
         }
-        for j in 0..BASES {
+        for j in 0..nb {
             for d in 0..dg {
                 self.policy.weights[j * dg + d] = w[(j, d)];
             }
@@ -272,7 +280,7 @@ impl Learner for Rwr {
         meta: &[f64],
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
-        let mut phi = [0.0; BASES];
+        let mut phi = vec![0.0; self.policy.features.len()];
         self.policy.features.features(state, &mut phi);
         let shot = Shot {
             state: state.to_vec(),

@@ -11,7 +11,9 @@
 //!
 //! Nothing time-dependent goes into the files: the same seed gives byte-identical files.
 
+pub mod darts;
 pub mod plot;
+pub mod plot_darts;
 
 use crate::learn::experiment::{shots_to_within, Study};
 use serde_json::{json, Value};
