@@ -62,8 +62,12 @@ pub struct DartsArgs {
     #[arg(long, default_value_t = 0.5)]
     pub lambda: f64,
     /// CrKR kernel bandwidth on the board, m (both coordinates).
-    #[arg(long, default_value_t = 0.06)]
+    #[arg(long, default_value_t = 0.1)]
     pub bandwidth: f64,
+    /// Exploration scale per meta-parameter g (rad), τ, yaw (rad): CrKR's σ(s) multiplier and
+    /// RWR's initial σ.
+    #[arg(long, value_delimiter = ',', default_value = "0.05,0.03,0.06")]
+    pub exploration: Vec<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -96,6 +100,11 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
             return Err(format!("{n} must be a positive finite number, got {v}"));
         }
     }
+    if a.exploration.len() != 3 || !a.exploration.iter().all(|v| *v > 0.0 && v.is_finite()) {
+        return Err(
+            "--exploration takes three positive comma-separated values (g, tau, yaw)".into(),
+        );
+    }
     let algo = match a.algo {
         DartAlgoArg::Crkr => DartAlgo::Crkr,
         DartAlgoArg::Rwr => DartAlgo::Rwr,
@@ -104,6 +113,8 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
     s.eval_every = a.eval_every;
     s.crkr.lambda = a.lambda;
     s.crkr.bandwidths = vec![a.bandwidth, a.bandwidth];
+    s.crkr.exploration_scale = a.exploration.clone();
+    s.rwr.sigma_scale = a.exploration.clone();
     Ok(s)
 }
 

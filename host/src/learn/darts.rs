@@ -58,7 +58,7 @@ impl DartAlgo {
 
 /// Exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]`, shared by both learners (CrKR
 /// multiplies its σ(s) by it, RWR's σ₀ = 1 times it).
-pub const EXPLORATION: [f64; 3] = [0.05, 0.03, 0.02];
+pub const EXPLORATION: [f64; 3] = [0.05, 0.03, 0.06];
 
 /// Everything that defines a dart study.
 #[derive(Clone, Debug, PartialEq)]
@@ -92,7 +92,7 @@ impl DartSpec {
             seed,
             eval_every: 10,
             crkr: CrkrOptions {
-                bandwidths: vec![0.06, 0.06],
+                bandwidths: vec![0.1, 0.1],
                 lambda: 0.5,
                 capacity: 1000,
                 eviction: Eviction::LocalWorst { k: 8 },
@@ -293,4 +293,34 @@ pub fn run_study(
         initial: init,
         runs: runs?,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn game_costs(spec: &DartSpec) -> Vec<f64> {
+        let init = initial_example(spec.robot).unwrap();
+        let run = run_one(spec, &init, 0, &|_| {}).unwrap();
+        assert_eq!(run.rollout_costs.len() as u64, spec.rollouts);
+        run.game_summaries().iter().map(|g| g.1).collect()
+    }
+
+    /// A reduced Fig. 9 on the WAM: 100 rollouts, games at 0, 50 and 100. CrKR's game cost falls
+    /// by at least 15 % (measured: 2.05 → 1.65 at 50 and 1.67 at 100, seed 3), and RWR's 225-RBF
+    /// policy is worse than CrKR's at equal rollouts.
+    #[test]
+    fn crkr_learns_to_throw_and_beats_rwr() {
+        let mut spec = DartSpec::new(DartRobot::Wam, DartAlgo::Crkr, 1, 100, 3);
+        spec.eval_every = 50;
+        let c = game_costs(&spec);
+        assert_eq!(c.len(), 3);
+        let late = 0.5 * (c[1] + c[2]);
+        assert!(late <= 0.85 * c[0], "CrKR game costs {c:?}");
+        spec.algo = DartAlgo::Rwr;
+        let r = game_costs(&spec);
+        // Both start from the demonstration's policy (RWR's normalised RBFs up to rounding).
+        assert!((r[0] - c[0]).abs() < 1e-9, "{r:?} vs {c:?}");
+        assert!(0.5 * (r[1] + r[2]) > late, "RWR {r:?} vs CrKR {c:?}");
+    }
 }

@@ -196,7 +196,7 @@ fn draw_throw_inner(
     if o.trace.is_empty() {
         return Err("the throw has no recorded frames".into());
     }
-    let (x0, x1) = (-0.8f64, wall_x + 0.2);
+    let (x0, x1) = (-1.0f64, wall_x + 0.2);
     let (z0, z1) = (0.0f64, 2.2f64);
     let w = 900u32;
     let h = ((w as f64 - 60.0) * (z1 - z0) / (x1 - x0) + 80.0) as u32;

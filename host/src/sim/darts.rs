@@ -380,7 +380,10 @@ impl DartSetup {
     /// - the board: WAM and CBi 2.0 m from the yaw axis, Kuka 2.37 m (the official throw line);
     ///   the bull at 1.73 m for the Kuka (the official height), lower for the WAM (0.92 m: the
     ///   paper too lowered the board because the launcher's darts fly low) and the CBi (1.25 m),
-    ///   near where the DMP reproductions of their demonstrations land.
+    ///   near where the DMP reproductions of their demonstrations land. The WAM's demonstration
+    ///   lands 7 cm above its bull: the launcher's outcome varies smoothly with τ only up to
+    ///   τ ≈ 1.03 (faster, the sled releases the dart late and it falls to the floor), so the
+    ///   board sits where slower throws reach its lower half.
     pub fn new(robot: DartRobot) -> Result<Self, DartsError> {
         let (arm, link_mass_kg, release, board_distance_m, board_height_m, demo) = match robot {
             DartRobot::Wam => {

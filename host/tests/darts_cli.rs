@@ -1,0 +1,116 @@
+//! The `metaprim darts` command as a user runs it: bad input, determinism, files, the plot and
+//! the picture, and a reduced learning run.
+
+use std::path::Path;
+use std::process::Command;
+
+fn metaprim(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_metaprim"))
+        .args(args)
+        .output()
+        .expect("run metaprim")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    tempfile::Builder::new()
+        .prefix(name)
+        .tempdir()
+        .expect("tempdir")
+        .keep()
+}
+
+#[test]
+fn bad_input_exits_2_with_a_message() {
+    for args in [
+        vec!["darts", "--robot", "r2d2"],
+        vec!["darts", "--algo", "fd"],
+        vec!["darts", "--runs", "0"],
+        vec!["darts", "--rollouts", "0"],
+        vec!["darts", "--eval-every", "0"],
+        vec!["darts", "--lambda", "-1"],
+        vec!["darts", "--bandwidth", "NaN"],
+        vec!["darts", "--seed", "x"],
+        vec!["darts", "--threads", "0", "--rollouts", "1", "--runs", "1"],
+    ] {
+        let o = metaprim(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(!o.stderr.is_empty(), "{args:?}: no message");
+    }
+}
+
+fn run_to(dir: &Path, extra: &[&str]) {
+    let d = dir.to_str().unwrap();
+    let mut args = vec![
+        "darts",
+        "--robot",
+        "kuka",
+        "--runs",
+        "2",
+        "--rollouts",
+        "12",
+        "--eval-every",
+        "6",
+        "--out",
+        d,
+    ];
+    args.extend_from_slice(extra);
+    let o = metaprim(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn same_seed_same_files_whatever_the_threads() {
+    let (a, b, c) = (tmp("darts-a"), tmp("darts-b"), tmp("darts-c"));
+    run_to(&a, &["--seed", "5"]);
+    run_to(&b, &["--seed", "5", "--threads", "1"]);
+    run_to(&c, &["--seed", "6"]);
+    for f in ["curve.csv", "summary.json"] {
+        let x = std::fs::read(a.join(f)).unwrap();
+        assert_eq!(
+            x,
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs across threads"
+        );
+        assert_ne!(x, std::fs::read(c.join(f)).unwrap(), "{f} ignores the seed");
+    }
+    let csv = std::fs::read_to_string(a.join("curve.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("algo,run,rollout,target,cost,hit_field"));
+    // 2 runs x 3 games (rollouts 0, 6, 12) x 21 fields.
+    assert_eq!(lines.count(), 2 * 3 * 21);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["runs"].as_array().unwrap().len(), 2);
+    for r in s["runs"].as_array().unwrap() {
+        assert!(r["cost_first_100"].as_f64().unwrap() > 0.0);
+        assert!(r["cost_last_100"].as_f64().unwrap() > 0.0);
+        assert!(r.get("rollouts_until_all_fields").is_some());
+    }
+    // Fig. 9 from two directories.
+    let png = a.join("fig9.png");
+    let o = metaprim(&[
+        "plot",
+        a.to_str().unwrap(),
+        c.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::metadata(&png).unwrap().len() > 5_000);
+}
+
+#[test]
+fn picture_of_a_throw() {
+    let d = tmp("darts-pic");
+    let png = d.join("throw.png");
+    let o = metaprim(&[
+        "darts",
+        "--robot",
+        "cbi",
+        "--picture",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
