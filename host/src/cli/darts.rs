@@ -68,6 +68,12 @@ pub struct DartsArgs {
     /// RWR's initial σ.
     #[arg(long, value_delimiter = ',', default_value = "0.05,0.03,0.06")]
     pub exploration: Vec<f64>,
+    /// RWR ridge ρ toward the current weights (regularises the 225 bases that few shots cover).
+    #[arg(long, default_value_t = 1.0)]
+    pub rwr_ridge: f64,
+    /// RWR reward temperature β.
+    #[arg(long, default_value_t = 10.0)]
+    pub rwr_beta: f64,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -95,7 +101,12 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
     if a.eval_every == 0 {
         return Err("--eval-every must be at least 1".into());
     }
-    for (n, v) in [("--lambda", a.lambda), ("--bandwidth", a.bandwidth)] {
+    for (n, v) in [
+        ("--lambda", a.lambda),
+        ("--bandwidth", a.bandwidth),
+        ("--rwr-ridge", a.rwr_ridge),
+        ("--rwr-beta", a.rwr_beta),
+    ] {
         if !(v > 0.0 && v.is_finite()) {
             return Err(format!("{n} must be a positive finite number, got {v}"));
         }
@@ -115,6 +126,8 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
     s.crkr.bandwidths = vec![a.bandwidth, a.bandwidth];
     s.crkr.exploration_scale = a.exploration.clone();
     s.rwr.sigma_scale = a.exploration.clone();
+    s.rwr.ridge = a.rwr_ridge;
+    s.rwr.beta = a.rwr_beta;
     Ok(s)
 }
 

@@ -107,7 +107,7 @@ impl DartSpec {
                 sigma_min: 0.1,
                 update_every: 20,
                 beta: 10.0,
-                ridge: 1e-3,
+                ridge: 1.0,
                 shots: ShotSet::Window(400),
                 rbf_width: 1.0,
                 grid_nodes: 15,

@@ -34,7 +34,8 @@ impl Gpr {
         noise: f64,
         fallback: Vec<f64>,
     ) -> Result<Self, LearnError> {
-        if !(noise > 0.0 && noise.is_finite()) || bandwidths.iter().any(|h| !(*h > 0.0)) {
+        if !(noise > 0.0 && noise.is_finite()) || bandwidths.iter().any(|h| h.is_nan() || *h <= 0.0)
+        {
             return Err(LearnError::BadConfig(
                 "GPR needs noise > 0 and bandwidths > 0".into(),
             ));

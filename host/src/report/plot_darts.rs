@@ -44,7 +44,8 @@ pub fn read_game_lines(dir: &Path) -> Result<Vec<GameLine>, String> {
         ));
     }
     // algo -> rollout -> run -> (sum, count)
-    let mut by: BTreeMap<String, BTreeMap<u64, BTreeMap<u64, (f64, usize)>>> = BTreeMap::new();
+    type PerRun = BTreeMap<u64, (f64, usize)>;
+    let mut by: BTreeMap<String, BTreeMap<u64, PerRun>> = BTreeMap::new();
     for (i, line) in it.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
         let bad = || format!("{}:{}: malformed row {line:?}", path.display(), i + 2);
