@@ -25,6 +25,17 @@
 //!    `D / cos ψ` and the dart's horizontal position on the board is `D tan ψ`; its height is the
 //!    in-plane height where the path crosses the wall (interpolated between steps).
 //!
+//! 5. **The movement** ([`ThrowPrimitive`]): one demonstration per robot, a generated human-like
+//!    throw ([`HumanThrow`]: minimum-jerk wind-up, then a proximal-to-distal minimum-jerk strike),
+//!    sampled at 1 kHz with exact derivatives and fitted by the core's imitation learning
+//!    ([`Fitter`], 25 bases per joint, fixed goal); executed by RK4 at the simulation step.
+//! 6. **The task** ([`DartTask`], a [`Task`]): state = target `(h, v)` on the board, drawn
+//!    uniformly on the scoring disc; meta-parameters `[g, τ, ψ]` (the wrist's DMP goal, the speed
+//!    factor `T_demo / T`, the yaw), clamped to the wrist's limits, [`TIME_SCALE_RANGE`] and
+//!    ±[`YAW_LIMIT_RAD`]; cost `c = 10 ||d − s|| + τ` (paper sec. 3.2, metres). The Kuka adds a
+//!    Gaussian release-timing error ([`KUKA_RELEASE_NOISE_S`]) and an upward drift set by the
+//!    study ([`KUKA_DRIFT_M`] over a run).
+//!
 //! Coordinates: in the plane, `x` horizontal away from the robot's yaw axis, `z` up from the
 //! floor. On the board, `h` to the thrower's left (world +y) and `v` up, both from the bull, in
 //! metres.
