@@ -24,8 +24,6 @@ pub struct Cli {
 }
 
 /// The subcommands.
-// Parsed once per process: the size difference between variants costs nothing.
-#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Print the version and the core's scalar types.
@@ -40,7 +38,7 @@ pub enum Command {
     Link(link::LinkArgs),
 
     /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
-    Cannon(cannon::CannonArgs),
+    Cannon(Box<cannon::CannonArgs>),
     /// Robot dart throwing, Around the Clock (paper sec. 3.2, Fig. 9).
     Darts(darts::DartsArgs),
     /// Plot learning curves of `cannon` or `darts` result directories.
