@@ -6,8 +6,10 @@
 //! experiment runner ([`crate::learn::runner`]) knows nothing else about a task.
 //!
 //! - [`cannon`]: the toy cannon of paper sec. 3.1 (Stokes-drag ballistic flight, closed form).
+//! - [`darts`]: robot dart throwing of paper sec. 3.2 (rapier2d arm, release, flight, board).
 
 pub mod cannon;
+pub mod darts;
 
 use core::fmt;
 use metaprim_core::Rng;
