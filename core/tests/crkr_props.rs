@@ -339,3 +339,56 @@ fn f32_drift_over_1e5_ops() {
     );
     assert!(w_ref < 1e-2 && w_dense < 1e-2);
 }
+
+/// The memo of `predict` changes no bits: a learner that predicts at each new sample's state
+/// before inserting it (the board's sample-and-report episode) ends with exactly the predictions
+/// of one that never predicts in between, over fills, evictions, removals and rejections.
+#[test]
+fn predict_before_insert_changes_no_bits() {
+    let cap = 12;
+    let mk = || {
+        let mut cfg = config::<f32>(Eviction::LocalWorst { k: 3 }, VarianceMode::Text);
+        cfg.lambda = 0.3;
+        Crkr::new(
+            vec![0.0f32; Crkr::<f32, Vec<f32>>::storage_len(cap, DS, DG)],
+            cap,
+            DS,
+            DG,
+            cfg,
+        )
+        .unwrap()
+    };
+    let (mut a, mut b) = (mk(), mk());
+    let mut rng = metaprim_core::Rng::new(3);
+    let mut m = [0.0f32; DG];
+    let mut last = [0.0f32; DS];
+    for step in 0..200 {
+        let s = [rng.uniform(-1.0f32, 1.0), rng.uniform(-1.0f32, 1.0)];
+        let g = [rng.uniform(-1.0f32, 1.0), rng.uniform(-1.0f32, 1.0)];
+        let cost = rng.uniform(0.1f32, 1.0);
+        if step % 17 == 5 && !a.is_empty() {
+            a.remove(step % a.len()).unwrap();
+            b.remove(step % b.len()).unwrap();
+            // b's last predict was at `last` before the removal: a stale memo would show here.
+            a.predict(&[0.9, 0.9], &mut m).unwrap();
+            assert_eq!(a.insert(&last, &g, cost), b.insert(&last, &g, cost));
+            continue;
+        }
+        a.predict(&s, &mut m).unwrap();
+        if step % 3 == 0 {
+            // A predict elsewhere in between: the memo must follow the last state.
+            a.predict(&[0.1, 0.2], &mut m).unwrap();
+            a.predict(&s, &mut m).unwrap();
+        }
+        assert_eq!(a.insert(&s, &g, cost), b.insert(&s, &g, cost));
+        for q in [[0.0f32, 0.0], [0.5, -0.5], s] {
+            let (mut ma, mut mb) = ([0.0f32; DG], [0.0f32; DG]);
+            let va = a.predict(&q, &mut ma).unwrap();
+            let vb = b.predict(&q, &mut mb).unwrap();
+            assert_eq!(va.to_bits(), vb.to_bits(), "step {step}");
+            assert_eq!(ma.map(f32::to_bits), mb.map(f32::to_bits), "step {step}");
+        }
+        last = s;
+    }
+    assert!(a.evictions() > 0 && a.rejections() > 0);
+}

@@ -86,8 +86,9 @@ pub(crate) fn forward_solve<T: Real>(l: &[T], y: &mut [T], b: Option<(&[T], usiz
     }
 }
 
-/// Appends sample n to a factor of size n. `y` (len n) holds k(S, s_new) and is overwritten by
-/// l = L⁻¹k; `diag_sq` is k(s,s) + λc; `gamma` is γ − γ̄₀ (len dg). Writes row n of L and B.
+/// Appends sample n to a factor of size n. `y` (len n) holds l = L⁻¹k(S, s_new), already solved
+/// (by [`forward_solve`], or carried through a [`remove`]); `diag_sq` is k(s,s) + λc; `gamma` is
+/// γ − γ̄₀ (len dg). Writes row n of L and B.
 ///
 /// Errors (nothing in rows 0..n changes): `NotPositiveDefinite` if d² = diag_sq − lᵀl is not
 /// > 0; `NotFinite` if the new B row overflows.
@@ -95,12 +96,11 @@ pub(crate) fn append<T: Real>(
     l: &mut [T],
     b: &mut [T],
     dg: usize,
-    y: &mut [T],
+    y: &[T],
     diag_sq: T,
     gamma: &[T],
 ) -> Result<(), CrkrError> {
     let n = y.len();
-    forward_solve(l, y, None);
     let d2 = diag_sq - dot(y, y);
     if d2.partial_cmp(&T::ZERO) != Some(core::cmp::Ordering::Greater) || !d2.is_finite() {
         return Err(CrkrError::NotPositiveDefinite);
@@ -147,6 +147,10 @@ fn make_rot<T: Real>(v: T, x: T) -> (T, T, T) {
 /// K + λC of the remaining samples, by the fused shift + rank-one update described in the module
 /// docs. `cs` and `sn` are scratch of length ≥ n − i − 1. Cannot fail: a rank-one update keeps
 /// the diagonal ≥ its old value.
+///
+/// If `y` (len ≥ n) holds L⁻¹k for some right-hand side k, it is carried along like one more
+/// column of B: on return `y[..n − 1]` is L̃⁻¹k̃ with k̃ = k without entry i (rounding differs from a
+/// fresh forward solve with L̃ in the last bits). Cost: O(n − i), against n²/2 for the solve.
 pub(crate) fn remove<T: Real>(
     l: &mut [T],
     b: &mut [T],
@@ -155,12 +159,15 @@ pub(crate) fn remove<T: Real>(
     i: usize,
     cs: &mut [T],
     sn: &mut [T],
+    mut y: Option<&mut [T]>,
 ) {
     debug_assert!(i < n);
     let m = n - i - 1; // rows of the trailing block
                        // Running row b₂ of B that the rotations fold into B₃.
     let mut bi = [T::ZERO; super::MAX_META_DIM];
     bi[..dg].copy_from_slice(&b[i * dg..i * dg + dg]);
+    // Running entry y_i of the carried solution.
+    let mut yi = y.as_deref().map_or(T::ZERO, |y| y[i]);
 
     const G: usize = 4;
     let mut q0 = 0; // first trailing row (0-based within the block) of the group
@@ -241,6 +248,10 @@ pub(crate) fn remove<T: Real>(
             for t in 0..dg {
                 let u = b[bs + t];
                 b[bd + t] = rot(c, s, u, &mut bi[t]);
+            }
+            if let Some(y) = y.as_deref_mut() {
+                let u = y[r + 1];
+                y[r] = rot(c, s, u, &mut yi);
             }
         }
         q0 += g;

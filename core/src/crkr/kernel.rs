@@ -28,6 +28,16 @@ pub(crate) fn gaussian<T: Real>(a: &[T], b: &[T], h: &[T]) -> T {
     (-(half * scaled_sq_dist(a, b, h))).exp()
 }
 
+/// The kernel vector out_j = k(states_j, state) for the n = `out.len()` samples stored row-major
+/// in `states` (n × ds, ds = `state.len()`).
+#[inline]
+pub(crate) fn vector<T: Real>(states: &[T], state: &[T], h: &[T], out: &mut [T]) {
+    let ds = state.len();
+    for (yj, sj) in out.iter_mut().zip(states.chunks_exact(ds)) {
+        *yj = gaussian(sj, state, h);
+    }
+}
+
 /// k(s, s) of the Gaussian kernel: its amplitude, 1.
 #[inline]
 pub(crate) fn self_similarity<T: Real>() -> T {

@@ -18,12 +18,13 @@
 //! # Memory
 //! [`Crkr::storage_len`]`(cap, ds, dg)` words of `T`:
 //! cap(cap + 1)/2 (packed L), plus cap·dg (B), cap·ds (states), cap·dg (meta-parameters),
-//! cap (costs) and 2·cap (scratch: forward-solve vector / rotation cosines, rotation sines /
-//! neighbour distances), i.e. **cap(cap + 1)/2 + cap·(ds + 2·dg + 3)**.
+//! cap (costs) and 3·cap (scratch: rotation cosines, rotation sines / neighbour distances, and
+//! the solution y = L⁻¹k(s) of the last `predict`, kept so that an `insert` at the same state
+//! reuses it), i.e. **cap(cap + 1)/2 + cap·(ds + 2·dg + 4)**.
 //!
 //! The struct itself is a
 //! few hundred bytes (the [`Config`] arrays). Example: cap = 1024, ds = dg = 2 at f64 is
-//! 533 248 words = 4.27 MB; on the board cap = 64, ds = dg = 2 at f32 is 2 848 words = 11.4 kB.
+//! 535 040 words = 4.28 MB; on the board cap = 64, ds = dg = 2 at f32 is 2 720 words = 10.9 kB.
 //! Put big storage in a `Vec` (host) or a `static` (board), never on the stack.
 //!
 //! # Board cost
@@ -219,6 +220,7 @@ struct Layout {
     costs: usize,
     s1: usize,
     s2: usize,
+    s3: usize,
     end: usize,
 }
 
@@ -231,7 +233,8 @@ impl Layout {
         let costs = metas.checked_add(cap.checked_mul(dg)?)?;
         let s1 = costs.checked_add(cap)?;
         let s2 = s1.checked_add(cap)?;
-        let end = s2.checked_add(cap)?;
+        let s3 = s2.checked_add(cap)?;
+        let end = s3.checked_add(cap)?;
         Some(Layout {
             b,
             states,
@@ -239,6 +242,7 @@ impl Layout {
             costs,
             s1,
             s2,
+            s3,
             end,
         })
     }
@@ -253,6 +257,7 @@ struct Parts<'a, T> {
     costs: &'a mut [T],
     s1: &'a mut [T],
     s2: &'a mut [T],
+    s3: &'a mut [T],
 }
 
 fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
@@ -261,7 +266,8 @@ fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
     let (states, rest) = rest.split_at_mut(lay.metas - lay.states);
     let (metas, rest) = rest.split_at_mut(lay.costs - lay.metas);
     let (costs, rest) = rest.split_at_mut(lay.s1 - lay.costs);
-    let (s1, s2) = rest.split_at_mut(lay.s2 - lay.s1);
+    let (s1, rest) = rest.split_at_mut(lay.s2 - lay.s1);
+    let (s2, s3) = rest.split_at_mut(lay.s3 - lay.s2);
     Parts {
         l,
         b,
@@ -270,6 +276,7 @@ fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
         costs,
         s1,
         s2,
+        s3,
     }
 }
 
@@ -287,17 +294,20 @@ pub struct Crkr<T: Real, S: AsRef<[T]> + AsMut<[T]>> {
     len: usize,
     config: Config<T>,
     factor_ok: bool,
+    /// `Some(s)`: scratch `s3[..len]` holds y = L⁻¹k(s) for the current factor, exactly as
+    /// [`Crkr::predict`] computed it (a memo: using it gives the same bits as recomputing).
+    memo: Option<[T; MAX_STATE_DIM]>,
     evictions: u64,
     rejections: u64,
 }
 
 impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
-    /// Words of `T` the storage must hold: cap(cap+1)/2 + cap·(ds + 2·dg + 3) (saturating).
+    /// Words of `T` the storage must hold: cap(cap+1)/2 + cap·(ds + 2·dg + 4) (saturating).
     pub const fn storage_len(capacity: usize, state_dim: usize, meta_dim: usize) -> usize {
         let tri = capacity.saturating_mul(capacity.saturating_add(1)) / 2;
         let per = state_dim
             .saturating_add(meta_dim.saturating_mul(2))
-            .saturating_add(3);
+            .saturating_add(4);
         tri.saturating_add(capacity.saturating_mul(per))
     }
 
@@ -332,6 +342,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             len: 0,
             config,
             factor_ok: true,
+            memo: None,
             evictions: 0,
             rejections: 0,
         })
@@ -441,20 +452,38 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         if self.len == self.cap {
             return Err(CrkrError::Full);
         }
+        self.solve_at(state);
         self.push_unchecked(state, meta, cost)
     }
 
-    /// `push` after validation and with room.
+    /// Makes scratch `s3[..len]` hold y = L⁻¹k(state) for the current factor: the memo of the last
+    /// `predict` if it was at this state (same bits), else kernel vector + forward solve.
+    fn solve_at(&mut self, state: &[T]) {
+        let (n, ds) = (self.len, self.ds);
+        if let Some(m) = &self.memo {
+            if m[..ds] == *state {
+                return;
+            }
+        }
+        let h = &self.config.bandwidths[..ds];
+        let p = split(self.storage.as_mut(), &self.lay);
+        let y = &mut p.s3[..n];
+        kernel::vector(&p.states[..n * ds], state, h, y);
+        cholesky::forward_solve(p.l, y, None);
+        let mut m = [T::ZERO; MAX_STATE_DIM];
+        m[..ds].copy_from_slice(state);
+        self.memo = Some(m);
+    }
+
+    /// `push` after validation and with room, with `s3[..len]` = L⁻¹k(state) (see
+    /// [`Crkr::solve_at`]; after an internal removal, the carried solution).
     fn push_unchecked(&mut self, state: &[T], meta: &[T], cost: T) -> Result<(), CrkrError> {
         let (n, ds, dg) = (self.len, self.ds, self.dg);
-        let h = &self.config.bandwidths[..ds];
         let lambda = self.config.lambda;
         let prior = self.config.prior_mean;
+        self.memo = None;
         let p = split(self.storage.as_mut(), &self.lay);
-        let y = &mut p.s1[..n];
-        for (j, yj) in y.iter_mut().enumerate() {
-            *yj = kernel::gaussian(&p.states[j * ds..(j + 1) * ds], state, h);
-        }
+        let y = &p.s3[..n];
         let mut g = [T::ZERO; MAX_META_DIM];
         for t in 0..dg {
             g[t] = meta[t] - prior.map_or(T::ZERO, |pm| pm[t]);
@@ -478,8 +507,9 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             return Err(CrkrError::NotPositiveDefinite);
         }
         let (n, ds, dg) = (self.len, self.ds, self.dg);
+        self.memo = None;
         let p = split(self.storage.as_mut(), &self.lay);
-        cholesky::remove(p.l, p.b, dg, n, i, p.s1, p.s2);
+        cholesky::remove(p.l, p.b, dg, n, i, p.s1, p.s2, None);
         p.states.copy_within((i + 1) * ds..n * ds, i * ds);
         p.metas.copy_within((i + 1) * dg..n * dg, i * dg);
         p.costs.copy_within(i + 1..n, i);
@@ -522,6 +552,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     pub fn insert(&mut self, state: &[T], meta: &[T], cost: T) -> Result<Insertion, CrkrError> {
         self.check_sample(state, meta, cost)?;
         if self.len < self.cap {
+            self.solve_at(state);
             self.push_unchecked(state, meta, cost)?;
             return Ok(Insertion::Appended);
         }
@@ -530,7 +561,18 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             self.rejections += 1;
             return Ok(Insertion::Rejected);
         }
-        self.remove(choice.index)?;
+        // y = L⁻¹k(s) before the removal (the memo of a `predict` at s, or solved now), carried
+        // through the rotations of the removal: the append then needs no forward solve.
+        self.solve_at(state);
+        let i = choice.index;
+        let (n, ds, dg) = (self.len, self.ds, self.dg);
+        self.memo = None;
+        let p = split(self.storage.as_mut(), &self.lay);
+        cholesky::remove(p.l, p.b, dg, n, i, p.s1, p.s2, Some(&mut p.s3[..n]));
+        p.states.copy_within((i + 1) * ds..n * ds, i * ds);
+        p.metas.copy_within((i + 1) * dg..n * dg, i * dg);
+        p.costs.copy_within(i + 1..n, i);
+        self.len = n - 1;
         self.evictions += 1;
         self.push_unchecked(state, meta, cost)?;
         Ok(Insertion::Replaced {
@@ -541,12 +583,14 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     /// Drops all samples (counters kept) and makes the factor valid again.
     pub fn clear(&mut self) {
         self.len = 0;
+        self.memo = None;
         self.factor_ok = true;
     }
 
     /// Full recompute of the factor from the samples (tests, bench baseline, recovery). O(n³/6).
     /// On failure the factor is marked invalid (see [`CrkrError::NotPositiveDefinite`]).
     pub fn refactorize(&mut self) -> Result<(), CrkrError> {
+        self.memo = None;
         let (n, ds, dg) = (self.len, self.ds, self.dg);
         let h = &self.config.bandwidths[..ds];
         let lambda = self.config.lambda;

@@ -1,7 +1,7 @@
 //! The policy of Algorithm 1: predictive mean and variance at a state (paper sec. 2.3), and
 //! drawing meta-parameters from N(γ̄(s), σ²(s) diag(scale²)).
 
-use super::{cholesky, kernel, split, Crkr, CrkrError, VarianceMode, MAX_META_DIM};
+use super::{cholesky, kernel, split, Crkr, CrkrError, VarianceMode, MAX_META_DIM, MAX_STATE_DIM};
 use crate::{Real, Rng};
 
 impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
@@ -20,12 +20,14 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         let (n, ds, dg) = (self.len, self.ds, self.dg);
         let h = &self.config.bandwidths[..ds];
         let p = split(self.storage.as_mut(), &self.lay);
-        let y = &mut p.s1[..n];
-        for (j, yj) in y.iter_mut().enumerate() {
-            *yj = kernel::gaussian(&p.states[j * ds..(j + 1) * ds], state, h);
-        }
+        // y lives in s3 and stays there as the memo for an `insert` at the same state.
+        let y = &mut p.s3[..n];
+        kernel::vector(&p.states[..n * ds], state, h, y);
         let mut acc = [T::ZERO; MAX_META_DIM];
         cholesky::forward_solve(p.l, y, Some((&*p.b, dg, &mut acc[..dg])));
+        let mut m = [T::ZERO; MAX_STATE_DIM];
+        m[..ds].copy_from_slice(state);
+        self.memo = Some(m);
         let mut var = kernel::self_similarity::<T>() - cholesky::dot(y, y);
         if self.config.variance == VarianceMode::Text {
             var += self.config.lambda;
