@@ -27,6 +27,7 @@
 
 use super::CrkrError;
 use crate::Real;
+use core::cell::Cell;
 
 /// Start of row `r` in the packed factor: r(r + 1)/2.
 #[inline(always)]
@@ -128,6 +129,12 @@ pub(crate) fn append<T: Real>(
     Ok(())
 }
 
+/// A mutable slice as cells, so that one iterator can read it while another writes it.
+#[inline(always)]
+fn cells<T>(seg: &mut [T]) -> &[Cell<T>] {
+    Cell::from_mut(seg).as_slice_of_cells()
+}
+
 /// Applies rotation (c, s) to the pair (v, x): returns c v + s x and updates x ← c x − s v.
 #[inline(always)]
 fn rot<T: Real>(c: T, s: T, v: T, x: &mut T) -> T {
@@ -191,34 +198,36 @@ pub(crate) fn remove<T: Real>(
         // Columns i..r0: rotations 0..q0 are known; interleave the group's rows.
         if g == G {
             // Disjoint segments: row a is written in [dst[a], dst[a + 1]) and read from the next
-            // segment (dst[a + 1] = src[a]); row 3 reads from src[3] on. Sliced once, with their
-            // lengths checked up front, the loop below runs without per-element bounds checks
-            // (same operations in the same order as indexing `l` directly).
+            // segment (dst[a + 1] = src[a]); row 3 reads from src[3] on. Within segment a + 1,
+            // row a reads position k + 1 and row a + 1 then writes position k (read one step
+            // earlier), so segments 1..3 are walked as cells: one iterator reads, one writes,
+            // both advance by one per column. Same operations in the same order as indexing `l`
+            // directly, but no per-element bounds checks and no index arithmetic in the loop.
             let (head, tail) = l.split_at_mut(src[3]);
             let (head, seg3) = head.split_at_mut(dst[3]);
             let (head, seg2) = head.split_at_mut(dst[2]);
             let (head, seg1) = head.split_at_mut(dst[1]);
             let seg0 = &mut head[dst[0]..];
-            let (cs, sn) = (&cs[..r0 - i], &sn[..r0 - i]);
-            let (w0, w1, w2, w3) = (
-                &mut seg0[i..r0],
-                &mut seg1[..r0 + 1],
-                &mut seg2[..r0 + 1],
-                &mut seg3[..r0 + 1],
+            let w = r0 - i;
+            let (c1, c2, c3) = (
+                cells(&mut seg1[i..r0 + 1]),
+                cells(&mut seg2[i..r0 + 1]),
+                cells(&mut seg3[i..r0 + 1]),
             );
-            let r4 = &tail[1 + i..1 + r0];
             let (mut x0, mut x1, mut x2, mut x3) = (x[0], x[1], x[2], x[3]);
-            for q in 0..r0 - i {
-                let k = q + i;
-                let (c, s) = (cs[q], sn[q]);
-                let v0 = w1[k + 1];
-                w0[q] = rot(c, s, v0, &mut x0);
-                let v1 = w2[k + 1];
-                w1[k] = rot(c, s, v1, &mut x1);
-                let v2 = w3[k + 1];
-                w2[k] = rot(c, s, v2, &mut x2);
-                let v3 = r4[q];
-                w3[k] = rot(c, s, v3, &mut x3);
+            let it = cs[..w]
+                .iter()
+                .zip(&sn[..w])
+                .zip(seg0[i..r0].iter_mut())
+                .zip(c1.iter().zip(&c1[1..]))
+                .zip(c2.iter().zip(&c2[1..]))
+                .zip(c3.iter().zip(&c3[1..]))
+                .zip(&tail[1 + i..1 + r0]);
+            for ((((((&c, &s), o0), (o1, v0)), (o2, v1)), (o3, v2)), &v3) in it {
+                *o0 = rot(c, s, v0.get(), &mut x0);
+                o1.set(rot(c, s, v1.get(), &mut x1));
+                o2.set(rot(c, s, v2.get(), &mut x2));
+                o3.set(rot(c, s, v3, &mut x3));
             }
             x = [x0, x1, x2, x3];
         } else {
@@ -244,10 +253,9 @@ pub(crate) fn remove<T: Real>(
             cs[q0 + a] = c;
             sn[q0 + a] = s;
             // B: new row r = c B_old[r+1] + s b; b ← c b − s B_old[r+1].
-            let (bs, bd) = ((r + 1) * dg, r * dg);
-            for t in 0..dg {
-                let u = b[bs + t];
-                b[bd + t] = rot(c, s, u, &mut bi[t]);
+            let (lo, hi) = b.split_at_mut((r + 1) * dg);
+            for ((o, &u), bt) in lo[r * dg..].iter_mut().zip(&hi[..dg]).zip(&mut bi[..dg]) {
+                *o = rot(c, s, u, bt);
             }
             if let Some(y) = y.as_deref_mut() {
                 let u = y[r + 1];
