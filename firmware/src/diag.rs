@@ -127,9 +127,11 @@ fn crkr_episode() {
     use metaprim_core::rng::Rng;
     // SAFETY: the only reference to BENCH_STORAGE, taken once at boot before anything else runs.
     let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(BENCH_STORAGE) };
-    let policies: [(&str, Eviction<f32>); 2] = [
+    let policies: [(&str, Eviction<f32>); 4] = [
         ("oldest", Eviction::Oldest),
+        ("worst_cost", Eviction::WorstCost),
         ("local_worst8", Eviction::LocalWorst { k: 8 }),
+        ("cell1", Eviction::Cell { width: 1.0 }),
     ];
     let mut storage = Some(storage);
     for (name, eviction) in policies {

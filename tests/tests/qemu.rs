@@ -397,6 +397,28 @@ fn killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing() {
 #[test]
 #[ignore = "measurement: prints board instruction counts and the stack peak"]
 fn measure_board_requests_under_icount() {
+    measure_board(Eviction::LocalWorst { k: 8 }, 5, true);
+}
+
+/// The sample-and-report episode at the full buffer for every eviction policy, 40 episodes each,
+/// each with a cost below all earlier ones (so every policy evicts and appends: the expensive
+/// path). Prints min / mean / max instructions per policy.
+#[test]
+#[ignore = "measurement: prints board episode instruction counts per eviction policy"]
+fn measure_board_episodes_per_policy() {
+    for policy in [
+        Eviction::Oldest,
+        Eviction::WorstCost,
+        Eviction::LocalWorst { k: 8 },
+        Eviction::Cell { width: 1.0 },
+    ] {
+        measure_board(policy, 40, false);
+    }
+}
+
+/// Drives the `diag` image: configure with `eviction`, fill 128 samples, `episodes`
+/// sample-and-report episodes; with `extras` also predict, stats, snapshot and restore.
+fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
     assert!(qemu::qemu_available(), "qemu-system-arm is not installed");
     let opts = BuildOptions {
         features: vec!["diag".into()],
@@ -442,7 +464,7 @@ fn measure_board_requests_under_icount() {
             variance: Variance::Text,
             prior_mean: None,
             exploration_scale: v(&[1.0; 15]),
-            eviction: Eviction::LocalWorst { k: 8 },
+            eviction,
         }),
     );
     call(
@@ -466,7 +488,8 @@ fn measure_board_requests_under_icount() {
             RequestBody::Report { state, meta, cost },
         );
     }
-    for _ in 0..5 {
+    let mut cost = 0.05f32;
+    for _ in 0..episodes {
         let state = draw(&mut rng, ds, 0.0, 1.0);
         let meta = match call(
             &mut c,
@@ -487,23 +510,22 @@ fn measure_board_requests_under_icount() {
         call(
             &mut c,
             "report_full",
-            RequestBody::Report {
-                state,
-                meta,
-                cost: 0.05,
-            },
+            RequestBody::Report { state, meta, cost },
         );
+        cost *= 0.98;
     }
-    let state = draw(&mut rng, ds, 0.0, 1.0);
-    call(&mut c, "predict_full", RequestBody::Predict { state });
-    call(&mut c, "stats", RequestBody::Stats);
-    let snapshot = c.snapshot().expect("snapshot");
-    // Begin + chunks (the client appends a 4-byte CRC to what it downloaded).
-    let chunks = (snapshot.len() - 4).div_ceil(metaprim_core::protocol::CHUNK_BYTES);
-    let snap_requests = chunks + 1;
-    labels.extend(std::iter::repeat_n("snapshot", snap_requests));
-    c.restore(&snapshot).expect("restore");
-    labels.extend(std::iter::repeat_n("restore", snap_requests + 1));
+    if extras {
+        let state = draw(&mut rng, ds, 0.0, 1.0);
+        call(&mut c, "predict_full", RequestBody::Predict { state });
+        call(&mut c, "stats", RequestBody::Stats);
+        let snapshot = c.snapshot().expect("snapshot");
+        // Begin + chunks (the client appends a 4-byte CRC to what it downloaded).
+        let chunks = (snapshot.len() - 4).div_ceil(metaprim_core::protocol::CHUNK_BYTES);
+        let snap_requests = chunks + 1;
+        labels.extend(std::iter::repeat_n("snapshot", snap_requests));
+        c.restore(&snapshot).expect("restore");
+        labels.extend(std::iter::repeat_n("restore", snap_requests + 1));
+    }
     assert_eq!(
         c.stats().resends,
         0,
@@ -557,9 +579,14 @@ fn measure_board_requests_under_icount() {
         .chunks(2)
         .map(|p| p[0] + p[1])
         .collect();
+    let mean = episodes.iter().map(|&t| f64::from(t)).sum::<f64>() / episodes.len() as f64;
     println!(
-        "episode (Sample + Report request at the full buffer) ticks {episodes:?} = max {} instructions",
-        episodes.iter().max().unwrap() * 40
+        "episode {eviction:?} (Sample + Report request at the full buffer) n={} instructions min {} mean {:.0} max {}{}",
+        episodes.len(),
+        episodes.iter().min().unwrap() * 40,
+        mean * 40.0,
+        episodes.iter().max().unwrap() * 40,
+        if episodes.len() <= 10 { format!(" (ticks {episodes:?})") } else { String::new() }
     );
     println!(
         "serving stack peak (after the boot benchmarks, incl. diag formatting) {} bytes",

@@ -179,11 +179,29 @@ pub(crate) fn choose<T: Real>(
         }
         Eviction::Cell { width } => {
             let ds = v.ds;
+            // Per dimension: the cell width, the new state's cell index and, where it is small
+            // enough that lo + 1 is exact in T, its lower edge lo = ⌊q⌋ (a T value: the floor of
+            // a T value is one). Then ⌊q_j⌋ = lo ⇔ lo ≤ q_j < lo + 1, two comparisons in T instead
+            // of an f64 floor per sample (software on the board); large indices take the exact
+            // path. Same cells either way.
+            let mut dims = [(T::ZERO, 0i64, None::<T>); super::MAX_STATE_DIM];
+            for (d, e) in dims[..ds].iter_mut().enumerate() {
+                let w = width * v.h[d];
+                let c = cell(state[d], w);
+                let fast = c.unsigned_abs() < 1 << 22;
+                *e = (w, c, fast.then(|| T::from_f64(c as f64)));
+            }
             let same = |j: usize| {
-                (0..ds).all(|d| {
-                    let w = width * v.h[d];
-                    cell(v.states[j * ds + d], w) == cell(state[d], w)
-                })
+                v.states[j * ds..(j + 1) * ds]
+                    .iter()
+                    .zip(&dims[..ds])
+                    .all(|(&x, &(w, c, lo))| match lo {
+                        Some(lo) => {
+                            let q = x / w;
+                            lo <= q && q < lo + T::ONE
+                        }
+                        None => cell(x, w) == c,
+                    })
             };
             let j = match worst_of(v.costs, (0..n).filter(|&j| same(j))) {
                 Some(j) => j,
@@ -201,6 +219,68 @@ pub(crate) fn choose<T: Real>(
 mod tests {
     use super::*;
     use crate::Rng;
+
+    /// The cell test of `choose` (two comparisons in T) names the same cells as ⌊q⌋ in f64.
+    #[test]
+    fn cell_comparisons_equal_the_f64_floor() {
+        let mut rng = Rng::new(23);
+        let (ds, h) = (3, [0.5f32, 0.3, 0.7]);
+        let mut dist = [0.0f32; 64];
+        for trial in 0..600 {
+            let n = 1 + rng.below(64);
+            let width = [1.0f32, 0.37, 3.0, 1e-30][trial % 4];
+            // Values on and next to cell edges, negative zero, and huge ones (finite, as stored
+            // states are; with width 1e-30 many quotients overflow to ±∞).
+            let q = |r: &mut Rng| -> f32 {
+                let e = (r.below(13) as f32 - 6.0) * width * 0.5 * h[r.below(3)];
+                let v = match r.below(6) {
+                    0 => e,
+                    1 => f32::from_bits(e.to_bits().wrapping_add(1)),
+                    2 => f32::from_bits(e.to_bits().wrapping_sub(1)),
+                    3 => -0.0,
+                    4 => r.uniform(-1.5e38f32, 1.5e38),
+                    _ => r.uniform(-2.0f32, 2.0),
+                };
+                if v.is_finite() {
+                    v
+                } else {
+                    0.5
+                }
+            };
+            let states: [f32; 192] = core::array::from_fn(|_| q(&mut rng));
+            let costs: [f32; 64] = core::array::from_fn(|_| rng.uniform(0.1f32, 1.0));
+            let state: [f32; 3] = core::array::from_fn(|_| q(&mut rng));
+            let v = View {
+                states: &states[..n * ds],
+                costs: &costs[..n],
+                ds,
+                h: &h,
+            };
+            let got = choose(Eviction::Cell { width }, &v, &state, 0.5, &mut dist);
+            let same = |j: usize| {
+                (0..ds).all(|d| {
+                    let w = width * h[d];
+                    cell(states[j * ds + d], w) == cell(state[d], w)
+                })
+            };
+            let j = worst_of(v.costs, (0..n).filter(|&j| same(j)))
+                .unwrap_or_else(|| local_worst(&v, &state, 8, &mut dist));
+            let info = |jj: usize| -> [(f32, f32, f32, f32, i64, i64); 3] {
+                core::array::from_fn(|d| {
+                    let w = width * h[d];
+                    let (x, y) = (states[jj * ds + d], state[d]);
+                    (x, y, w, x / w, cell(x, w), cell(y, w))
+                })
+            };
+            assert_eq!(
+                got.index,
+                j,
+                "trial {trial}: {:?} {:?}",
+                info(got.index),
+                info(j)
+            );
+        }
+    }
 
     #[test]
     fn single_pass_neighbours_equal_the_k_pass_search() {
