@@ -17,14 +17,11 @@ mod diag;
 
 #[cfg(target_os = "none")]
 mod image {
-    use core::mem::MaybeUninit;
-
     use cortex_m_semihosting::debug;
     use embedded_io::{Read, Write};
 
     use crate::board;
 
-    use metaprim_core::dmp::{Dmp, DmpConfig, DmpState, Formulation, Integrator, MetaParams};
     use metaprim_firmware::Handler;
 
     /// Board configuration (issue 5): capacity 128 samples, states up to 6 dims, meta-parameters
@@ -42,54 +39,11 @@ mod image {
     /// Read chunk: the UART holds one byte at a time, so a small chunk loses nothing.
     const CHUNK: usize = 64;
 
-    /// The movement primitive of the board configuration (issue 5): 7 DoF, 25 bases per DoF.
-    const DMP_DOFS: usize = 7;
-    const DMP_BASES: usize = 25;
-    type BoardDmp = Dmp<f32, DMP_DOFS, DMP_BASES>;
-    type BoardDmpState = DmpState<f32, DMP_DOFS>;
-
-    /// The DMP and one running movement, reserved here while the request handler holds none
-    /// (`dmp_dofs = 0` in its capabilities), so that the image's memory budget counts them:
-    /// 1 488 bytes in `.uninit` (`size -A`). Remove once the handler owns its DMP.
-    #[used]
-    #[link_section = ".uninit.metaprim.DMP"]
-    static mut DMP: MaybeUninit<(BoardDmp, BoardDmpState)> = MaybeUninit::uninit();
-
-    /// Boot self-test of the reserved DMP: builds it (zero shape weights), starts a movement and
-    /// takes one Euler and one RK4 step of 1 ms; false if anything fails or is not finite. This
-    /// also links the stepping code, so flash counts it too.
-    fn dmp_self_test() -> bool {
-        let Ok(dmp) = BoardDmp::from_weights(
-            DmpConfig::new(Formulation::FixedGoal),
-            [[0.0; DMP_DOFS]; DMP_BASES],
-        ) else {
-            return false;
-        };
-        let Ok(mut st) = dmp.begin(&MetaParams::new([0.0; DMP_DOFS], [0.5; DMP_DOFS], 1.0)) else {
-            return false;
-        };
-        let ok = dmp.step(&mut st, 1e-3, Integrator::Euler).is_ok()
-            && dmp.step(&mut st, 1e-3, Integrator::Rk4).is_ok()
-            && st.position().iter().all(|q| q.is_finite());
-        // SAFETY: called once from `main` before anything else names DMP.
-        // A volatile write: nothing reads DMP yet, and it must not be optimised away.
-        unsafe {
-            core::ptr::write_volatile(
-                core::ptr::addr_of_mut!(DMP).cast::<(BoardDmp, BoardDmpState)>(),
-                (dmp, st),
-            )
-        };
-        ok
-    }
-
     #[cortex_m_rt::entry]
     fn main() -> ! {
         let mut link = board::link();
         #[cfg(feature = "diag")]
         let mut diag = crate::diag::Diag::new();
-        if !dmp_self_test() {
-            halt()
-        }
         // SAFETY: `main` runs once and is the only code that names STORAGE.
         let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
         // The handler (a few KB: frame buffers, reply cache) lives in a static too.
