@@ -65,9 +65,9 @@ pub struct DartsArgs {
     #[arg(long, default_value_t = 0.1)]
     pub bandwidth: f64,
     /// Exploration scale per meta-parameter g (rad), τ, yaw (rad): CrKR's σ(s) multiplier and
-    /// RWR's initial σ.
-    #[arg(long, value_delimiter = ',', default_value = "0.05,0.03,0.06")]
-    pub exploration: Vec<f64>,
+    /// RWR's initial σ [default: CrKR 0.05,0.06,0.06; RWR 0.05,0.03,0.06].
+    #[arg(long, value_delimiter = ',')]
+    pub exploration: Option<Vec<f64>>,
     /// RWR ridge ρ toward the current weights (regularises the 225 bases that few shots cover).
     #[arg(long, default_value_t = 1.0)]
     pub rwr_ridge: f64,
@@ -111,10 +111,12 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
             return Err(format!("{n} must be a positive finite number, got {v}"));
         }
     }
-    if a.exploration.len() != 3 || !a.exploration.iter().all(|v| *v > 0.0 && v.is_finite()) {
-        return Err(
-            "--exploration takes three positive comma-separated values (g, tau, yaw)".into(),
-        );
+    if let Some(e) = &a.exploration {
+        if e.len() != 3 || !e.iter().all(|v| *v > 0.0 && v.is_finite()) {
+            return Err(
+                "--exploration takes three positive comma-separated values (g, tau, yaw)".into(),
+            );
+        }
     }
     let algo = match a.algo {
         DartAlgoArg::Crkr => DartAlgo::Crkr,
@@ -124,8 +126,10 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
     s.eval_every = a.eval_every;
     s.crkr.lambda = a.lambda;
     s.crkr.bandwidths = vec![a.bandwidth, a.bandwidth];
-    s.crkr.exploration_scale = a.exploration.clone();
-    s.rwr.sigma_scale = a.exploration.clone();
+    if let Some(e) = &a.exploration {
+        s.crkr.exploration_scale = e.clone();
+        s.rwr.sigma_scale = e.clone();
+    }
     s.rwr.ridge = a.rwr_ridge;
     s.rwr.beta = a.rwr_beta;
     Ok(s)

@@ -56,9 +56,12 @@ impl DartAlgo {
     }
 }
 
-/// Exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]`, shared by both learners (CrKR
-/// multiplies its σ(s) by it, RWR's σ₀ = 1 times it).
-pub const EXPLORATION: [f64; 3] = [0.05, 0.03, 0.06];
+/// CrKR's exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]` (it multiplies σ(s)).
+/// τ's 0.06 (was 0.03) came out of the tuning probes in BENCHMARKS.md "Darts".
+pub const EXPLORATION: [f64; 3] = [0.05, 0.06, 0.06];
+
+/// RWR's exploration scale per meta-parameter (σ₀ = 1 times it), as recorded in BENCHMARKS.md.
+pub const RWR_EXPLORATION: [f64; 3] = [0.05, 0.03, 0.06];
 
 /// Everything that defines a dart study.
 #[derive(Clone, Debug, PartialEq)]
@@ -102,7 +105,7 @@ impl DartSpec {
             },
             rwr: RwrConfig {
                 sigma0: 1.0,
-                sigma_scale: EXPLORATION.to_vec(),
+                sigma_scale: RWR_EXPLORATION.to_vec(),
                 sigma_decay: 0.99,
                 sigma_min: 0.1,
                 update_every: 20,
