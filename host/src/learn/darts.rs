@@ -310,7 +310,7 @@ mod tests {
     }
 
     /// A reduced Fig. 9 on the WAM: 100 rollouts, games at 0, 50 and 100. CrKR's game cost falls
-    /// by at least 15 % (measured: 2.05 → 1.65 at 50 and 1.67 at 100, seed 3), and RWR's 225-RBF
+    /// by at least 15 % (measured: 2.05 → 1.57 at 50 and 1.53 at 100, seed 3), and RWR's 225-RBF
     /// policy is worse than CrKR's at equal rollouts.
     #[test]
     fn crkr_learns_to_throw_and_beats_rwr() {
