@@ -56,9 +56,12 @@ impl DartAlgo {
     }
 }
 
-/// Exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]`, shared by both learners (CrKR
-/// multiplies its σ(s) by it, RWR's σ₀ = 1 times it).
-pub const EXPLORATION: [f64; 3] = [0.05, 0.03, 0.06];
+/// CrKR's exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]` (it multiplies σ(s)).
+/// τ's 0.06 (was 0.03) came out of the tuning probes in BENCHMARKS.md "Darts".
+pub const EXPLORATION: [f64; 3] = [0.05, 0.06, 0.06];
+
+/// RWR's exploration scale per meta-parameter (σ₀ = 1 times it), as recorded in BENCHMARKS.md.
+pub const RWR_EXPLORATION: [f64; 3] = [0.05, 0.03, 0.06];
 
 /// Everything that defines a dart study.
 #[derive(Clone, Debug, PartialEq)]
@@ -102,7 +105,7 @@ impl DartSpec {
             },
             rwr: RwrConfig {
                 sigma0: 1.0,
-                sigma_scale: EXPLORATION.to_vec(),
+                sigma_scale: RWR_EXPLORATION.to_vec(),
                 sigma_decay: 0.99,
                 sigma_min: 0.1,
                 update_every: 20,
@@ -307,7 +310,7 @@ mod tests {
     }
 
     /// A reduced Fig. 9 on the WAM: 100 rollouts, games at 0, 50 and 100. CrKR's game cost falls
-    /// by at least 15 % (measured: 2.05 → 1.65 at 50 and 1.67 at 100, seed 3), and RWR's 225-RBF
+    /// by at least 15 % (measured: 2.05 → 1.57 at 50 and 1.53 at 100, seed 3), and RWR's 225-RBF
     /// policy is worse than CrKR's at equal rollouts.
     #[test]
     fn crkr_learns_to_throw_and_beats_rwr() {
