@@ -9,7 +9,7 @@ use clap::Args;
 #[derive(Args, Debug, Clone)]
 pub struct DemoArgs {
     /// Shots of the learning run.
-    #[arg(long, default_value_t = 3000)]
+    #[arg(long, default_value_t = 8000)]
     pub shots: u64,
     /// Seed.
     #[arg(long, default_value_t = 1)]
