@@ -15,12 +15,18 @@ use std::path::{Path, PathBuf};
 
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
-/// One line of a figure: per shot count, (median, standard deviation) over runs.
+/// Registers the bundled font as plotters' "sans-serif" (idempotent; every figure calls it).
+pub(crate) fn register_bundled_font() {
+    let _ = register_font("sans-serif", FontStyle::Normal, FONT);
+}
+
+/// One line of a figure: per x value (shots, or rollouts for the darts), the (centre, standard
+/// deviation) over runs: the median for the cannon figures, the mean for Fig. 9.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Line {
     /// Legend text.
     pub label: String,
-    /// (shots, median, std) sorted by shots.
+    /// (x, centre, std) sorted by x.
     pub points: Vec<(u64, f64, f64)>,
 }
 
@@ -114,7 +120,7 @@ fn draw(
     title: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
     // Registering twice is harmless; an invalid font would be a build defect.
-    let _ = register_font("sans-serif", FontStyle::Normal, FONT);
+    register_bundled_font();
     let pts = lines
         .iter()
         .flat_map(|l| l.points.iter().filter(|p| p.0 > 0));

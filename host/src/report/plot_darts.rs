@@ -7,13 +7,11 @@
 //! over runs as error bars; linear axes as in the paper.
 
 use super::darts::CURVE_HEADER;
+use super::plot::{register_bundled_font, Line as GameLine};
 use crate::sim::darts::{ThrowOutcome, BOARD_RADIUS_M};
 use plotters::prelude::*;
-use plotters::style::{register_font, FontStyle};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Whether `dir/curve.csv` is a darts curve (by its header).
 pub fn is_darts_dir(dir: &Path) -> bool {
@@ -21,15 +19,6 @@ pub fn is_darts_dir(dir: &Path) -> bool {
         .ok()
         .and_then(|t| t.lines().next().map(|l| l.trim() == CURVE_HEADER))
         .unwrap_or(false)
-}
-
-/// One line of Fig. 9: (rollout, mean over runs, std over runs) of the game cost.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GameLine {
-    /// Legend text.
-    pub label: String,
-    /// Points sorted by rollout.
-    pub points: Vec<(u64, f64, f64)>,
 }
 
 /// Reads a darts `curve.csv` into one line per algo. Errors name the file and line.
@@ -114,7 +103,7 @@ fn draw_fig9(
     out: &Path,
     title: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let _ = register_font("sans-serif", FontStyle::Normal, FONT);
+    register_bundled_font();
     let (mut xmax, mut ymax) = (1.0f64, 0.0f64);
     for p in lines.iter().flat_map(|l| &l.points) {
         xmax = xmax.max(p.0 as f64);
@@ -193,7 +182,7 @@ fn draw_throw_inner(
     out: &Path,
     title: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let _ = register_font("sans-serif", FontStyle::Normal, FONT);
+    register_bundled_font();
     if o.trace.is_empty() {
         return Err("the throw has no recorded frames".into());
     }
