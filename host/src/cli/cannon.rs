@@ -52,7 +52,6 @@ use crate::learn::rwr::ShotSet;
 use crate::link::{self, Via};
 use crate::report;
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use metaprim_core::crkr::{Eviction, VarianceMode};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -353,18 +352,13 @@ fn via_name(v: &Via) -> &'static str {
 
 fn run_with_progress(spec: &Spec, make: &LearnerFactory) -> Result<(Study, f64), String> {
     let total = spec.runs as u64 * spec.shots;
-    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    pb.set_style(
-        ProgressStyle::with_template(
-            "{msg} {elapsed_precise} [{bar:30}] {human_pos}/{human_len} shots ({per_sec}, eta {eta})",
-        )
-        .map_err(|e| e.to_string())?,
-    );
-    pb.set_message(
+    let pb = report::progress_bar(
+        total,
+        "shots",
         spec.label
             .clone()
             .unwrap_or_else(|| spec.algo.as_str().to_string()),
-    );
+    )?;
     let t0 = Instant::now();
     let st = run_study_with(spec, make, &|n| pb.inc(n)).map_err(|e| e.to_string())?;
     let secs = t0.elapsed().as_secs_f64();

@@ -10,7 +10,6 @@ use crate::report;
 use crate::sim::darts::{DartRobot, DartTask, ThrowNoise};
 use crate::sim::Task;
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -162,14 +161,11 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
     }
     let go = || -> Result<(), String> {
         let total = spec.runs as u64 * spec.rollouts;
-        let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-        pb.set_style(
-            ProgressStyle::with_template(
-                "{msg} {elapsed_precise} [{bar:30}] {human_pos}/{human_len} rollouts ({per_sec}, eta {eta})",
-            )
-            .map_err(|e| e.to_string())?,
-        );
-        pb.set_message(format!("darts {:?} {}", spec.robot, spec.algo.as_str()));
+        let pb = report::progress_bar(
+            total,
+            "rollouts",
+            format!("darts {:?} {}", spec.robot, spec.algo.as_str()),
+        )?;
         let t0 = Instant::now();
         let st = run_study(&spec, &|n| pb.inc(n)).map_err(|e| e.to_string())?;
         let secs = t0.elapsed().as_secs_f64();

@@ -142,3 +142,18 @@ pub fn write_study(dir: &std::path::Path, st: &Study) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(&summary_json(st)).map_err(std::io::Error::other)?;
     std::fs::write(dir.join("summary.json"), text + "\n")
 }
+
+/// The progress bar of a long study on stderr: `total` steps of `unit` (shots, rollouts), with
+/// their rate per second and an ETA; `msg` names the study.
+pub fn progress_bar(total: u64, unit: &str, msg: String) -> Result<indicatif::ProgressBar, String> {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    pb.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{msg}} {{elapsed_precise}} [{{bar:30}}] {{human_pos}}/{{human_len}} {unit} ({{per_sec}}, eta {{eta}})"
+        ))
+        .map_err(|e| e.to_string())?,
+    );
+    pb.set_message(msg);
+    Ok(pb)
+}
