@@ -189,3 +189,53 @@ fn bench_crkr_prints_the_documented_json() {
     );
     assert!(x > 0.0 && y > 0.0 && (r - y / x).abs() <= 1e-9 * r);
 }
+
+#[test]
+fn bench_and_qemu_bad_input_exit_2_with_a_message() {
+    for args in [
+        vec!["bench", "dmp", "--bases", "7"],
+        vec!["bench", "dmp", "--dof", "0"],
+        vec!["bench", "dmp", "--steps", "0"],
+        vec!["bench", "dmp", "--integrator", "leapfrog"],
+        vec!["bench", "crkr", "--capacity", "0"],
+        vec!["qemu", "--image", "/nonexistent/metaprim-firmware.elf"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_metaprim"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!out.stderr.is_empty(), "{args:?}: no message");
+    }
+}
+
+#[test]
+fn bench_dmp_prints_the_documented_json() {
+    let out = Command::new(env!("CARGO_BIN_EXE_metaprim"))
+        .args([
+            "bench",
+            "dmp",
+            "--dof",
+            "7",
+            "--bases",
+            "25",
+            "--integrator",
+            "euler",
+            "--steps",
+            "2000",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (v["dof"].as_u64(), v["bases"].as_u64()),
+        (Some(7), Some(25))
+    );
+    assert_eq!(v["integrator"], "euler");
+    assert!(v["ns_per_step"].as_f64().unwrap() > 0.0);
+}
