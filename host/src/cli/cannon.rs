@@ -171,7 +171,7 @@ pub struct CannonArgs {
     pub threads: Option<usize>,
 }
 
-fn parse_eviction(s: &str) -> Result<Eviction<f64>, String> {
+pub(crate) fn parse_eviction(s: &str) -> Result<Eviction<f64>, String> {
     let bad = || format!("--eviction {s:?}: expected oldest, worst-cost, local[:K] or cell:WIDTH");
     Ok(match s.split_once(':') {
         None if s == "oldest" => Eviction::Oldest,

@@ -60,19 +60,26 @@ pub struct DartsArgs {
     /// CrKR λ (> 0).
     #[arg(long, default_value_t = 0.5)]
     pub lambda: f64,
-    /// CrKR kernel bandwidth on the board, m (both coordinates).
-    #[arg(long, default_value_t = 0.1)]
-    pub bandwidth: f64,
+    /// CrKR buffer capacity [default: 50].
+    #[arg(long)]
+    pub capacity: Option<usize>,
+    /// CrKR eviction when full: oldest | worst-cost | local[:K] | cell:WIDTH [default: local:8].
+    #[arg(long)]
+    pub eviction: Option<String>,
+    /// CrKR kernel bandwidth on the board, m (both coordinates) [default: 0.15].
+    #[arg(long)]
+    pub bandwidth: Option<f64>,
     /// Exploration scale per meta-parameter g (rad), τ, yaw (rad): CrKR's σ(s) multiplier and
-    /// RWR's initial σ [default: CrKR 0.05,0.06,0.06; RWR 0.05,0.03,0.06].
+    /// RWR's initial σ [default: 0.03,0.06,0.03 for both].
     #[arg(long, value_delimiter = ',')]
     pub exploration: Option<Vec<f64>>,
     /// RWR ridge ρ toward the current weights (regularises the 225 bases that few shots cover).
     #[arg(long, default_value_t = 1.0)]
     pub rwr_ridge: f64,
-    /// RWR reward temperature β.
-    #[arg(long, default_value_t = 10.0)]
-    pub rwr_beta: f64,
+    /// RWR reward temperature β (on costs normalised to [0, 1] over the regression set)
+    /// [default: 100].
+    #[arg(long)]
+    pub rwr_beta: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -100,14 +107,17 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
     if a.eval_every == 0 {
         return Err("--eval-every must be at least 1".into());
     }
-    for (n, v) in [
-        ("--lambda", a.lambda),
+    let positive = [
+        ("--lambda", Some(a.lambda)),
         ("--bandwidth", a.bandwidth),
-        ("--rwr-ridge", a.rwr_ridge),
+        ("--rwr-ridge", Some(a.rwr_ridge)),
         ("--rwr-beta", a.rwr_beta),
-    ] {
-        if !(v > 0.0 && v.is_finite()) {
-            return Err(format!("{n} must be a positive finite number, got {v}"));
+    ];
+    for (n, v) in positive {
+        if let Some(v) = v {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("{n} must be a positive finite number, got {v}"));
+            }
         }
     }
     if let Some(e) = &a.exploration {
@@ -117,6 +127,9 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
             );
         }
     }
+    if a.capacity.is_some_and(|c| c < 2) {
+        return Err("--capacity must be at least 2".into());
+    }
     let algo = match a.algo {
         DartAlgoArg::Crkr => DartAlgo::Crkr,
         DartAlgoArg::Rwr => DartAlgo::Rwr,
@@ -124,13 +137,23 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
     let mut s = DartSpec::new(robot_of(a.robot), algo, a.runs, a.rollouts, a.seed);
     s.eval_every = a.eval_every;
     s.crkr.lambda = a.lambda;
-    s.crkr.bandwidths = vec![a.bandwidth, a.bandwidth];
+    if let Some(h) = a.bandwidth {
+        s.crkr.bandwidths = vec![h, h];
+    }
+    if let Some(c) = a.capacity {
+        s.crkr.capacity = c;
+    }
+    if let Some(e) = &a.eviction {
+        s.crkr.eviction = super::cannon::parse_eviction(e)?;
+    }
     if let Some(e) = &a.exploration {
         s.crkr.exploration_scale = e.clone();
         s.rwr.sigma_scale = e.clone();
     }
     s.rwr.ridge = a.rwr_ridge;
-    s.rwr.beta = a.rwr_beta;
+    if let Some(b) = a.rwr_beta {
+        s.rwr.beta = b;
+    }
     Ok(s)
 }
 
@@ -143,7 +166,8 @@ fn picture(robot: DartRobot, out: &std::path::Path) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let s = task.setup();
     let title = format!(
-        "{robot:?}: demonstration throw, released at {:.3} s, impact {:+.3} m from the bull ({:?})",
+        "{}: demonstration throw, released at {:.3} s, impact {:+.3} m from the bull ({})",
+        robot.label(),
         o.release_time_s.unwrap_or(f64::NAN),
         t.impact[1],
         t.field
@@ -164,7 +188,7 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
         let pb = report::progress_bar(
             total,
             "rollouts",
-            format!("darts {:?} {}", spec.robot, spec.algo.as_str()),
+            format!("darts {} {}", spec.robot.label(), spec.algo.as_str()),
         )?;
         let t0 = Instant::now();
         let st = run_study(&spec, &|n| pb.inc(n)).map_err(|e| e.to_string())?;

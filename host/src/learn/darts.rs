@@ -56,12 +56,12 @@ impl DartAlgo {
     }
 }
 
-/// CrKR's exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]` (it multiplies σ(s)).
-/// τ's 0.06 (was 0.03) came out of the tuning probes in BENCHMARKS.md "Darts".
-pub const EXPLORATION: [f64; 3] = [0.05, 0.06, 0.06];
-
-/// RWR's exploration scale per meta-parameter (σ₀ = 1 times it), as recorded in BENCHMARKS.md.
-pub const RWR_EXPLORATION: [f64; 3] = [0.05, 0.03, 0.06];
+/// Exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]`: it multiplies CrKR's σ(s) and
+/// is RWR's initial σ (σ₀ = 1 times it), the same for both learners. From the tuning probes in
+/// BENCHMARKS.md "Darts": near the demonstration the impact height moves about 0.6 m per rad of
+/// wrist goal but 5 m per unit of τ, and the board's horizontal position 2 m per rad of yaw, so
+/// g and ψ explore ±2 cm-ish steps while τ needs the larger scale to move at all.
+pub const EXPLORATION: [f64; 3] = [0.03, 0.06, 0.03];
 
 /// Everything that defines a dart study.
 #[derive(Clone, Debug, PartialEq)]
@@ -85,7 +85,18 @@ pub struct DartSpec {
 }
 
 impl DartSpec {
-    /// Defaults (see BENCHMARKS.md "Darts" for how they were chosen).
+    /// Defaults, chosen by the probes in BENCHMARKS.md "Darts" (2 runs x 1000 rollouts, WAM,
+    /// seeds 1 and 7):
+    /// - CrKR: λ 0.5 (the paper's), bandwidth 0.15 m on the board, **capacity 50** with
+    ///   `LocalWorst { k: 8 }` eviction, exploration [`EXPLORATION`]. The capacity matters most:
+    ///   at 1000 (nothing is evicted within a study) the game cost was 1.61 at 500 rollouts, at
+    ///   100 it was 1.14, at 50 1.12 — the mean policy is a cost-weighted average of the buffer,
+    ///   and a small buffer forgets the demonstration's early, poorly aimed throws sooner.
+    ///   `Oldest` eviction is worse (1.53): it also forgets the good throws.
+    /// - RWR: 225 RBFs (15 x 15 grid), β 100 on costs normalised over the regression set (a
+    ///   throw to the floor costs ~30, so at β 10 every throw on the board weighed about the
+    ///   same and RWR barely moved: 1.97 after 1000 rollouts; at β 100 it reaches 1.22), ridge 1
+    ///   toward the current weights, the same exploration as CrKR.
     pub fn new(robot: DartRobot, algo: DartAlgo, runs: usize, rollouts: u64, seed: u64) -> Self {
         Self {
             robot,
@@ -95,9 +106,9 @@ impl DartSpec {
             seed,
             eval_every: 10,
             crkr: CrkrOptions {
-                bandwidths: vec![0.1, 0.1],
+                bandwidths: vec![0.15, 0.15],
                 lambda: 0.5,
-                capacity: 1000,
+                capacity: 50,
                 eviction: Eviction::LocalWorst { k: 8 },
                 acceptance: Acceptance::All,
                 exploration_scale: EXPLORATION.to_vec(),
@@ -105,11 +116,11 @@ impl DartSpec {
             },
             rwr: RwrConfig {
                 sigma0: 1.0,
-                sigma_scale: RWR_EXPLORATION.to_vec(),
+                sigma_scale: EXPLORATION.to_vec(),
                 sigma_decay: 0.99,
                 sigma_min: 0.1,
                 update_every: 20,
-                beta: 10.0,
+                beta: 100.0,
                 ridge: 1.0,
                 shots: ShotSet::Window(400),
                 rbf_width: 1.0,
@@ -310,8 +321,8 @@ mod tests {
     }
 
     /// A reduced Fig. 9 on the WAM: 100 rollouts, games at 0, 50 and 100. CrKR's game cost falls
-    /// by at least 15 % (measured: 2.05 → 1.57 at 50 and 1.53 at 100, seed 3), and RWR's 225-RBF
-    /// policy is worse than CrKR's at equal rollouts.
+    /// by at least 20 % (measured with the defaults: 2.05 → 1.61 at 50 and 1.45 at 100, seed 3),
+    /// and RWR's 225-RBF policy is worse than CrKR's at equal rollouts (2.05 → 2.05, 1.95).
     #[test]
     fn crkr_learns_to_throw_and_beats_rwr() {
         let mut spec = DartSpec::new(DartRobot::Wam, DartAlgo::Crkr, 1, 100, 3);
@@ -319,7 +330,7 @@ mod tests {
         let c = game_costs(&spec);
         assert_eq!(c.len(), 3);
         let late = 0.5 * (c[1] + c[2]);
-        assert!(late <= 0.85 * c[0], "CrKR game costs {c:?}");
+        assert!(late <= 0.8 * c[0], "CrKR game costs {c:?}");
         spec.algo = DartAlgo::Rwr;
         let r = game_costs(&spec);
         // Both start from the demonstration's policy (RWR's normalised RBFs up to rounding).

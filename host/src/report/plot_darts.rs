@@ -117,12 +117,14 @@ fn draw_fig9(
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
         .margin(20)
+        .margin_right(35)
         .x_label_area_size(50)
         .y_label_area_size(70)
         .build_cartesian_2d(0.0f64..xmax, 0.0f64..ymax * 1.05)?;
     chart
         .configure_mesh()
         .x_desc("number of rollouts")
+        .x_label_formatter(&|x| format!("{x:.0}"))
         .y_desc("average cost of a game of Around the Clock")
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
@@ -195,12 +197,14 @@ fn draw_throw_inner(
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 18))
         .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(30)
+        .x_label_area_size(40)
+        .y_label_area_size(45)
         .build_cartesian_2d(x0..x1, z0..z1)?;
     chart
         .configure_mesh()
         .disable_mesh()
+        .x_desc("x from the yaw axis, m")
+        .y_desc("height above the floor, m")
         .label_style(("sans-serif", 12))
         .draw()?;
     // Floor, wall, board.

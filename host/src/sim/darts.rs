@@ -120,6 +120,16 @@ impl Field {
     }
 }
 
+impl std::fmt::Display for Field {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Field::Miss => write!(f, "a miss"),
+            Field::Number(n) => write!(f, "field {n}"),
+            Field::Bull => write!(f, "the bull"),
+        }
+    }
+}
+
 /// The field at board position `(h, v)` (metres from the bull; `h` to the thrower's left).
 pub fn field_at(h: f64, v: f64) -> Field {
     if !(h.is_finite() && v.is_finite()) {
@@ -317,6 +327,17 @@ pub enum DartRobot {
     Cbi,
     /// Kuka KR 6 R900 sixx with a pneumatic gripper, noisy release timing and drift.
     Kuka,
+}
+
+impl DartRobot {
+    /// The robot's name for titles and messages.
+    pub fn label(self) -> &'static str {
+        match self {
+            DartRobot::Wam => "Barrett WAM",
+            DartRobot::Cbi => "CBi",
+            DartRobot::Kuka => "Kuka KR 6",
+        }
+    }
 }
 
 impl std::str::FromStr for DartRobot {
