@@ -29,6 +29,9 @@ fn bad_input_exits_2_with_a_message() {
         vec!["darts", "--eval-every", "0"],
         vec!["darts", "--lambda", "-1"],
         vec!["darts", "--bandwidth", "NaN"],
+        vec!["darts", "--capacity", "1"],
+        vec!["darts", "--eviction", "cell:-1"],
+        vec!["darts", "--rwr-beta", "0"],
         vec!["darts", "--seed", "x"],
         vec!["darts", "--threads", "0", "--rollouts", "1", "--runs", "1"],
     ] {
@@ -85,6 +88,17 @@ fn same_seed_same_files_whatever_the_threads() {
         assert!(r["cost_first_100"].as_f64().unwrap() > 0.0);
         assert!(r["cost_last_100"].as_f64().unwrap() > 0.0);
         assert!(r.get("rollouts_until_all_fields").is_some());
+        // cost = 10 error + τ, so the window's mean cost minus 10 x its mean error is its mean τ.
+        for w in ["first_100", "last_100"] {
+            let e = r[format!("error_m_{w}")].as_f64().unwrap();
+            let tau = r[format!("cost_{w}")].as_f64().unwrap() - 10.0 * e;
+            assert!(
+                e >= 0.0 && (0.5..=2.0).contains(&tau),
+                "{w}: error {e}, τ {tau}"
+            );
+        }
+        let share = r["games_all_within_10cm_last_100"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&share));
     }
     // Fig. 9 from two directories.
     let png = a.join("fig9.png");

@@ -7,8 +7,12 @@
 //!   `cost_first_100` / `cost_last_100` (mean game cost over the games in the first / last 100
 //!   rollouts), `rollout_cost_first_100` / `rollout_cost_last_100` (mean cost of the learning
 //!   rollouts themselves), `rollouts_until_all_fields` (the first game hitting every field, null if
-//!   none) and `rollouts_until_all_within_10cm`; plus `mean` over runs of the costs and the
-//!   `median` of the two rollout counts, and `simulation_steps`.
+//!   none) and `rollouts_until_all_within_10cm`, `error_m_first_100` / `error_m_last_100` (mean
+//!   distance of a game throw from its field's centre, m: the cost without τ) and
+//!   `games_all_within_10cm_last_100` (the share of the last 100 rollouts' games in which every
+//!   throw landed within 10 cm: how *reliably* the robot hits, the Kuka's criterion); plus `mean`
+//!   over runs of the costs, errors and share, the `median` of the two rollout counts, and
+//!   `simulation_steps`.
 //!
 //! Nothing time-dependent goes into the files: the same seed gives byte-identical files.
 
@@ -45,22 +49,39 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
-/// Per run: (game cost first 100, last 100, rollout cost first 100, last 100).
-fn windows(run: &DartRun, n: u64) -> [Option<f64>; 4] {
+/// Per run: game cost first 100, last 100; rollout cost first 100, last 100; game throw error
+/// first 100, last 100; share of the last 100's games with every throw within 10 cm.
+fn windows(run: &DartRun, n: u64) -> [Option<f64>; 7] {
     let games = run.game_summaries();
     let lo = n.saturating_sub(100);
+    let err = |keep: &dyn Fn(u64) -> bool| {
+        mean(
+            run.games
+                .iter()
+                .filter(|t| keep(t.rollout))
+                .map(|t| t.error_m),
+        )
+    };
     [
         mean(games.iter().filter(|g| g.0 <= 100).map(|g| g.1)),
         mean(games.iter().filter(|g| g.0 >= lo).map(|g| g.1)),
         mean(run.rollout_costs.iter().take(100).copied()),
         mean(run.rollout_costs.iter().skip(lo as usize).copied()),
+        err(&|r| r <= 100),
+        err(&|r| r >= lo),
+        mean(
+            games
+                .iter()
+                .filter(|g| g.0 >= lo)
+                .map(|g| if g.3 { 1.0 } else { 0.0 }),
+        ),
     ]
 }
 
 /// The summary as JSON (fields: see the module docs).
 pub fn summary_json(st: &DartStudy) -> Value {
     let sp = &st.spec;
-    let w: Vec<[Option<f64>; 4]> = st.runs.iter().map(|r| windows(r, sp.rollouts)).collect();
+    let w: Vec<[Option<f64>; 7]> = st.runs.iter().map(|r| windows(r, sp.rollouts)).collect();
     let all: Vec<Option<u64>> = st
         .runs
         .iter()
@@ -84,6 +105,9 @@ pub fn summary_json(st: &DartStudy) -> Value {
                 "rollout_cost_last_100": w[i][3],
                 "rollouts_until_all_fields": all[i],
                 "rollouts_until_all_within_10cm": within[i],
+                "error_m_first_100": w[i][4],
+                "error_m_last_100": w[i][5],
+                "games_all_within_10cm_last_100": w[i][6],
                 "simulation_steps": r.steps,
             })
         })
@@ -112,6 +136,9 @@ pub fn summary_json(st: &DartStudy) -> Value {
             "cost_last_100": m(1),
             "rollout_cost_first_100": m(2),
             "rollout_cost_last_100": m(3),
+            "error_m_first_100": m(4),
+            "error_m_last_100": m(5),
+            "games_all_within_10cm_last_100": m(6),
         },
         "median": {
             "rollouts_until_all_fields": median_shots(&all),
