@@ -32,6 +32,8 @@ fn bad_input_exits_2_with_a_message() {
         vec!["darts", "--capacity", "1"],
         vec!["darts", "--eviction", "cell:-1"],
         vec!["darts", "--rwr-beta", "0"],
+        vec!["darts", "--max-age", "0"],
+        vec!["darts", "--max-age", "5", "--no-max-age"],
         vec!["darts", "--seed", "x"],
         vec!["darts", "--threads", "0", "--rollouts", "1", "--runs", "1"],
     ] {

@@ -66,6 +66,13 @@ pub struct DartsArgs {
     /// CrKR eviction when full: oldest | worst-cost | local[:K] | cell:WIDTH [default: local:8].
     #[arg(long)]
     pub eviction: Option<String>,
+    /// CrKR forgetting window: samples stored more than this many rollouts ago are dropped
+    /// [default: none; for the Kuka 150, against its drift].
+    #[arg(long)]
+    pub max_age: Option<u64>,
+    /// Keep CrKR samples until evicted, whatever the robot (no forgetting window).
+    #[arg(long, conflicts_with = "max_age")]
+    pub no_max_age: bool,
     /// CrKR kernel bandwidth on the board, m (both coordinates) [default: 0.15].
     #[arg(long)]
     pub bandwidth: Option<f64>,
@@ -142,6 +149,15 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
     }
     if let Some(c) = a.capacity {
         s.crkr.capacity = c;
+    }
+    if a.max_age == Some(0) {
+        return Err("--max-age must be at least 1".into());
+    }
+    if let Some(m) = a.max_age {
+        s.crkr.max_age = Some(m);
+    }
+    if a.no_max_age {
+        s.crkr.max_age = None;
     }
     if let Some(e) = &a.eviction {
         s.crkr.eviction = super::cannon::parse_eviction(e)?;

@@ -32,7 +32,7 @@
 use super::gp::kernel;
 use super::{LearnError, Learner};
 use crate::sim::Outcome;
-use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
+use metaprim_core::crkr::{Config, Crkr, Eviction, Insertion, VarianceMode};
 use metaprim_core::{Real, Rng};
 use nalgebra::DMatrix;
 
@@ -75,6 +75,12 @@ pub struct CrkrOptions {
     pub acceptance: Acceptance,
     /// Per meta-parameter multiplier of the exploration σ.
     pub exploration_scale: Vec<f64>,
+    /// Forgetting for a non-stationary task: before each observation, samples stored more than
+    /// this many observations ago are removed (oldest first; the most recent one is always
+    /// kept), a sliding window in time on top of the eviction policy. `None` (default): a sample
+    /// stays until the eviction policy drops it. The paper's CrKR has no such window; it is an
+    /// addition for the Kuka's drift (see BENCHMARKS.md "Darts").
+    pub max_age: Option<u64>,
 }
 
 impl Default for CrkrOptions {
@@ -88,6 +94,7 @@ impl Default for CrkrOptions {
             prior: Prior::Initial,
             acceptance: Acceptance::InRange,
             exploration_scale: vec![3.0, 3.0],
+            max_age: None,
         }
     }
 }
@@ -111,6 +118,11 @@ pub struct CrkrLearner<T: Real> {
     s: Vec<T>,
     g: Vec<T>,
     label: String,
+    max_age: Option<u64>,
+    /// Observations so far, and for each stored sample (in the core's insertion order) the
+    /// observation count when it was stored.
+    clock: u64,
+    born: std::collections::VecDeque<u64>,
 }
 
 fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
@@ -167,6 +179,9 @@ impl<T: Real> CrkrLearner<T> {
             s,
             g,
             label: label.into(),
+            max_age: opts.max_age,
+            clock: 0,
+            born: std::collections::VecDeque::from([0]),
         })
     }
 
@@ -201,13 +216,29 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         meta: &[f64],
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
+        self.clock += 1;
+        if let Some(age) = self.max_age {
+            while self.born.len() > 1 && self.clock - self.born[0] > age {
+                self.crkr.remove(0)?;
+                self.born.pop_front();
+            }
+        }
         if self.acceptance == Acceptance::InRange && !outcome.in_range {
             return Ok(());
         }
         to_t(state, &mut self.s);
         to_t(meta, &mut self.g);
-        self.crkr
-            .insert(&self.s, &self.g, T::from_f64(outcome.cost))?;
+        match self
+            .crkr
+            .insert(&self.s, &self.g, T::from_f64(outcome.cost))?
+        {
+            Insertion::Appended => self.born.push_back(self.clock),
+            Insertion::Replaced { evicted } => {
+                self.born.remove(evicted);
+                self.born.push_back(self.clock);
+            }
+            Insertion::Rejected => {}
+        }
         Ok(())
     }
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
@@ -261,4 +292,62 @@ pub fn cross_validate_bandwidths(
     best.ok_or(LearnError::Numeric(
         "no bandwidth candidate gave a finite CV error",
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn observed(max_age: u64, capacity: usize, n: u64) -> (CrkrLearner<f64>, Vec<[f64; 2]>) {
+        let opts = CrkrOptions {
+            capacity,
+            eviction: Eviction::LocalWorst { k: 4 },
+            acceptance: Acceptance::All,
+            max_age: Some(max_age),
+            ..CrkrOptions::default()
+        };
+        let init = InitialExample {
+            state: vec![0.0, 0.0],
+            meta: vec![1.0, 1.0],
+            cost: 1.0,
+        };
+        let mut l = CrkrLearner::<f64>::new(&opts, &init, 1).unwrap();
+        let mut rng = Rng::new(2);
+        let mut seen = Vec::new();
+        for _ in 0..n {
+            let s = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+            let o = Outcome {
+                cost: rng.uniform(0.5, 2.0),
+                in_range: true,
+            };
+            l.observe(&s, &[s[0], s[1]], &o).unwrap();
+            seen.push(s);
+        }
+        (l, seen)
+    }
+
+    /// With room in the buffer, the forgetting window keeps exactly the last `max_age + 1`
+    /// observations, in order (the initial example is forgotten too).
+    #[test]
+    fn max_age_keeps_the_most_recent_samples() {
+        let (l, seen) = observed(10, 50, 100);
+        let c = l.inner();
+        assert_eq!(c.len(), 11);
+        for (i, s) in seen[seen.len() - 11..].iter().enumerate() {
+            assert_eq!(c.state(i), s);
+        }
+    }
+
+    /// With a full buffer (evictions and rejections), every stored sample is still one of the
+    /// last `max_age + 1` observations: the ages follow the core's index shifts.
+    #[test]
+    fn max_age_tracks_evictions() {
+        let (l, seen) = observed(8, 5, 200);
+        let c = l.inner();
+        assert!(c.evictions() + c.rejections() > 0);
+        let recent = &seen[seen.len() - 9..];
+        for i in 0..c.len() {
+            assert!(recent.iter().any(|s| c.state(i) == s), "sample {i} too old");
+        }
+    }
 }

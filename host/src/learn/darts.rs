@@ -63,6 +63,16 @@ impl DartAlgo {
 /// g and ψ explore ±2 cm-ish steps while τ needs the larger scale to move at all.
 pub const EXPLORATION: [f64; 3] = [0.03, 0.06, 0.03];
 
+/// CrKR's forgetting window on the Kuka, rollouts (see [`CrkrOptions::max_age`]). Under the
+/// drift, a throw that was good when it was stored keeps its low cost in the buffer while the
+/// same meta-parameters now land higher, so `LocalWorst` eviction rarely replaces it and the
+/// policy freezes: without a window the game cost rose again from 1.41 at 250 rollouts to 1.58
+/// at 500, and the share of games with every throw within 10 cm in the last 100 rollouts was
+/// 0.68. Windows of 100 / 150 / 200 / 300 rollouts gave 0.89 / 0.96 / 0.98 / 0.89 (and game
+/// costs 1.38 / 1.35 / 1.36 / 1.42 over the last 100); 50 was too short (0.07). Probes of 4 runs x
+/// 500 rollouts, seed 1, in BENCHMARKS.md "Darts".
+pub const KUKA_MAX_AGE: u64 = 150;
+
 /// Everything that defines a dart study.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DartSpec {
@@ -85,14 +95,15 @@ pub struct DartSpec {
 }
 
 impl DartSpec {
-    /// Defaults, chosen by the probes in BENCHMARKS.md "Darts" (2 runs x 1000 rollouts, WAM,
-    /// seeds 1 and 7):
+    /// Defaults, chosen by the probes in BENCHMARKS.md "Darts" (WAM, 2 runs x 500 or 1000
+    /// rollouts, seeds 1 and 7; the numbers below are game costs at 500 rollouts):
     /// - CrKR: λ 0.5 (the paper's), bandwidth 0.15 m on the board, **capacity 50** with
     ///   `LocalWorst { k: 8 }` eviction, exploration [`EXPLORATION`]. The capacity matters most:
     ///   at 1000 (nothing is evicted within a study) the game cost was 1.61 at 500 rollouts, at
     ///   100 it was 1.14, at 50 1.12 — the mean policy is a cost-weighted average of the buffer,
     ///   and a small buffer forgets the demonstration's early, poorly aimed throws sooner.
-    ///   `Oldest` eviction is worse (1.53): it also forgets the good throws.
+    ///   `Oldest` eviction is worse (1.53): it also forgets the good throws. The Kuka adds a
+    ///   forgetting window of [`KUKA_MAX_AGE`] rollouts against its drift.
     /// - RWR: 225 RBFs (15 x 15 grid), β 100 on costs normalised over the regression set (a
     ///   throw to the floor costs ~30, so at β 10 every throw on the board weighed about the
     ///   same and RWR barely moved: 1.97 after 1000 rollouts; at β 100 it reaches 1.22), ridge 1
@@ -112,6 +123,7 @@ impl DartSpec {
                 eviction: Eviction::LocalWorst { k: 8 },
                 acceptance: Acceptance::All,
                 exploration_scale: EXPLORATION.to_vec(),
+                max_age: (robot == DartRobot::Kuka).then_some(KUKA_MAX_AGE),
                 ..CrkrOptions::default()
             },
             rwr: RwrConfig {
@@ -336,5 +348,24 @@ mod tests {
         // Both start from the demonstration's policy (RWR's normalised RBFs up to rounding).
         assert!((r[0] - c[0]).abs() < 1e-9, "{r:?} vs {c:?}");
         assert!(0.5 * (r[1] + r[2]) > late, "RWR {r:?} vs CrKR {c:?}");
+    }
+
+    /// The Kuka variant, reduced: 150 rollouts with the release noise and the whole drift
+    /// (11.3 cm upward over the 150), games every 50: CrKR still lowers the game cost by a
+    /// fifth. The CBi (hand release), 100 rollouts: its game cost falls by 15 %.
+    #[test]
+    fn crkr_copes_with_the_kukas_noise_and_drift_and_the_cbis_release() {
+        let mut spec = DartSpec::new(DartRobot::Kuka, DartAlgo::Crkr, 1, 150, 2);
+        spec.eval_every = 50;
+        let init = initial_example(spec.robot).unwrap();
+        let run = run_one(&spec, &init, 0, &|_| {}).unwrap();
+        let k: Vec<f64> = run.game_summaries().iter().map(|g| g.1).collect();
+        // Measured (seed 2): 2.13, 1.92, 1.56, 1.53; fields hit 1, 1, 8, 6.
+        assert!(0.5 * (k[2] + k[3]) <= 0.8 * k[0], "Kuka game costs {k:?}");
+        spec.robot = DartRobot::Cbi;
+        spec.rollouts = 100;
+        let c = game_costs(&spec);
+        // Measured: 1.89, 1.83, 1.52.
+        assert!(c[2] <= 0.85 * c[0], "CBi game costs {c:?}");
     }
 }

@@ -222,6 +222,11 @@ pub fn learner_config(
             "bandwidths / exploration scale do not match the task's dimensions",
         ));
     }
+    if opts.max_age.is_some() {
+        return Err(bad(
+            "the board's learner has no forgetting window (max_age): it keeps samples until evicted",
+        ));
+    }
     let capacity = u16::try_from(opts.capacity).map_err(|_| bad("capacity above 65535"))?;
     Ok(LearnerConfig {
         capacity,
@@ -497,5 +502,27 @@ pub fn factory(
         let seed = derive_seed(spec.seed, stream::LEARNER, run);
         let l = RemoteCrkr::new(&boards, run, &spec.crkr, &cannon_initial(), seed)?;
         Ok(Box::new(l) as Box<dyn Learner>)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The board keeps samples until evicted: a forgetting window is refused, not ignored.
+    #[test]
+    fn a_forgetting_window_is_refused_for_the_board() {
+        let init = InitialExample {
+            state: vec![2.0, 0.0],
+            meta: vec![5.0, 0.8],
+            cost: 1.0,
+        };
+        let mut opts = CrkrOptions::default();
+        assert!(learner_config(&opts, &init).is_ok());
+        opts.max_age = Some(10);
+        assert!(matches!(
+            learner_config(&opts, &init),
+            Err(LearnError::BadConfig(_))
+        ));
     }
 }
