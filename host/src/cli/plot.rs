@@ -1,5 +1,6 @@
-//! `metaprim plot DIR... --out FILE.png`: the paper's learning-curve figures (Fig. 4, 5, 6) from
-//! directories written by `metaprim cannon` (see [`crate::report::plot`]).
+//! `metaprim plot DIR... --out FILE.png`: the paper's learning-curve figures: Fig. 4, 5, 6 from
+//! directories written by `metaprim cannon` (see [`crate::report::plot`]), Fig. 9 from
+//! directories written by `metaprim darts` (see [`crate::report::plot_darts`]).
 
 use clap::Args;
 use std::path::PathBuf;
@@ -13,12 +14,11 @@ pub struct PlotArgs {
     /// Output PNG file.
     #[arg(long)]
     pub out: PathBuf,
-    /// Figure title.
-    #[arg(
-        long,
-        default_value = "Toy cannon: test cost against shots (median, ± std)"
-    )]
-    pub title: String,
+    /// Figure title [default: "Toy cannon: test cost against shots (median, ± std)", or for
+    /// `metaprim darts` directories "Darts: cost of a game of Around the Clock (mean ± std over
+    /// runs)"].
+    #[arg(long)]
+    pub title: Option<String>,
 }
 
 /// Runs `metaprim plot`.
@@ -27,12 +27,19 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
         .iter()
         .all(|d| crate::report::plot_darts::is_darts_dir(d))
     {
-        let title = "Darts: cost of a game of Around the Clock (mean ± std over runs)";
+        let title = a
+            .title
+            .as_deref()
+            .unwrap_or("Darts: cost of a game of Around the Clock (mean ± std over runs)");
         crate::report::plot_darts::plot(&a.dirs, &a.out, title)?;
         println!("wrote {}", a.out.display());
         return Ok(());
     }
-    crate::report::plot::plot(&a.dirs, &a.out, &a.title)?;
+    let title = a
+        .title
+        .as_deref()
+        .unwrap_or("Toy cannon: test cost against shots (median, ± std)");
+    crate::report::plot::plot(&a.dirs, &a.out, title)?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

@@ -58,9 +58,12 @@ impl DartAlgo {
 
 /// Exploration scale per meta-parameter `[g (rad), τ, ψ (rad)]`: it multiplies CrKR's σ(s) and
 /// is RWR's initial σ (σ₀ = 1 times it), the same for both learners. From the tuning probes in
-/// BENCHMARKS.md "Darts": near the demonstration the impact height moves about 0.6 m per rad of
-/// wrist goal but 5 m per unit of τ, and the board's horizontal position 2 m per rad of yaw, so
-/// g and ψ explore ±2 cm-ish steps while τ needs the larger scale to move at all.
+/// BENCHMARKS.md "Darts". Near the demonstration the impact height moves about 0.6 m per rad of
+/// wrist goal and 5 m per unit of τ, the horizontal position 2 m per rad of yaw; with CrKR's
+/// σ(s) between √λ ≈ 0.7 and √(1 + λ) ≈ 1.2, one σ of exploration moves the impact 1-2 cm
+/// through g, 4-7 cm through ψ and 20-35 cm through τ (0.04-0.07). Smaller g and ψ scales than before (0.05, 0.06) helped a little; a
+/// smaller τ scale (0.015, 0.03) was worse: the policy then moves off the
+/// demonstration's τ more slowly.
 pub const EXPLORATION: [f64; 3] = [0.03, 0.06, 0.03];
 
 /// CrKR's forgetting window on the Kuka, rollouts (see [`CrkrOptions::max_age`]). Under the
