@@ -30,6 +30,35 @@ pub struct Line {
     pub points: Vec<(u64, f64, f64)>,
 }
 
+/// Mean and (population) standard deviation of `v`; NaN for an empty slice.
+pub(crate) fn mean_std(v: &[f64]) -> (f64, f64) {
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
+    (mean, var.sqrt())
+}
+
+/// The lines of every directory in `dirs`, read by `read`; a label that an earlier directory
+/// already used gets the directory's name appended for the legend.
+pub(crate) fn lines_of(
+    dirs: &[PathBuf],
+    read: impl Fn(&Path) -> Result<Vec<Line>, String>,
+) -> Result<Vec<Line>, String> {
+    let mut lines: Vec<Line> = Vec::new();
+    for d in dirs {
+        let name = d
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        for mut l in read(d)? {
+            if !l.label.contains(&name) && lines.iter().any(|x| x.label == l.label) {
+                l.label = format!("{} ({name})", l.label);
+            }
+            lines.push(l);
+        }
+    }
+    Ok(lines)
+}
+
 /// Reads the curve of a directory into one [`Line`] per algo. Errors name the file and line.
 pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
     let path = dir.join("curve.csv");
@@ -70,9 +99,7 @@ pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
                 .into_iter()
                 .map(|(s, v)| {
                     let med = super::median(&v).unwrap_or(f64::NAN);
-                    let mean = v.iter().sum::<f64>() / v.len() as f64;
-                    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
-                    (s, med, var.sqrt())
+                    (s, med, mean_std(&v).1)
                 })
                 .collect(),
         })
@@ -91,25 +118,8 @@ pub fn plot(dirs: &[PathBuf], out: &Path, title: &str) -> Result<(), String> {
     if dirs.is_empty() {
         return Err("plot needs at least one result directory".into());
     }
-    let mut lines = Vec::new();
-    let mut optimum = None;
-    for d in dirs {
-        let ls = read_lines(d)?;
-        let name = d
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        optimum = optimum.or_else(|| optimum_of(d));
-        for mut l in ls {
-            if dirs.len() > 1
-                && !l.label.contains(&name)
-                && lines.iter().any(|x: &Line| x.label == l.label)
-            {
-                l.label = format!("{} ({name})", l.label);
-            }
-            lines.push(l);
-        }
-    }
+    let lines = lines_of(dirs, read_lines)?;
+    let optimum = dirs.iter().find_map(|d| optimum_of(d));
     draw(&lines, optimum, out, title).map_err(|e| format!("plot {}: {e}", out.display()))
 }
 

@@ -7,7 +7,7 @@
 //! over runs as error bars; linear axes as in the paper.
 
 use super::darts::CURVE_HEADER;
-use super::plot::{register_bundled_font, Line as GameLine};
+use super::plot::{lines_of, mean_std, register_bundled_font, Line as GameLine};
 use crate::sim::darts::{ThrowOutcome, BOARD_RADIUS_M};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
@@ -68,9 +68,8 @@ pub fn read_game_lines(dir: &Path) -> Result<Vec<GameLine>, String> {
                 .into_iter()
                 .map(|(r, runs)| {
                     let v: Vec<f64> = runs.values().map(|(s, n)| s / *n as f64).collect();
-                    let mean = v.iter().sum::<f64>() / v.len() as f64;
-                    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
-                    (r, mean, var.sqrt())
+                    let (mean, std) = mean_std(&v);
+                    (r, mean, std)
                 })
                 .collect(),
         })
@@ -79,19 +78,7 @@ pub fn read_game_lines(dir: &Path) -> Result<Vec<GameLine>, String> {
 
 /// Draws Fig. 9 of `dirs` into `out`.
 pub fn plot(dirs: &[PathBuf], out: &Path, title: &str) -> Result<(), String> {
-    let mut lines = Vec::new();
-    for d in dirs {
-        let name = d
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        for mut l in read_game_lines(d)? {
-            if lines.iter().any(|x: &GameLine| x.label == l.label) {
-                l.label = format!("{} ({name})", l.label);
-            }
-            lines.push(l);
-        }
-    }
+    let lines = lines_of(dirs, read_game_lines)?;
     if lines.is_empty() {
         return Err("plot needs at least one darts result directory".into());
     }
