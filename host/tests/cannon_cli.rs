@@ -1,26 +1,13 @@
 //! The `metaprim cannon`, `plot` and `demo` commands as a user runs them.
 
+mod common;
+
+use common::{assert_bad_input, metaprim, tmp};
 use std::path::Path;
-use std::process::Command;
-
-fn metaprim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_metaprim"))
-        .args(args)
-        .output()
-        .expect("run metaprim")
-}
-
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = tempfile::Builder::new()
-        .prefix(name)
-        .tempdir()
-        .expect("tempdir");
-    d.keep()
-}
 
 #[test]
 fn bad_input_exits_2_with_a_message() {
-    for args in [
+    let cases = [
         vec!["cannon", "--algo", "nope"],
         vec!["cannon", "--runs", "0"],
         vec!["cannon", "--shots", "0"],
@@ -34,11 +21,8 @@ fn bad_input_exits_2_with_a_message() {
         vec!["cannon", "--algo", "rwr", "--lambda-sweep"],
         vec!["plot", "/nonexistent-dir", "--out", "/tmp/x.png"],
         vec!["demo", "--shots", "0"],
-    ] {
-        let o = metaprim(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}");
-        assert!(!o.stderr.is_empty(), "{args:?}: no message");
-    }
+    ];
+    assert_bad_input(&cases, "");
 }
 
 fn run_to(dir: &Path, seed: &str, extra: &[&str]) {

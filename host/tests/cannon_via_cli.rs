@@ -2,24 +2,12 @@
 //! the in-process f32 learner with the same seed, over a clean and a faulty loopback, over TCP
 //! (a `metaprim link serve` board) and under QEMU; bad `--via`/`--link-faults` input exits 2.
 
+mod common;
+
+use common::{assert_bad_input, metaprim, tmp};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn metaprim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_metaprim"))
-        .args(args)
-        .output()
-        .expect("run metaprim")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    tempfile::Builder::new()
-        .prefix(name)
-        .tempdir()
-        .expect("tempdir")
-        .keep()
-}
+use std::path::Path;
+use std::process::{Command, Stdio};
 
 /// A short study with eviction (capacity 48 < shots) into `dir`; returns stderr.
 fn cannon(dir: &Path, runs: &str, shots: &str, extra: &[&str]) -> String {
@@ -189,7 +177,7 @@ fn qemu_board_equals_in_process_f32() {
 
 #[test]
 fn bad_link_input_exits_2_with_a_message() {
-    for args in [
+    let cases = [
         vec!["cannon", "--via", "nonsense"],
         vec!["cannon", "--via", ""],
         vec!["cannon", "--via", "tcp:host"],
@@ -218,10 +206,6 @@ fn bad_link_input_exits_2_with_a_message() {
         vec!["bench", "link", "--count", "0"],
         vec!["bench", "link", "--episodes", "0"],
         vec!["bench", "link", "--via", "tcp:127.0.0.1:1"],
-    ] {
-        let o = metaprim(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains("error"), "{args:?}: no message: {err}");
-    }
+    ];
+    assert_bad_input(&cases, "error");
 }

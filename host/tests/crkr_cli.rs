@@ -2,6 +2,9 @@
 //! input format) must match within the file's tolerance, and bad files must give a clear error
 //! and exit code 2.
 
+mod common;
+
+use common::{assert_bad_input, metaprim};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::process::Command;
@@ -160,21 +163,18 @@ fn bad_files_exit_2_with_a_message() {
 
 #[test]
 fn bench_crkr_prints_the_documented_json() {
-    let out = Command::new(env!("CARGO_BIN_EXE_metaprim"))
-        .args([
-            "bench",
-            "crkr",
-            "--capacity",
-            "16",
-            "--state-dim",
-            "2",
-            "--meta-dim",
-            "2",
-            "--episodes",
-            "5",
-        ])
-        .output()
-        .unwrap();
+    let out = metaprim(&[
+        "bench",
+        "crkr",
+        "--capacity",
+        "16",
+        "--state-dim",
+        "2",
+        "--meta-dim",
+        "2",
+        "--episodes",
+        "5",
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -192,40 +192,31 @@ fn bench_crkr_prints_the_documented_json() {
 
 #[test]
 fn bench_and_qemu_bad_input_exit_2_with_a_message() {
-    for args in [
+    let cases = [
         vec!["bench", "dmp", "--bases", "7"],
         vec!["bench", "dmp", "--dof", "0"],
         vec!["bench", "dmp", "--steps", "0"],
         vec!["bench", "dmp", "--integrator", "leapfrog"],
         vec!["bench", "crkr", "--capacity", "0"],
         vec!["qemu", "--image", "/nonexistent/metaprim-firmware.elf"],
-    ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_metaprim"))
-            .args(&args)
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        assert!(!out.stderr.is_empty(), "{args:?}: no message");
-    }
+    ];
+    assert_bad_input(&cases, "");
 }
 
 #[test]
 fn bench_dmp_prints_the_documented_json() {
-    let out = Command::new(env!("CARGO_BIN_EXE_metaprim"))
-        .args([
-            "bench",
-            "dmp",
-            "--dof",
-            "7",
-            "--bases",
-            "25",
-            "--integrator",
-            "euler",
-            "--steps",
-            "2000",
-        ])
-        .output()
-        .unwrap();
+    let out = metaprim(&[
+        "bench",
+        "dmp",
+        "--dof",
+        "7",
+        "--bases",
+        "25",
+        "--integrator",
+        "euler",
+        "--steps",
+        "2000",
+    ]);
     assert!(
         out.status.success(),
         "{}",

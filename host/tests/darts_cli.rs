@@ -1,27 +1,14 @@
 //! The `metaprim darts` command as a user runs it: bad input, determinism, files, the plot and
 //! the picture, and a reduced learning run.
 
+mod common;
+
+use common::{assert_bad_input, metaprim, tmp};
 use std::path::Path;
-use std::process::Command;
-
-fn metaprim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_metaprim"))
-        .args(args)
-        .output()
-        .expect("run metaprim")
-}
-
-fn tmp(name: &str) -> std::path::PathBuf {
-    tempfile::Builder::new()
-        .prefix(name)
-        .tempdir()
-        .expect("tempdir")
-        .keep()
-}
 
 #[test]
 fn bad_input_exits_2_with_a_message() {
-    for args in [
+    let cases = [
         vec!["darts", "--robot", "r2d2"],
         vec!["darts", "--algo", "fd"],
         vec!["darts", "--runs", "0"],
@@ -36,11 +23,8 @@ fn bad_input_exits_2_with_a_message() {
         vec!["darts", "--max-age", "5", "--no-max-age"],
         vec!["darts", "--seed", "x"],
         vec!["darts", "--threads", "0", "--rollouts", "1", "--runs", "1"],
-    ] {
-        let o = metaprim(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}");
-        assert!(!o.stderr.is_empty(), "{args:?}: no message");
-    }
+    ];
+    assert_bad_input(&cases, "");
 }
 
 fn run_to(dir: &Path, extra: &[&str]) {
