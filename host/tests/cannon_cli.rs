@@ -18,6 +18,7 @@ fn bad_input_exits_2_with_a_message() {
         vec!["cannon", "--scalar", "f16"],
         vec!["cannon", "--bandwidths", "0.3"],
         vec!["cannon", "--capacity", "1"],
+        vec!["cannon", "--capacity", "100000"],
         vec!["cannon", "--algo", "rwr", "--lambda-sweep"],
         vec!["plot", "/nonexistent-dir", "--out", "/tmp/x.png"],
         vec!["demo", "--shots", "0"],

@@ -17,6 +17,7 @@ fn bad_input_exits_2_with_a_message() {
         vec!["darts", "--lambda", "-1"],
         vec!["darts", "--bandwidth", "NaN"],
         vec!["darts", "--capacity", "1"],
+        vec!["darts", "--capacity", "100000"],
         vec!["darts", "--eviction", "cell:-1"],
         vec!["darts", "--rwr-beta", "0"],
         vec!["darts", "--max-age", "0"],

@@ -171,6 +171,21 @@ pub struct CannonArgs {
     pub threads: Option<usize>,
 }
 
+/// Largest CrKR buffer the CLI accepts: the packed factor grows as n²/2, so 4096 samples take
+/// about 70 MB per run at f64 (the benchmarks stop at 1024).
+pub const MAX_CAPACITY: usize = 4096;
+
+/// `--capacity` in [2, [`MAX_CAPACITY`]].
+pub(crate) fn check_capacity(c: usize) -> Result<(), String> {
+    if (2..=MAX_CAPACITY).contains(&c) {
+        Ok(())
+    } else {
+        Err(format!(
+            "--capacity must be between 2 and {MAX_CAPACITY}, got {c}"
+        ))
+    }
+}
+
 pub(crate) fn parse_eviction(s: &str) -> Result<Eviction<f64>, String> {
     let bad = || format!("--eviction {s:?}: expected oldest, worst-cost, local[:K] or cell:WIDTH");
     Ok(match s.split_once(':') {
@@ -211,9 +226,7 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<Spec, String> {
     if a.shots == 0 {
         return Err("--shots must be at least 1".into());
     }
-    if a.capacity < 2 {
-        return Err("--capacity must be at least 2".into());
-    }
+    check_capacity(a.capacity)?;
     if a.test_states == 0 {
         return Err("--test-states must be at least 1".into());
     }

@@ -5,6 +5,7 @@
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 
+use super::cannon::check_capacity;
 use crate::learn::darts::{run_study, DartAlgo, DartSpec};
 use crate::report;
 use crate::sim::darts::{DartRobot, DartTask, ThrowNoise};
@@ -134,8 +135,8 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<DartSpec, String> {
             );
         }
     }
-    if a.capacity.is_some_and(|c| c < 2) {
-        return Err("--capacity must be at least 2".into());
+    if let Some(c) = a.capacity {
+        check_capacity(c)?;
     }
     let algo = match a.algo {
         DartAlgoArg::Crkr => DartAlgo::Crkr,

@@ -61,9 +61,9 @@ impl DartAlgo {
 /// BENCHMARKS.md "Darts". Near the demonstration the impact height moves about 0.6 m per rad of
 /// wrist goal and 5 m per unit of τ, the horizontal position 2 m per rad of yaw; with CrKR's
 /// σ(s) between √λ ≈ 0.7 and √(1 + λ) ≈ 1.2, one σ of exploration moves the impact 1-2 cm
-/// through g, 4-7 cm through ψ and 20-35 cm through τ (0.04-0.07). Smaller g and ψ scales than before (0.05, 0.06) helped a little; a
-/// smaller τ scale (0.015, 0.03) was worse: the policy then moves off the
-/// demonstration's τ more slowly.
+/// through g, 4-7 cm through ψ and 20-35 cm through τ (0.04-0.07). Smaller g and ψ scales than
+/// before (0.05, 0.06) helped a little; a smaller τ scale (0.015, 0.03) was worse: the policy
+/// then moves off the demonstration's τ more slowly.
 pub const EXPLORATION: [f64; 3] = [0.03, 0.06, 0.03];
 
 /// CrKR's forgetting window on the Kuka, rollouts (see [`CrkrOptions::max_age`]). Under the
@@ -354,19 +354,22 @@ mod tests {
     }
 
     /// The Kuka variant, reduced: 150 rollouts with the release noise and the whole drift
-    /// (11.3 cm upward over the 150), games every 50: CrKR still lowers the game cost by a
-    /// fifth. The CBi (hand release), 100 rollouts: its game cost falls by 15 %.
+    /// (11.3 cm upward over the 150), games every 50, and a forgetting window short enough to
+    /// act within the run (60 rollouts): CrKR still lowers the game cost by a fifth. The CBi
+    /// (hand release), 100 rollouts: its game cost falls by 15 %.
     #[test]
     fn crkr_copes_with_the_kukas_noise_and_drift_and_the_cbis_release() {
         let mut spec = DartSpec::new(DartRobot::Kuka, DartAlgo::Crkr, 1, 150, 2);
         spec.eval_every = 50;
+        spec.crkr.max_age = Some(60);
         let init = initial_example(spec.robot).unwrap();
         let run = run_one(&spec, &init, 0, &|_| {}).unwrap();
         let k: Vec<f64> = run.game_summaries().iter().map(|g| g.1).collect();
-        // Measured (seed 2): 2.13, 1.92, 1.56, 1.53; fields hit 1, 1, 8, 6.
+        // Measured (seed 2): 2.13, 1.92, 1.73, 1.55 (without the window 1.56 and 1.53 at the
+        // end: the window does act).
         assert!(0.5 * (k[2] + k[3]) <= 0.8 * k[0], "Kuka game costs {k:?}");
-        spec.robot = DartRobot::Cbi;
-        spec.rollouts = 100;
+        let mut spec = DartSpec::new(DartRobot::Cbi, DartAlgo::Crkr, 1, 100, 2);
+        spec.eval_every = 50;
         let c = game_costs(&spec);
         // Measured: 1.89, 1.83, 1.52.
         assert!(c[2] <= 0.85 * c[0], "CBi game costs {c:?}");
