@@ -171,6 +171,22 @@ pub struct CannonArgs {
     pub threads: Option<usize>,
 }
 
+/// Runs `go` on a rayon pool of `threads` workers (`None`: the global pool, all cores).
+pub(crate) fn with_threads<R: Send>(
+    threads: Option<usize>,
+    go: impl FnOnce() -> R + Send,
+) -> Result<R, String> {
+    match threads {
+        Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| e.to_string())?
+            .install(go)),
+        None => Ok(go()),
+    }
+}
+
 /// Largest CrKR buffer the CLI accepts: the packed factor grows as n²/2, so 4096 samples take
 /// about 70 MB per run at f64 (the benchmarks stop at 1024).
 pub const MAX_CAPACITY: usize = 4096;
@@ -486,14 +502,7 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
         _ if shared_board => Some(1),
         t => t,
     };
-    let r = match threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| e.to_string())?
-            .install(go),
-        None => go(),
-    };
+    let r = with_threads(threads, go)?;
     if let Some(b) = &boards {
         let t = b.totals();
         let shots = (t.runs * a.shots).max(1) as f64;

@@ -5,7 +5,7 @@
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 
-use super::cannon::check_capacity;
+use super::cannon::{check_capacity, with_threads};
 use crate::learn::darts::{run_study, DartAlgo, DartSpec};
 use crate::report;
 use crate::sim::darts::{DartRobot, DartTask, ThrowNoise};
@@ -233,13 +233,5 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
         );
         Ok(())
     };
-    match a.threads {
-        Some(0) => Err("--threads must be at least 1".into()),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| e.to_string())?
-            .install(go),
-        None => go(),
-    }
+    with_threads(a.threads, go)?
 }
