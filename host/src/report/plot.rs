@@ -59,32 +59,43 @@ pub(crate) fn lines_of(
     Ok(lines)
 }
 
-/// Reads the curve of a directory into one [`Line`] per algo. Errors name the file and line.
-pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
+/// Reads `dir/curve.csv` (header `header`, rows of `cols` comma-separated fields, field 0 the
+/// algo; `[run, x, cost]` the columns of the run, the x value and the cost) into one [`Line`]
+/// per algo: per x, `centre` of the runs' mean costs there, and their standard deviation.
+/// Errors name the file and line.
+pub(crate) fn read_curve(
+    dir: &Path,
+    header: &str,
+    cols: usize,
+    [run_col, x_col, cost_col]: [usize; 3],
+    centre: fn(&[f64]) -> f64,
+) -> Result<Vec<Line>, String> {
     let path = dir.join("curve.csv");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut it = text.lines();
-    if it.next().map(str::trim) != Some("algo,run,shots,test_cost") {
-        return Err(format!(
-            "{}: expected header algo,run,shots,test_cost",
-            path.display()
-        ));
+    if it.next().map(str::trim) != Some(header) {
+        return Err(format!("{}: expected header {header}", path.display()));
     }
-    let mut by: BTreeMap<String, BTreeMap<u64, Vec<f64>>> = BTreeMap::new();
+    // algo -> x -> run -> costs
+    type PerRun = BTreeMap<u64, Vec<f64>>;
+    let mut by: BTreeMap<String, BTreeMap<u64, PerRun>> = BTreeMap::new();
     for (i, line) in it.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
         let bad = || format!("{}:{}: malformed row {line:?}", path.display(), i + 2);
-        if f.len() != 4 {
+        if f.len() != cols {
             return Err(bad());
         }
-        let shots: u64 = f[2].parse().map_err(|_| bad())?;
-        let cost: f64 = f[3].parse().map_err(|_| bad())?;
+        let run: u64 = f[run_col].parse().map_err(|_| bad())?;
+        let x: u64 = f[x_col].parse().map_err(|_| bad())?;
+        let cost: f64 = f[cost_col].parse().map_err(|_| bad())?;
         if !cost.is_finite() {
             return Err(bad());
         }
         by.entry(f[0].to_string())
             .or_default()
-            .entry(shots)
+            .entry(x)
+            .or_default()
+            .entry(run)
             .or_default()
             .push(cost);
     }
@@ -97,13 +108,21 @@ pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
             label,
             points: m
                 .into_iter()
-                .map(|(s, v)| {
-                    let med = super::median(&v).unwrap_or(f64::NAN);
-                    (s, med, mean_std(&v).1)
+                .map(|(x, runs)| {
+                    let v: Vec<f64> = runs.values().map(|c| mean_std(c).0).collect();
+                    (x, centre(&v), mean_std(&v).1)
                 })
                 .collect(),
         })
         .collect())
+}
+
+/// Reads the curve of a `metaprim cannon` directory into one [`Line`] per algo: per number of
+/// shots, the median test cost over runs and its standard deviation.
+pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
+    read_curve(dir, "algo,run,shots,test_cost", 4, [1, 2, 3], |v| {
+        super::median(v).unwrap_or(f64::NAN)
+    })
 }
 
 fn optimum_of(dir: &Path) -> Option<f64> {

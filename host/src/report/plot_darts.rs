@@ -7,10 +7,9 @@
 //! over runs as error bars; linear axes as in the paper.
 
 use super::darts::CURVE_HEADER;
-use super::plot::{lines_of, mean_std, register_bundled_font, Line as GameLine};
+use super::plot::{lines_of, mean_std, read_curve, register_bundled_font, Line as GameLine};
 use crate::sim::darts::{ThrowOutcome, BOARD_RADIUS_M};
 use plotters::prelude::*;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Whether `dir/curve.csv` is a darts curve (by its header).
@@ -21,59 +20,10 @@ pub fn is_darts_dir(dir: &Path) -> bool {
         .unwrap_or(false)
 }
 
-/// Reads a darts `curve.csv` into one line per algo. Errors name the file and line.
+/// Reads a darts `curve.csv` into one line per algo: per game, the mean over runs of the game's
+/// mean cost and its standard deviation. Errors name the file and line.
 pub fn read_game_lines(dir: &Path) -> Result<Vec<GameLine>, String> {
-    let path = dir.join("curve.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut it = text.lines();
-    if it.next().map(str::trim) != Some(CURVE_HEADER) {
-        return Err(format!(
-            "{}: expected header {CURVE_HEADER}",
-            path.display()
-        ));
-    }
-    // algo -> rollout -> run -> (sum, count)
-    type PerRun = BTreeMap<u64, (f64, usize)>;
-    let mut by: BTreeMap<String, BTreeMap<u64, PerRun>> = BTreeMap::new();
-    for (i, line) in it.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        let bad = || format!("{}:{}: malformed row {line:?}", path.display(), i + 2);
-        if f.len() != 6 {
-            return Err(bad());
-        }
-        let run: u64 = f[1].parse().map_err(|_| bad())?;
-        let rollout: u64 = f[2].parse().map_err(|_| bad())?;
-        let cost: f64 = f[4].parse().map_err(|_| bad())?;
-        if !cost.is_finite() {
-            return Err(bad());
-        }
-        let e = by
-            .entry(f[0].to_string())
-            .or_default()
-            .entry(rollout)
-            .or_default()
-            .entry(run)
-            .or_default();
-        e.0 += cost;
-        e.1 += 1;
-    }
-    if by.is_empty() {
-        return Err(format!("{}: no data rows", path.display()));
-    }
-    Ok(by
-        .into_iter()
-        .map(|(label, m)| GameLine {
-            label,
-            points: m
-                .into_iter()
-                .map(|(r, runs)| {
-                    let v: Vec<f64> = runs.values().map(|(s, n)| s / *n as f64).collect();
-                    let (mean, std) = mean_std(&v);
-                    (r, mean, std)
-                })
-                .collect(),
-        })
-        .collect())
+    read_curve(dir, CURVE_HEADER, 6, [1, 2, 4], |v| mean_std(v).0)
 }
 
 /// Draws Fig. 9 of `dirs` into `out`.
