@@ -1,4 +1,4 @@
-//! Reproduces every case of `shared/vectors/crkr_vectors.json` (paper sec. 2.3) through the
+//! Reproduces every case of `tests/data/crkr_vectors.json` (paper sec. 2.3) through the
 //! incremental path (appends, and appends + removals of decoy samples), in both variance modes,
 //! and the add/remove `sequence` after every op, within the file's stated tolerance:
 //! mean |diff| ≤ 1e-9 (1 + |expected|), variance |diff| ≤ 1e-9.
@@ -8,7 +8,7 @@ use serde_json::Value;
 
 const VECTORS: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/vectors/crkr_vectors.json"
+    "/../tests/data/crkr_vectors.json"
 ));
 
 fn f(v: &Value) -> f64 {

@@ -11,7 +11,7 @@ use std::process::Command;
 
 fn vectors() -> Value {
     let p =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/vectors/crkr_vectors.json");
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/data/crkr_vectors.json");
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 

@@ -4,7 +4,8 @@
 
 use std::path::PathBuf;
 
-/// The `shared/` folder beside the repository (reference vectors, the paper).
-pub fn shared_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared")
+/// The repository's reference data (`tests/data/`: CrKR and cannon vectors; its README says
+/// where they came from). Nothing in the workspace reads a path outside the repository.
+pub fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
 }
