@@ -26,6 +26,56 @@ fn bad_input_exits_2_with_a_message() {
     assert_bad_input(&cases, "");
 }
 
+/// An option that does not apply to the chosen learner is an error naming the option, never
+/// silently ignored.
+#[test]
+fn options_of_another_learner_are_refused_by_name() {
+    for (args, name) in [
+        (
+            vec!["cannon", "--algo", "rwr", "--lambda", "0.3"],
+            "--lambda",
+        ),
+        (
+            vec!["cannon", "--algo", "rwr", "--max-age", "10"],
+            "--max-age",
+        ),
+        (
+            vec!["cannon", "--algo", "crkr", "--rwr-beta", "3"],
+            "--rwr-beta",
+        ),
+        (
+            vec!["cannon", "--algo", "fd", "--capacity", "50"],
+            "--capacity",
+        ),
+        (
+            vec!["cannon", "--algo", "gpr-prior", "--teacher-shots", "5"],
+            "--teacher-shots",
+        ),
+        (
+            vec!["cannon", "--algo", "crkr", "--fd-alpha", "3"],
+            "--fd-alpha",
+        ),
+        (
+            vec!["cannon", "--algo", "rwr", "--via", "loopback"],
+            "--via",
+        ),
+        (
+            vec!["darts", "--algo", "rwr", "--bandwidths", "0.2,0.2"],
+            "--bandwidths",
+        ),
+        (
+            vec!["darts", "--algo", "rwr", "--eviction", "oldest"],
+            "--eviction",
+        ),
+        (
+            vec!["darts", "--algo", "crkr", "--rwr-ridge", "2"],
+            "--rwr-ridge",
+        ),
+    ] {
+        assert_bad_input(&[args], name);
+    }
+}
+
 fn run_to(dir: &Path, seed: &str, extra: &[&str]) {
     let mut args = vec![
         "cannon", "--runs", "3", "--shots", "600", "--seed", seed, "--out",
@@ -88,7 +138,9 @@ fn every_algo_and_the_sweep_write_their_files() {
             "cannon", "--algo", algo, "--runs", "2", "--shots", "300", "--out",
         ];
         args.push(d.to_str().unwrap());
-        args.extend_from_slice(&["--teacher-shots", "300"]);
+        if algo == "gpr-final" {
+            args.extend_from_slice(&["--teacher-shots", "300"]);
+        }
         let o = metaprim(&args);
         assert!(
             o.status.success(),

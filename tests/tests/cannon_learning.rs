@@ -1,20 +1,47 @@
 //! Reduced versions of the toy-cannon study (paper sec. 3.1) that assert learning happens.
 //! A few thousand shots each; the full studies are `metaprim cannon` runs (BENCHMARKS.md).
 
-use metaprim_host::learn::experiment::{run_study, Algo, Scalar, Spec, Study};
+use metaprim_host::cli::cannon::learner_defaults;
+use metaprim_host::learn::{Algo, LearnError, Scalar};
 use metaprim_host::report::median;
+use metaprim_host::sim::cannon::{Cannon, CannonEval, TEST_STATES};
+use metaprim_host::study::{in_process, run_study, StudyRecord, StudySpec};
 
-fn study(algo: Algo, shots: u64, f: impl FnOnce(&mut Spec)) -> Study {
-    let mut spec = Spec::new(algo, 3, shots, 2024);
+const SEED: u64 = 2024;
+
+fn study(algo: Algo, shots: u64, f: impl FnOnce(&mut StudySpec)) -> StudyRecord<CannonEval> {
+    let mut spec = StudySpec {
+        runs: 3,
+        episodes: shots,
+        seed: SEED,
+        learner: learner_defaults(),
+        label: None,
+    };
+    spec.learner.algo = algo;
     f(&mut spec);
-    run_study(&spec, &|_| {}).expect("study runs")
+    let make_task =
+        |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(SEED, TEST_STATES)) };
+    let learners = in_process(SEED, &make_task);
+    run_study(&spec, &make_task, &learners, &|_| {}).expect("study runs")
 }
 
-fn finals(st: &Study) -> Vec<f64> {
-    st.curves
+fn curve(st: &StudyRecord<CannonEval>, run: usize) -> Vec<f64> {
+    st.runs[run]
+        .evals
         .iter()
-        .map(|c| c.last().unwrap().test_cost)
+        .map(|(_, e)| e.test_cost)
         .collect()
+}
+
+fn finals(st: &StudyRecord<CannonEval>) -> Vec<f64> {
+    (0..st.runs.len())
+        .map(|r| *curve(st, r).last().unwrap())
+        .collect()
+}
+
+fn optimum_mean() -> f64 {
+    let o = Cannon::for_study(SEED, TEST_STATES).test_optimum();
+    o.iter().map(|x| x.1).sum::<f64>() / o.len() as f64
 }
 
 /// The stated factor: after 3000 shots CrKR's test cost is at most a fifth of the initial
@@ -25,11 +52,13 @@ const CRKR_FACTOR: f64 = 5.0;
 #[test]
 fn crkr_test_cost_falls_by_the_stated_factor_at_f64_and_f32() {
     for scalar in [Scalar::F64, Scalar::F32] {
-        let st = study(Algo::Crkr, 3000, |s| s.scalar = scalar);
-        for c in &st.curves {
-            let (first, last) = (c[0].test_cost, c.last().unwrap().test_cost);
+        let st = study(Algo::Crkr, 3000, |s| s.learner.scalar = scalar);
+        let opt = optimum_mean();
+        for r in 0..st.runs.len() {
+            let c = curve(&st, r);
+            let (first, last) = (c[0], *c.last().unwrap());
             assert!(last * CRKR_FACTOR <= first, "{scalar:?}: {first} -> {last}");
-            assert!(last >= st.optimum.mean, "below the physical optimum?");
+            assert!(last >= opt, "below the physical optimum?");
         }
     }
 }
@@ -45,13 +74,13 @@ fn crkr_beats_rwr_at_equal_shots() {
     // Measured: 0.162 against 0.346 (median of 3 runs at 3000 shots), a factor 2.1.
     assert!(1.5 * c < r, "CrKR {c} vs RWR {r}");
     // RWR learns too (it is a real competitor, not a strawman).
-    assert!(r < rwr.curves[0][0].test_cost, "RWR did not improve: {r}");
+    assert!(r < curve(&rwr, 0)[0], "RWR did not improve: {r}");
 }
 
 #[test]
 fn gpr_on_prior_demonstrations_cannot_beat_the_prior_by_much() {
     let st = study(Algo::GprPrior, 300, |_| {});
-    let init = st.curves[0][0].test_cost;
+    let init = curve(&st, 0)[0];
     for f in finals(&st) {
         assert!(
             f > 0.8 * init,

@@ -193,10 +193,11 @@ fn episode<T: Transport>(c: &mut Client<T>, h: &mut HostState) -> Result<f32, Cl
         }
         other => panic!("{other:?}"),
     };
-    task.reset(&s).unwrap();
-    let out = task.run(&[f64::from(meta[0]), f64::from(meta[1])]).unwrap();
+    let out = task
+        .run(&s, &[f64::from(meta[0]), f64::from(meta[1])])
+        .unwrap();
     let cost = out.cost as f32;
-    if out.in_range {
+    if out.accepted {
         match c.call(RequestBody::Report {
             state: v(&s32),
             meta,
@@ -215,7 +216,7 @@ fn episode<T: Transport>(c: &mut Client<T>, h: &mut HostState) -> Result<f32, Cl
 /// Mean cannon cost of the board's mean policy (Predict, no exploration) on a fixed test set.
 fn test_cost<T: Transport>(c: &mut Client<T>) -> f64 {
     let mut rng = Rng::new(99);
-    let task = Cannon::new();
+    let mut task = Cannon::new();
     let mut total = 0.0;
     const N: usize = 12;
     for _ in 0..N {

@@ -6,7 +6,6 @@
 
 use metaprim_core::Rng;
 use metaprim_host::learn::crkr::{Acceptance, CrkrOptions};
-use metaprim_host::learn::experiment::cannon_initial;
 use metaprim_host::learn::remote::{Boards, RemoteCrkr};
 use metaprim_host::learn::Learner;
 use metaprim_host::link::{Loopback, Via};
@@ -24,7 +23,8 @@ fn opts() -> CrkrOptions {
 
 fn learner(seed: u64) -> RemoteCrkr {
     let boards = Boards::new(Via::Loopback, 0.0, 24, seed, Duration::ZERO).unwrap();
-    RemoteCrkr::new(&boards, 0, &opts(), &cannon_initial(), seed).unwrap()
+    let init = Cannon::new().demonstrations()[0].clone();
+    RemoteCrkr::new(&boards, 0, &opts(), &init, seed).unwrap()
 }
 
 /// `n` episodes of Algorithm 1 on the cannon; returns their costs.
@@ -36,9 +36,8 @@ fn episodes(l: &mut RemoteCrkr, states: &mut Rng, n: usize) -> Vec<f64> {
             task.draw_state(states, &mut s);
             let mut g = [0.0; 2];
             l.sample(&s, &mut g).unwrap();
-            task.reset(&s).unwrap();
-            let out = task.run(&g).unwrap();
-            l.observe(&s, &g, &out).unwrap();
+            let out = task.run(&s, &g).unwrap();
+            l.observe(&s, &g, &out.feedback()).unwrap();
             out.cost
         })
         .collect()

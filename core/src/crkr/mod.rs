@@ -49,7 +49,8 @@ pub const MAX_META_DIM: usize = 16;
 
 /// Which predictive variance (paper sec. 2.3): `Text` = k(s,s) + λ − kᵀ(K+λC)⁻¹k (default),
 /// `Box` = Algorithm 1's box, without "+ λ".
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum VarianceMode {
     /// σ²(s) = k(s,s) + λ − k(s)ᵀ(K + λC)⁻¹k(s), the equation in the text of sec. 2.3.
     #[default]
@@ -60,7 +61,8 @@ pub enum VarianceMode {
 
 /// What to do when the buffer is full. Never drops a sample silently: `insert` reports it.
 /// See the [`eviction`](self) module docs for why the default is local.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Eviction<T> {
     /// Drop the oldest sample (always accepts the new one).
     Oldest,

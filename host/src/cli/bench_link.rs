@@ -126,9 +126,8 @@ pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
             other => return Err(format!("unexpected reply {other:?}")),
         };
         let mid = c.stats();
-        task.reset(&s).map_err(|e| e.to_string())?;
         let g = [f64::from(meta[0]), f64::from(meta[1])];
-        let cost = task.run(&g).map_err(|e| e.to_string())?.cost;
+        let cost = task.run(&s, &g).map_err(|e| e.to_string())?.cost;
         if e < a.episodes / 5 {
             early_cost += cost;
         } else if e >= a.episodes - a.episodes / 5 {

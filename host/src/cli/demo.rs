@@ -2,7 +2,9 @@
 //! 3.1), in memory, no hardware and no set-up: prints the falling test cost of the mean policy
 //! against the physical optimum.
 
-use crate::learn::experiment::{run_study, Algo, Spec};
+use crate::learn::LearnError;
+use crate::sim::cannon::{Cannon, TEST_STATES};
+use crate::study::{self, StudySpec};
 use clap::Args;
 
 /// Options of `metaprim demo`.
@@ -21,7 +23,16 @@ pub fn run(a: &DemoArgs) -> Result<(), String> {
     if a.shots == 0 {
         return Err("--shots must be at least 1".into());
     }
-    let spec = Spec::new(Algo::Crkr, 1, a.shots, a.seed);
+    let spec = StudySpec {
+        runs: 1,
+        episodes: a.shots,
+        seed: a.seed,
+        learner: super::cannon::learner_defaults(),
+        label: None,
+    };
+    let seed = a.seed;
+    let make_task =
+        move |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(seed, TEST_STATES)) };
     println!(
         "metaprim demo: CrKR learns to shoot a toy cannon (Kober et al. 2012, sec. 3.1).\n\
          State: desired distance in [1, 3] m and wind in [0, 1] m/s; meta-parameters: the ball's\n\
@@ -29,16 +40,18 @@ pub fn run(a: &DemoArgs) -> Result<(), String> {
          high parabola (1, 10) m/s. Test cost: mean cost of the mean policy on 25 unseen states.\n"
     );
     let t0 = std::time::Instant::now();
-    let st = run_study(&spec, &|_| {}).map_err(|e| e.to_string())?;
+    let make_learner = study::in_process(seed, &make_task);
+    let st =
+        study::run_study(&spec, &make_task, &make_learner, &|_| {}).map_err(|e| e.to_string())?;
     let secs = t0.elapsed().as_secs_f64();
-    let opt = st.optimum.mean;
+    let optimum = make_task(0).map_err(|e| e.to_string())?.test_optimum();
+    let opt = optimum.iter().map(|o| o.1).sum::<f64>() / optimum.len() as f64;
     println!(
         "{:>8}  {:>10}  {:>12}",
         "shots", "test cost", "over optimum"
     );
-    let curve = &st.curves[0];
     let mut next = 0u64;
-    for p in curve {
+    for (_, p) in &st.runs[0].evals {
         if p.shots >= next || p.shots == a.shots {
             println!(
                 "{:>8}  {:>10.5}  {:>11.1}%",

@@ -1,5 +1,6 @@
 //! The `metaprim` command line: one subcommand per job, each in its own module.
 
+pub mod args;
 pub mod cannon;
 pub mod darts;
 pub mod demo;
@@ -13,6 +14,7 @@ pub mod bench_link;
 pub mod crkr;
 pub mod link;
 pub mod qemu;
+pub mod study;
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
 /// Regression (Kober et al. 2012).

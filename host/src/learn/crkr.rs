@@ -37,7 +37,8 @@ use metaprim_core::{Real, Rng};
 use nalgebra::DMatrix;
 
 /// The prior mean of the regression.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
 pub enum Prior {
     /// Regress Γ − γ⁰ and add γ⁰ back (default).
     #[default]
@@ -47,7 +48,8 @@ pub enum Prior {
 }
 
 /// Which shots are offered to the buffer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
 pub enum Acceptance {
     /// Only shots whose outcome landed in range (default, the paper's rule).
     #[default]
@@ -57,7 +59,7 @@ pub enum Acceptance {
 }
 
 /// Options of the CrKR learner.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct CrkrOptions {
     /// Kernel bandwidth per state dimension.
     pub bandwidths: Vec<f64>,
@@ -99,16 +101,9 @@ impl Default for CrkrOptions {
     }
 }
 
-/// The initial example (s⁰, γ⁰, C⁰) of Algorithm 1's preparation step.
-#[derive(Clone, Debug, PartialEq)]
-pub struct InitialExample {
-    /// s⁰.
-    pub state: Vec<f64>,
-    /// γ⁰.
-    pub meta: Vec<f64>,
-    /// C⁰ (> 0).
-    pub cost: f64,
-}
+/// The initial example (s⁰, γ⁰, C⁰) of Algorithm 1's preparation step: a task's first
+/// demonstration.
+pub use crate::sim::Sample as InitialExample;
 
 /// The CrKR learner at scalar `T` (f64 on the host, f32 as on the board).
 pub struct CrkrLearner<T: Real> {
@@ -223,7 +218,7 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
                 self.born.pop_front();
             }
         }
-        if self.acceptance == Acceptance::InRange && !outcome.in_range {
+        if self.acceptance == Acceptance::InRange && !outcome.accepted {
             return Ok(());
         }
         to_t(state, &mut self.s);
@@ -318,7 +313,8 @@ mod tests {
             let s = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
             let o = Outcome {
                 cost: rng.uniform(0.5, 2.0),
-                in_range: true,
+                accepted: true,
+                info: (),
             };
             l.observe(&s, &[s[0], s[1]], &o).unwrap();
             seen.push(s);

@@ -18,7 +18,7 @@ use nalgebra::{DMatrix, DVector};
 /// Options of the FD learner. Defaults tuned on 2-run x 500 000-shot sweeps of the cannon
 /// (BENCHMARKS.md): α ∈ {0.1 .. 50}, ε ∈ {0.03, 0.1, 0.3}, step clip ∈ {1 .. 50}; α = 20, ε = 0.1,
 /// clip 5 was best (+14 % over the optimum at 500 000 shots, against +166 % for α = 0.5, clip 1).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FdConfig {
     /// Learning rate α.
     pub alpha: f64,

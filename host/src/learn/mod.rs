@@ -1,9 +1,12 @@
-//! Learners and the experiment runner.
+//! Learners, and their registry.
 //!
 //! A learner is a type implementing [`Learner`]: the *policy side* of Algorithm 1 (paper sec.
 //! 2.3). It samples meta-parameters for a state, observes the outcome of the episode, and predicts
-//! its mean policy for evaluation. The runner ([`runner`]) implements Algorithm 1's loop and the
-//! evaluation protocol of paper sec. 3.1; it knows neither the task's nor the learner's insides.
+//! its mean policy for evaluation. The study runner ([`crate::study`]) implements Algorithm 1's
+//! loop; it knows neither the task's nor the learner's insides. The registry is [`Algo`] (the
+//! `--algo` choices), [`LearnerSpec`] (a learner and its options, as `summary.json` records
+//! them) and [`make_learner`]; adding a learner is one file here plus its [`Algo`] variant and
+//! its arm in [`make_learner`].
 //!
 //! Each learner owns its own random generator (seeded when it is built), exactly as a board that
 //! holds the policy would: this is the seam for a *remote* learner that forwards `sample`,
@@ -15,23 +18,218 @@
 //! - [`rwr`]: reward-weighted regression on a 5x5 RBF policy (Peters and Schaal 2008a).
 //! - [`fd`]: finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
 //! - [`gpr`]: supervised Gaussian process regression on demonstrations (paper Fig. 5).
-//! - [`darts`]: the dart study of paper sec. 3.2 (CrKR or RWR, games of Around the Clock).
 //! - [`rbf`]: the shared parametric RBF policy; [`gp`]: dense kernel regression (nalgebra).
 
 pub mod crkr;
-pub mod darts;
-pub mod experiment;
 pub mod fd;
 pub mod gp;
 pub mod gpr;
 pub mod rbf;
 pub mod remote;
-pub mod runner;
 pub mod rwr;
 
-use crate::sim::{Outcome, TaskError};
+use crate::sim::{Outcome, Sample, TaskError};
 use core::fmt;
 use metaprim_core::crkr::CrkrError;
+use serde::Serialize;
+
+/// The learners a study can run (`--algo`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algo {
+    /// Cost-regularized Kernel Regression (paper sec. 2.3).
+    Crkr,
+    /// Reward-weighted regression on an RBF policy (Peters and Schaal 2008a).
+    Rwr,
+    /// Finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
+    Fd,
+    /// GP regression on demonstrations of the CrKR prior (paper Fig. 5).
+    GprPrior,
+    /// GP regression on demonstrations of a final CrKR policy (paper Fig. 5).
+    GprFinal,
+}
+
+impl Algo {
+    /// The name used on the command line and in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Crkr => "crkr",
+            Self::Rwr => "rwr",
+            Self::Fd => "fd",
+            Self::GprPrior => "gpr-prior",
+            Self::GprFinal => "gpr-final",
+        }
+    }
+
+    /// Whether the learner is, or is taught by, CrKR (so CrKR's options apply to it).
+    pub fn uses_crkr(self) -> bool {
+        matches!(self, Self::Crkr | Self::GprPrior | Self::GprFinal)
+    }
+}
+
+/// The scalar type the CrKR learner computes in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Scalar {
+    /// f64 (host default).
+    #[default]
+    F64,
+    /// f32 (the board's scalar).
+    F32,
+}
+
+/// Options of the GPR learners.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GprOptions {
+    /// Noise variance σ_n² (> 0).
+    pub noise: f64,
+    /// Shots of the CrKR teacher run of `gpr-final`.
+    pub teacher_shots: u64,
+}
+
+impl Default for GprOptions {
+    fn default() -> Self {
+        Self {
+            noise: 0.1,
+            teacher_shots: 10_000,
+        }
+    }
+}
+
+/// A learner and all its options: what [`make_learner`] builds and `summary.json` records.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LearnerSpec {
+    /// The learner.
+    pub algo: Algo,
+    /// CrKR's scalar.
+    pub scalar: Scalar,
+    /// Choose CrKR's bandwidths by cross-validation before the runs (against the task's optimum;
+    /// see [`crate::study::cross_validate`]), instead of `crkr.bandwidths` as given.
+    pub cv: bool,
+    /// CrKR options (also the teacher of the GPR learners).
+    pub crkr: crkr::CrkrOptions,
+    /// RWR options.
+    pub rwr: rwr::RwrConfig,
+    /// FD options.
+    pub fd: fd::FdConfig,
+    /// GPR options.
+    pub gpr: GprOptions,
+}
+
+impl LearnerSpec {
+    /// The default `algo` column of a study: the learner's name (`crkr`, `crkr-f32`, `rwr`,
+    /// `rwr-buffer`, `fd`, `gpr-prior`, `gpr-final`).
+    pub fn label(&self) -> String {
+        match (self.algo, self.scalar, &self.rwr.shots) {
+            (Algo::Crkr, Scalar::F32, _) => "crkr-f32".into(),
+            (Algo::Rwr, _, rwr::ShotSet::Buffer { .. }) => "rwr-buffer".into(),
+            (a, _, _) => a.as_str().into(),
+        }
+    }
+
+    /// The options of the chosen learner only, for `summary.json`.
+    pub fn to_json(&self) -> serde_json::Value {
+        fn j<T: Serialize>(x: &T) -> serde_json::Value {
+            // The option structs hold numbers, strings and enums only: this cannot fail.
+            serde_json::to_value(x).unwrap_or_default()
+        }
+        let mut v = serde_json::json!({ "algo": self.algo, "scalar": self.scalar });
+        match self.algo {
+            Algo::Rwr => v["rwr"] = j(&self.rwr),
+            Algo::Fd => v["fd"] = j(&self.fd),
+            a => {
+                v["bandwidths_cross_validated"] = self.cv.into();
+                v["crkr"] = j(&self.crkr);
+                if a != Algo::Crkr {
+                    v["gpr"] = j(&self.gpr);
+                }
+            }
+        }
+        v
+    }
+}
+
+/// What a learner may know of its task (see [`crate::study::task_info`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskInfo {
+    /// The task's name.
+    pub name: &'static str,
+    /// The state range, one `(low, high)` per state dimension.
+    pub state_bounds: Vec<(f64, f64)>,
+    /// The meta-parameter dimension.
+    pub meta_dim: usize,
+    /// The demonstrations; the first is the initial example.
+    pub demonstrations: Vec<Sample>,
+    /// The meta-parameter limits (the robot's).
+    pub meta_limits: Vec<(f64, f64)>,
+}
+
+impl TaskInfo {
+    /// The initial example (s⁰, γ⁰, C⁰): the first demonstration.
+    pub fn initial(&self) -> Result<&Sample, LearnError> {
+        self.demonstrations
+            .first()
+            .ok_or(LearnError::BadConfig(format!(
+                "{} has no demonstration",
+                self.name
+            )))
+    }
+}
+
+/// Runs a teacher learner for a number of episodes on the study's task (for `gpr-final`).
+pub type Teach<'a> = dyn FnMut(&mut dyn Learner, u64) -> Result<(), LearnError> + 'a;
+
+fn make_crkr(
+    opts: &crkr::CrkrOptions,
+    scalar: Scalar,
+    init: &Sample,
+    seed: u64,
+) -> Result<Box<dyn Learner>, LearnError> {
+    Ok(match scalar {
+        Scalar::F64 => Box::new(crkr::CrkrLearner::<f64>::new(opts, init, seed)?),
+        Scalar::F32 => Box::new(crkr::CrkrLearner::<f32>::new(opts, init, seed)?),
+    })
+}
+
+/// Builds the learner `spec` for `task`, with its generator seeded by `seed`. The GPR learners'
+/// CrKR teacher is seeded by `teacher_seed`; `gpr-final`'s teacher first learns through `teach`.
+pub fn make_learner(
+    spec: &LearnerSpec,
+    task: &TaskInfo,
+    seed: u64,
+    teacher_seed: u64,
+    teach: &mut Teach<'_>,
+) -> Result<Box<dyn Learner>, LearnError> {
+    let init = task.initial()?;
+    Ok(match spec.algo {
+        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, init, seed)?,
+        Algo::Rwr => Box::new(rwr::Rwr::new(
+            spec.rwr.clone(),
+            &task.state_bounds,
+            &init.meta,
+            seed,
+        )?),
+        Algo::Fd => Box::new(fd::Fd::new(
+            spec.fd.clone(),
+            &task.state_bounds,
+            &init.meta,
+            seed,
+        )?),
+        Algo::GprPrior | Algo::GprFinal => {
+            let mut teacher = make_crkr(&spec.crkr, spec.scalar, init, teacher_seed)?;
+            if spec.algo == Algo::GprFinal {
+                teach(teacher.as_mut(), spec.gpr.teacher_shots)?;
+            }
+            Box::new(gpr::Gpr::new(
+                spec.algo.as_str(),
+                teacher,
+                spec.crkr.bandwidths.clone(),
+                spec.gpr.noise,
+                init.meta.clone(),
+            )?)
+        }
+    })
+}
 
 /// Why a learner or a run failed.
 #[derive(Clone, Debug, PartialEq)]

@@ -33,8 +33,7 @@ use metaprim_core::protocol::{
 use metaprim_core::Rng;
 
 use super::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
-use super::experiment::{cannon_initial, Algo, Spec};
-use super::{derive_seed, stream, LearnError, Learner};
+use super::{derive_seed, stream, Algo, LearnError, Learner, LearnerSpec, TaskInfo};
 use crate::link::{self, Client, ClientError, Faulty, Transport, Via};
 use crate::sim::Outcome;
 
@@ -471,7 +470,7 @@ impl Learner for RemoteCrkr {
         meta: &[f64],
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
-        if self.acceptance == Acceptance::InRange && !outcome.in_range {
+        if self.acceptance == Acceptance::InRange && !outcome.accepted {
             return Ok(());
         }
         self.report(vector(state)?, vector(meta)?, outcome.cost as f32)
@@ -487,20 +486,22 @@ impl Learner for RemoteCrkr {
     }
 }
 
-/// A learner factory for [`run_study_with`](super::experiment::run_study_with): run `r`'s CrKR
-/// policy on a board from `boards`, seeded exactly as the in-process learner of run `r`.
+/// A learner factory for [`run_study`](crate::study::run_study) with study seed `seed`: run
+/// `r`'s CrKR policy on a board from `boards`, seeded exactly as the in-process learner of run
+/// `r` (`(seed, LEARNER, r)`), configured from the task's dimensions and initial example.
 pub fn factory(
     boards: Arc<Boards>,
-) -> impl Fn(&Spec, u64) -> Result<Box<dyn Learner>, LearnError> + Sync {
-    move |spec: &Spec, run: u64| {
+    seed: u64,
+) -> impl Fn(&LearnerSpec, &TaskInfo, u64) -> Result<Box<dyn Learner>, LearnError> + Sync {
+    move |spec: &LearnerSpec, info: &TaskInfo, run: u64| {
         if spec.algo != Algo::Crkr {
             return Err(LearnError::BadConfig(format!(
                 "only CrKR runs on a board, not {}",
                 spec.algo.as_str()
             )));
         }
-        let seed = derive_seed(spec.seed, stream::LEARNER, run);
-        let l = RemoteCrkr::new(&boards, run, &spec.crkr, &cannon_initial(), seed)?;
+        let seed = derive_seed(seed, stream::LEARNER, run);
+        let l = RemoteCrkr::new(&boards, run, &spec.crkr, info.initial()?, seed)?;
         Ok(Box::new(l) as Box<dyn Learner>)
     }
 }

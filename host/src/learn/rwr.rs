@@ -21,7 +21,7 @@ use nalgebra::DMatrix;
 use std::collections::VecDeque;
 
 /// Options of the RWR learner (defaults: the tuned values, see BENCHMARKS.md).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct RwrConfig {
     /// Initial exploration standard deviation σ₀ in m/s.
     pub sigma0: f64,
@@ -46,7 +46,8 @@ pub struct RwrConfig {
 }
 
 /// The regression set of RWR.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum ShotSet {
     /// The `n` most recent shots (classic RWR).
     Window(usize),
@@ -288,7 +289,7 @@ impl Learner for Rwr {
             meta: meta.to_vec(),
             cost: outcome.cost,
         };
-        self.offer(shot, outcome.in_range);
+        self.offer(shot, outcome.accepted);
         self.since_update += 1;
         if self.since_update >= self.cfg.update_every {
             self.since_update = 0;

@@ -1,40 +1,67 @@
-//! Result files: learning curves as CSV ([`write_curve_csv`]), study summaries as JSON
-//! ([`summary_json`]), and the paper's figures as PNG ([`plot`]).
+//! Result files and figures.
 //!
-//! File formats (later tools rely on them):
-//! - `curve.csv`: header `algo,run,shots,test_cost`, one row per evaluation point and run.
-//! - `summary.json`: `algo`, `seed`, `test_seed`, `parameters`, `test_states` ([[distance, wind],
-//!   ...]), `optimum_per_state`, `optimum_meta_per_state`, `optimum_mean`, `runs` (per run
-//!   `run`, `initial_test_cost`, `final_test_cost`, `shots_to_5pct`, `shots_to_1pct`, the last two
-//!   null if never reached) and `median` (of `final_test_cost`, `shots_to_5pct`, `shots_to_1pct`
-//!   over runs; a shot count is null when the median run never reached it).
+//! Every study writes `DIR/curve.csv` (the task's [`Evaluation`] rows under its header) and
+//! `DIR/summary.json` (the task's [`Task::summary`]); their fields are documented with each task
+//! ([`crate::sim::cannon::summary_json`], [`crate::sim::darts`]). Both are written to a temporary
+//! file in the same directory, synced and renamed, so a reader never sees half a file.
 //!
 //! Nothing time-dependent goes into the files: the same seed gives byte-identical files.
+//!
+//! - [`plot`] / [`plot_darts`]: the paper's figures as PNG.
 
-pub mod darts;
 pub mod plot;
 pub mod plot_darts;
 
-use crate::learn::experiment::{shots_to_within, Study};
-use serde_json::{json, Value};
-use std::fmt::Write as _;
+use crate::sim::{Evaluation, Task};
+use crate::study::{curve_csv, StudyRecord};
+use std::io::Write as _;
+use std::path::Path;
 
-/// Renders the learning curves of studies as CSV text (`algo,run,shots,test_cost`).
-pub fn curve_csv(studies: &[&Study]) -> String {
-    let mut s = String::from("algo,run,shots,test_cost\n");
-    for st in studies {
-        for (r, c) in st.curves.iter().enumerate() {
-            for p in c {
-                let _ = writeln!(s, "{},{},{},{:e}", st.label, r, p.shots, p.test_cost);
-            }
-        }
+/// Writes `text` to `path` atomically: a temporary file beside it, synced, then renamed over it.
+pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let name = path
+        .file_name()
+        .ok_or_else(|| std::io::Error::other("not a file path"))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(".tmp");
+    let tmp = match dir {
+        Some(d) => d.join(&tmp_name),
+        None => Path::new(&tmp_name).to_path_buf(),
+    };
+    let r = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    s
+    r
 }
 
-/// Writes [`curve_csv`] to `path`.
-pub fn write_curve_csv(path: &std::path::Path, studies: &[&Study]) -> std::io::Result<()> {
-    std::fs::write(path, curve_csv(studies))
+/// Writes `value` as pretty JSON with a final newline to `path` ([`write_atomic`]).
+pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
+    write_atomic(path, &(text + "\n"))
+}
+
+/// Writes `curve.csv` and `summary.json` of one study into `dir` (created if missing); an error
+/// names the file.
+pub fn write_study<T: Task>(dir: &Path, task: &T, st: &StudyRecord<T::Eval>) -> Result<(), String> {
+    let at = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    std::fs::create_dir_all(dir).map_err(|e| at(dir, e))?;
+    let c = dir.join("curve.csv");
+    write_atomic(&c, &curve_csv(&[st])).map_err(|e| at(&c, e))?;
+    let s = dir.join("summary.json");
+    write_json(&s, &task.summary(st)).map_err(|e| at(&s, e))
+}
+
+/// Writes the `curve.csv` of several studies of one task into `path` ([`write_atomic`]).
+pub fn write_curves<E: Evaluation>(path: &Path, studies: &[&StudyRecord<E>]) -> Result<(), String> {
+    write_atomic(path, &curve_csv(studies)).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Median of values (mean of the two middle ones for an even count).
@@ -59,88 +86,6 @@ pub fn median_shots(v: &[Option<u64>]) -> Option<f64> {
         .map(|o| o.map_or(f64::INFINITY, |n| n as f64))
         .collect();
     median(&x).filter(|m| m.is_finite())
-}
-
-/// The summary of a study as JSON (see the module docs for the fields).
-pub fn summary_json(st: &Study) -> Value {
-    let opt = st.optimum.mean;
-    let runs: Vec<Value> = st
-        .curves
-        .iter()
-        .enumerate()
-        .map(|(r, c)| {
-            json!({
-                "run": r,
-                "initial_test_cost": c.first().map(|p| p.test_cost),
-                "final_test_cost": c.last().map(|p| p.test_cost),
-                "final_excess_over_optimum": c.last().map(|p| p.test_cost / opt - 1.0),
-                "shots_to_5pct": shots_to_within(c, opt, 0.05),
-                "shots_to_1pct": shots_to_within(c, opt, 0.01),
-            })
-        })
-        .collect();
-    let finals: Vec<f64> = st
-        .curves
-        .iter()
-        .filter_map(|c| c.last().map(|p| p.test_cost))
-        .collect();
-    let s5: Vec<Option<u64>> = st
-        .curves
-        .iter()
-        .map(|c| shots_to_within(c, opt, 0.05))
-        .collect();
-    let s1: Vec<Option<u64>> = st
-        .curves
-        .iter()
-        .map(|c| shots_to_within(c, opt, 0.01))
-        .collect();
-    let sp = &st.spec;
-    let c = &sp.crkr;
-    json!({
-        "algo": st.label,
-        "task": "cannon",
-        "seed": sp.seed,
-        "test_seed": st.test_seed,
-        "parameters": {
-            "runs": sp.runs,
-            "shots": sp.shots,
-            "test_states": sp.test_states,
-            "crkr": {
-                "lambda": c.lambda,
-                "bandwidths": c.bandwidths,
-                "capacity": c.capacity,
-                "eviction": format!("{:?}", c.eviction),
-                "variance": format!("{:?}", c.variance),
-                "prior": format!("{:?}", c.prior),
-                "acceptance": format!("{:?}", c.acceptance),
-                "exploration_scale": c.exploration_scale,
-                "scalar": format!("{:?}", sp.scalar),
-                "cross_validated": st.cv.as_ref().map(|(h, e)| json!({"bandwidths": h, "loo_error": e})),
-            },
-            "rwr": format!("{:?}", sp.rwr),
-            "fd": format!("{:?}", sp.fd),
-            "gpr": {"noise": sp.gp_noise, "teacher_shots": sp.teacher_shots},
-        },
-        "test_states": st.test.states,
-        "optimum_per_state": st.optimum.cost,
-        "optimum_meta_per_state": st.optimum.meta,
-        "optimum_mean": opt,
-        "runs": runs,
-        "median": {
-            "final_test_cost": median(&finals),
-            "final_excess_over_optimum": median(&finals).map(|m| m / opt - 1.0),
-            "shots_to_5pct": median_shots(&s5),
-            "shots_to_1pct": median_shots(&s1),
-        },
-    })
-}
-
-/// Writes `curve.csv` and `summary.json` of one study into `dir` (created if missing).
-pub fn write_study(dir: &std::path::Path, st: &Study) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    write_curve_csv(&dir.join("curve.csv"), &[st])?;
-    let text = serde_json::to_string_pretty(&summary_json(st)).map_err(std::io::Error::other)?;
-    std::fs::write(dir.join("summary.json"), text + "\n")
 }
 
 /// The progress bar of a long study on stderr: `total` steps of `unit` (shots, rollouts), with

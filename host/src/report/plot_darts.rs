@@ -6,7 +6,10 @@
 //! over runs of the game's mean cost (21 throws, one per field), with ± one standard deviation
 //! over runs as error bars; linear axes as in the paper.
 
-use super::darts::CURVE_HEADER;
+use crate::sim::darts_study::DartGame;
+use crate::sim::Evaluation;
+
+const CURVE_HEADER: &str = DartGame::CURVE_HEADER;
 use super::plot::{lines_of, mean_std, read_curve, register_bundled_font, Line as GameLine};
 use crate::sim::darts::{ThrowOutcome, BOARD_RADIUS_M};
 use plotters::prelude::*;

@@ -16,7 +16,12 @@
 //! c = (b_x − s_x)² + 0.01 (ḃ_x² + ḃ_z²) at impact. [`optimum`] finds the best cost physically
 //! possible for a state, the floor every learner approaches.
 
-use super::{Outcome, Task, TaskError};
+use super::{Evaluation, Optimum, Outcome, Sample, Task, TaskError};
+use crate::learn::{derive_seed, stream, LearnError, Learner};
+use crate::report::{median, median_shots};
+use crate::study::{draw_states, log_points, mean_policy_cost, StudyRecord};
+use serde_json::{json, Value};
+use std::fmt::Write as _;
 
 /// Drag coefficient k in 1/s.
 pub const K_DRAG: f64 = 1.0;
@@ -289,10 +294,16 @@ pub fn optimum_with_grid(state: [f64; 2], spacing: f64) -> ([f64; 2], f64) {
 }
 
 /// The toy cannon as a [`Task`]: state `[desired_m, wind_mps]`, meta-parameters
-/// `[vx0_mps, vz0_mps]`.
+/// `[vx0_mps, vz0_mps]`, the initial example as its one demonstration, and the evaluation of
+/// paper sec. 3.1: the mean policy's mean cost over a fixed test set at log-spaced shot counts.
+///
+/// The meta-parameter limits are a muzzle speed the toy cannon could have, ±30 m/s per
+/// component: CrKR's samples stay within a few m/s of γ⁰ = (1, 10) m/s, so they never bind.
 #[derive(Clone, Debug)]
 pub struct Cannon {
-    state: [f64; 2],
+    demos: [Sample; 1],
+    test_seed: u64,
+    test_states: Vec<Vec<f64>>,
 }
 
 impl Default for Cannon {
@@ -301,18 +312,80 @@ impl Default for Cannon {
     }
 }
 
+/// Limits of the cannon's meta-parameters (initial velocity `[vx0, vz0]`, m/s) that a board
+/// clamps to (see [`Cannon`]).
+pub const META_LIMITS_MPS: [(f64, f64); 2] = [(-30.0, 30.0), (-30.0, 30.0)];
+
+/// Default number of test states (paper sec. 3.1 does not say; 25 keeps the noise of the test
+/// cost below the differences the figures show).
+pub const TEST_STATES: usize = 25;
+
 impl Cannon {
-    /// A cannon in the initial example's situation.
+    /// A cannon without a test set (for single episodes).
     pub fn new() -> Self {
+        let (s, g, c) = initial_example();
         Self {
-            state: initial_example().0,
+            demos: [Sample {
+                state: s.to_vec(),
+                meta: g.to_vec(),
+                cost: c,
+            }],
+            test_seed: 0,
+            test_states: Vec::new(),
         }
+    }
+
+    /// The cannon of a study with seed `seed`: `test_states` test states drawn from the
+    /// `(seed, TEST, 0)` stream, which no run learns from.
+    pub fn for_study(seed: u64, test_states: usize) -> Self {
+        let mut c = Self::new();
+        c.test_seed = derive_seed(seed, stream::TEST, 0);
+        let seed = c.test_seed;
+        c.test_states = draw_states(&mut c, test_states, seed);
+        c
+    }
+
+    /// The test states.
+    pub fn test_states(&self) -> &[Vec<f64>] {
+        &self.test_states
+    }
+
+    /// The seed the test states were drawn with.
+    pub fn test_seed(&self) -> u64 {
+        self.test_seed
+    }
+
+    /// The per-state physical optimum of every test state ([`optimum`]).
+    pub fn test_optimum(&self) -> Vec<([f64; 2], f64)> {
+        self.test_states
+            .iter()
+            .map(|s| optimum([s[0], s[1]]))
+            .collect()
     }
 }
 
 const BOUNDS: [(f64, f64); 2] = [DIST_RANGE_M, WIND_RANGE_MPS];
 
+/// One evaluation of the cannon's mean policy: a row `algo,run,shots,test_cost` of `curve.csv`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CannonEval {
+    /// Shots taken so far.
+    pub shots: u64,
+    /// Mean test cost of the mean policy after that many shots.
+    pub test_cost: f64,
+}
+
+impl Evaluation for CannonEval {
+    const CURVE_HEADER: &'static str = "algo,run,shots,test_cost";
+    fn curve_rows(&self, algo: &str, run: usize, out: &mut String) {
+        let _ = writeln!(out, "{algo},{run},{},{:e}", self.shots, self.test_cost);
+    }
+}
+
 impl Task for Cannon {
+    type Info = Impact;
+    type Eval = CannonEval;
+
     fn name(&self) -> &'static str {
         "cannon"
     }
@@ -325,26 +398,142 @@ impl Task for Cannon {
     fn state_bounds(&self) -> &[(f64, f64)] {
         &BOUNDS
     }
-    fn reset(&mut self, state: &[f64]) -> Result<(), TaskError> {
+    fn demonstrations(&self) -> &[Sample] {
+        &self.demos
+    }
+    fn meta_limits(&self) -> &[(f64, f64)] {
+        &META_LIMITS_MPS
+    }
+    fn run(&mut self, state: &[f64], meta: &[f64]) -> Result<Outcome<Impact>, TaskError> {
         let s: [f64; 2] = state.try_into().map_err(|_| TaskError::DimensionMismatch)?;
         if !(s[0].is_finite() && s[1].is_finite()) {
             return Err(TaskError::NotFinite);
         }
-        self.state = s;
-        Ok(())
-    }
-    fn run(&mut self, meta: &[f64]) -> Result<Outcome, TaskError> {
         let v0: [f64; 2] = meta.try_into().map_err(|_| TaskError::DimensionMismatch)?;
-        let imp = flight(v0, self.state[1])?;
-        let c = cost(&imp, self.state[0]);
+        let imp = flight(v0, s[1])?;
+        let c = cost(&imp, s[0]);
         if !(c.is_finite() && c > 0.0) {
             return Err(TaskError::NoOutcome);
         }
         Ok(Outcome {
             cost: c,
-            in_range: imp.bx_m >= DIST_RANGE_M.0 && imp.bx_m <= DIST_RANGE_M.1,
+            accepted: imp.bx_m >= DIST_RANGE_M.0 && imp.bx_m <= DIST_RANGE_M.1,
+            info: imp,
         })
     }
+    fn optimum(&self, state: &[f64]) -> Option<Optimum> {
+        let s: [f64; 2] = state.try_into().ok()?;
+        let (g, c) = optimum(s);
+        Some(Optimum {
+            meta: g.to_vec(),
+            cost: c,
+        })
+    }
+    fn eval_points(&self, episodes: u64) -> Vec<u64> {
+        log_points(episodes)
+    }
+    fn evaluate(
+        &mut self,
+        policy: &mut dyn Learner,
+        episode: u64,
+    ) -> Result<CannonEval, LearnError> {
+        let states = std::mem::take(&mut self.test_states);
+        let r = mean_policy_cost(self, policy, &states);
+        self.test_states = states;
+        Ok(CannonEval {
+            shots: episode,
+            test_cost: r?,
+        })
+    }
+    fn summary(&self, st: &StudyRecord<CannonEval>) -> Value {
+        summary_json(self, &self.test_optimum(), st)
+    }
+}
+
+/// The first evaluated shot count from which the curve stays within `(1 + frac) · optimum`
+/// (`None` if its last point is not within).
+pub fn shots_to_within(curve: &[(u64, CannonEval)], optimum_mean: f64, frac: f64) -> Option<u64> {
+    let lim = optimum_mean * (1.0 + frac);
+    let mut first = None;
+    for (_, p) in curve {
+        if p.test_cost <= lim {
+            first.get_or_insert(p.shots);
+        } else {
+            first = None;
+        }
+    }
+    first
+}
+
+/// The cannon's `summary.json`:
+/// `algo`, `task`, `seed`, `test_seed`, `parameters` (`runs`, `shots`, `test_states`, `learner`:
+/// the chosen learner's options as [`LearnerSpec::to_json`] writes them, and
+/// `cross_validated`: the bandwidths chosen and their LOO error, or null), `test_states`
+/// ([[distance, wind], ...]), `optimum_per_state`, `optimum_meta_per_state`, `optimum_mean`,
+/// `runs` (per run `run`, `initial_test_cost`, `final_test_cost`, `final_excess_over_optimum`,
+/// `shots_to_5pct`, `shots_to_1pct`, the last two null if never reached) and `median` (of
+/// `final_test_cost`, `final_excess_over_optimum`, `shots_to_5pct`, `shots_to_1pct` over runs;
+/// a shot count is null when the median run never reached it).
+///
+/// [`LearnerSpec::to_json`]: crate::learn::LearnerSpec::to_json
+pub fn summary_json(
+    task: &Cannon,
+    optimum: &[([f64; 2], f64)],
+    st: &StudyRecord<CannonEval>,
+) -> Value {
+    let opt = optimum.iter().map(|o| o.1).sum::<f64>() / optimum.len().max(1) as f64;
+    let curves: Vec<&[(u64, CannonEval)]> = st.runs.iter().map(|r| r.evals.as_slice()).collect();
+    let runs: Vec<Value> = curves
+        .iter()
+        .enumerate()
+        .map(|(r, c)| {
+            json!({
+                "run": r,
+                "initial_test_cost": c.first().map(|p| p.1.test_cost),
+                "final_test_cost": c.last().map(|p| p.1.test_cost),
+                "final_excess_over_optimum": c.last().map(|p| p.1.test_cost / opt - 1.0),
+                "shots_to_5pct": shots_to_within(c, opt, 0.05),
+                "shots_to_1pct": shots_to_within(c, opt, 0.01),
+            })
+        })
+        .collect();
+    let finals: Vec<f64> = curves
+        .iter()
+        .filter_map(|c| c.last().map(|p| p.1.test_cost))
+        .collect();
+    let s5: Vec<Option<u64>> = curves
+        .iter()
+        .map(|c| shots_to_within(c, opt, 0.05))
+        .collect();
+    let s1: Vec<Option<u64>> = curves
+        .iter()
+        .map(|c| shots_to_within(c, opt, 0.01))
+        .collect();
+    let sp = &st.spec;
+    json!({
+        "algo": st.label,
+        "task": "cannon",
+        "seed": sp.seed,
+        "test_seed": task.test_seed(),
+        "parameters": {
+            "runs": sp.runs,
+            "shots": sp.episodes,
+            "test_states": task.test_states().len(),
+            "learner": sp.learner.to_json(),
+            "cross_validated": st.cv.as_ref().map(|(h, e)| json!({"bandwidths": h, "loo_error": e})),
+        },
+        "test_states": task.test_states(),
+        "optimum_per_state": optimum.iter().map(|o| o.1).collect::<Vec<_>>(),
+        "optimum_meta_per_state": optimum.iter().map(|o| o.0).collect::<Vec<_>>(),
+        "optimum_mean": opt,
+        "runs": runs,
+        "median": {
+            "final_test_cost": median(&finals),
+            "final_excess_over_optimum": median(&finals).map(|m| m / opt - 1.0),
+            "shots_to_5pct": median_shots(&s5),
+            "shots_to_1pct": median_shots(&s1),
+        },
+    })
 }
 
 #[cfg(test)]
@@ -461,8 +650,18 @@ mod tests {
         let u = flight([0.0, 1e4], 0.0).unwrap();
         assert!(u.t_s > 100.0 && position(u.t_s, [0.0, 1e4], 0.0)[1].abs() < 1e-6);
         let mut c = Cannon::new();
-        assert_eq!(c.reset(&[1.0]), Err(TaskError::DimensionMismatch));
-        assert_eq!(c.run(&[1.0, 2.0, 3.0]), Err(TaskError::DimensionMismatch));
+        assert_eq!(
+            c.run(&[1.0], &[1.0, 2.0]).map(|o| o.cost),
+            Err(TaskError::DimensionMismatch)
+        );
+        assert_eq!(
+            c.run(&[2.0, 0.5], &[1.0, 2.0, 3.0]).map(|o| o.cost),
+            Err(TaskError::DimensionMismatch)
+        );
+        assert_eq!(
+            c.run(&[f64::NAN, 0.5], &[1.0, 2.0]).map(|o| o.cost),
+            Err(TaskError::NotFinite)
+        );
     }
 
     #[test]

@@ -40,7 +40,7 @@
 //! floor. On the board, `h` to the thrower's left (world +y) and `v` up, both from the bull, in
 //! metres.
 
-use super::{Outcome, Task, TaskError};
+use super::{Outcome, Sample, Task, TaskError};
 use metaprim_core::dmp::{
     Amplitude, Dmp, DmpConfig, DmpState, Fitter, Formulation, Integrator, MetaParams,
 };
@@ -319,7 +319,7 @@ impl PlanarArm {
 // Setups of the three robots.
 
 /// Which of the paper's dart throwers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum DartRobot {
     /// Barrett WAM with a launcher (dart held by friction), the paper's simulated setup.
     Wam,
@@ -1095,16 +1095,25 @@ pub struct DartThrow {
 }
 
 /// The dart task of one robot as a [`Task`]: the state is the target `(h, v)` on the board (m,
-/// from the bull), drawn uniformly on the scoring disc; the meta-parameters are `[g, τ, ψ]`.
-/// For the Kuka, every throw draws a release-timing error from the task's own generator, and
-/// [`DartTask::set_drift`] sets the current upward drift.
+/// from the bull), drawn uniformly on the scoring disc; the meta-parameters are `[g, τ, ψ]`,
+/// limited as [`clamp_meta`] says; the one demonstration is the DMP's reproduction of the
+/// human-like throw with the board point it hits as its state (so C⁰ = τ = 1). For the Kuka,
+/// every throw draws a release-timing error from the task's own generator (learning throws and
+/// game throws from separate ones), and [`DartTask::set_drift`] (or, in a study,
+/// [`Task::begin_episode`]) sets the current upward drift. The evaluation is a game of Around
+/// the Clock ([`crate::sim::darts_study`]).
 pub struct DartTask {
     setup: DartSetup,
     primitive: ThrowPrimitive,
     target: [f64; 2],
     rng: Rng,
+    game_rng: Rng,
     drift_up_m: f64,
     last: Option<DartThrow>,
+    demos: [Sample; 1],
+    limits: [(f64, f64); 3],
+    eval_every: u64,
+    steps: u64,
 }
 
 static BOARD_BOUNDS: [(f64, f64); 2] = [(-BOARD_RADIUS_M, BOARD_RADIUS_M); 2];
@@ -1112,16 +1121,51 @@ static BOARD_BOUNDS: [(f64, f64); 2] = [(-BOARD_RADIUS_M, BOARD_RADIUS_M); 2];
 impl DartTask {
     /// The task of `robot`, its noise drawn from a generator seeded with `noise_seed`.
     pub fn new(robot: DartRobot, noise_seed: u64) -> Result<Self, DartsError> {
-        let setup = DartSetup::new(robot)?;
+        Self::with_setup(DartSetup::new(robot)?, noise_seed, 0, 10)
+    }
+
+    /// The task of `setup` in a study: learning-throw noise from `noise_seed`, game-throw noise
+    /// from `game_seed`, a game every `eval_every` rollouts.
+    pub fn with_setup(
+        setup: DartSetup,
+        noise_seed: u64,
+        game_seed: u64,
+        eval_every: u64,
+    ) -> Result<Self, DartsError> {
         let primitive = ThrowPrimitive::imitate(&setup.demo)?;
-        Ok(Self {
+        let arm = &setup.arm;
+        let limits = [
+            (arm.lower[2], arm.upper[2]),
+            TIME_SCALE_RANGE,
+            (-YAW_LIMIT_RAD, YAW_LIMIT_RAD),
+        ];
+        let mut task = Self {
             setup,
             primitive,
             target: [0.0; 2],
             rng: Rng::new(noise_seed),
+            game_rng: Rng::new(game_seed),
             drift_up_m: 0.0,
             last: None,
-        })
+            demos: [Sample {
+                state: Vec::new(),
+                meta: Vec::new(),
+                cost: 1.0,
+            }],
+            limits,
+            eval_every: eval_every.max(1),
+            steps: 0,
+        };
+        // The initial example: the demonstration's own throw, noise-free, at the point it hits.
+        let g0 = task.primitive.demo_meta();
+        let (t, _) = task.throw_with(g0, ThrowNoise::default(), 0)?;
+        task.demos[0] = Sample {
+            state: t.impact.to_vec(),
+            meta: g0.to_vec(),
+            cost: dart_cost(t.impact, t.impact, t.meta[1]),
+        };
+        task.last = None;
+        Ok(task)
     }
 
     /// The fixed setup.
@@ -1184,9 +1228,54 @@ impl DartTask {
         self.last = Some(t);
         Ok((t, out))
     }
+
+    /// One throw at `target` with `meta` and noise from the learning (`game == false`) or the
+    /// game generator; counts its simulation steps.
+    pub fn throw_at(
+        &mut self,
+        target: &[f64],
+        meta: &[f64],
+        game: bool,
+    ) -> Result<DartThrow, TaskError> {
+        let target: [f64; 2] = target
+            .try_into()
+            .map_err(|_| TaskError::DimensionMismatch)?;
+        let meta: [f64; 3] = meta.try_into().map_err(|_| TaskError::DimensionMismatch)?;
+        if !target.iter().chain(&meta).all(|v| v.is_finite()) {
+            return Err(TaskError::NotFinite);
+        }
+        self.target = target;
+        let mut rng = if game {
+            self.game_rng.clone()
+        } else {
+            self.rng.clone()
+        };
+        let noise = self.draw_noise(&mut rng);
+        if game {
+            self.game_rng = rng;
+        } else {
+            self.rng = rng;
+        }
+        let (t, _) = self
+            .throw_with(meta, noise, 0)
+            .map_err(|_| TaskError::NoOutcome)?;
+        if !t.cost.is_finite() {
+            return Err(TaskError::NoOutcome);
+        }
+        self.steps += t.steps as u64;
+        Ok(t)
+    }
+
+    /// Rollouts between two games.
+    pub fn eval_every(&self) -> u64 {
+        self.eval_every
+    }
 }
 
 impl Task for DartTask {
+    type Info = DartThrow;
+    type Eval = super::darts_study::DartGame;
+
     fn name(&self) -> &'static str {
         "darts"
     }
@@ -1200,7 +1289,7 @@ impl Task for DartTask {
         &BOARD_BOUNDS
     }
     /// Uniform on the scoring disc (rejection sampling from its bounding square).
-    fn draw_state(&self, rng: &mut Rng, out: &mut [f64]) {
+    fn draw_state(&mut self, rng: &mut Rng, out: &mut [f64]) {
         loop {
             let h = rng.uniform(-BOARD_RADIUS_M, BOARD_RADIUS_M);
             let v = rng.uniform(-BOARD_RADIUS_M, BOARD_RADIUS_M);
@@ -1211,36 +1300,40 @@ impl Task for DartTask {
             }
         }
     }
-    fn reset(&mut self, state: &[f64]) -> Result<(), TaskError> {
-        if state.len() != 2 {
-            return Err(TaskError::DimensionMismatch);
-        }
-        if !state.iter().all(|v| v.is_finite()) {
-            return Err(TaskError::NotFinite);
-        }
-        self.target = [state[0], state[1]];
-        Ok(())
+    fn demonstrations(&self) -> &[Sample] {
+        &self.demos
     }
-    fn run(&mut self, meta: &[f64]) -> Result<Outcome, TaskError> {
-        if meta.len() != 3 {
-            return Err(TaskError::DimensionMismatch);
-        }
-        if !meta.iter().all(|v| v.is_finite()) {
-            return Err(TaskError::NotFinite);
-        }
-        let mut rng = self.rng.clone();
-        let noise = self.draw_noise(&mut rng);
-        self.rng = rng;
-        let (t, _) = self
-            .throw_with([meta[0], meta[1], meta[2]], noise, 0)
-            .map_err(|_| TaskError::NoOutcome)?;
-        if !t.cost.is_finite() {
-            return Err(TaskError::NoOutcome);
-        }
+    fn meta_limits(&self) -> &[(f64, f64)] {
+        &self.limits
+    }
+    fn run(&mut self, state: &[f64], meta: &[f64]) -> Result<Outcome<DartThrow>, TaskError> {
+        let t = self.throw_at(state, meta, false)?;
         Ok(Outcome {
             cost: t.cost,
-            in_range: t.reached_wall,
+            accepted: t.reached_wall,
+            info: t,
         })
+    }
+    fn begin_episode(&mut self, episode: u64, episodes: u64) {
+        if self.setup.robot == DartRobot::Kuka {
+            self.set_drift(KUKA_DRIFT_M * episode as f64 / episodes.max(1) as f64);
+        }
+    }
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+    fn eval_points(&self, episodes: u64) -> Vec<u64> {
+        crate::study::every_points(episodes, self.eval_every)
+    }
+    fn evaluate(
+        &mut self,
+        policy: &mut dyn crate::learn::Learner,
+        episode: u64,
+    ) -> Result<Self::Eval, crate::learn::LearnError> {
+        super::darts_study::play_game(self, policy, episode)
+    }
+    fn summary(&self, st: &crate::study::StudyRecord<Self::Eval>) -> serde_json::Value {
+        super::darts_study::summary_json(self, st)
     }
 }
 
@@ -1404,12 +1497,22 @@ mod tests {
     #[test]
     fn the_task_rejects_bad_input() {
         let mut task = DartTask::new(DartRobot::Wam, 1).unwrap();
-        assert_eq!(task.reset(&[0.0]), Err(TaskError::DimensionMismatch));
-        assert_eq!(task.reset(&[f64::NAN, 0.0]), Err(TaskError::NotFinite));
-        task.reset(&[0.0, 0.0]).unwrap();
-        assert_eq!(task.run(&[0.0, 1.0]), Err(TaskError::DimensionMismatch));
+        let g = [0.0, 1.0, 0.0];
+        let cost = |r: Result<Outcome<DartThrow>, TaskError>| r.map(|o| o.cost);
         assert_eq!(
-            task.run(&[0.0, f64::INFINITY, 0.0]),
+            cost(task.run(&[0.0], &g)),
+            Err(TaskError::DimensionMismatch)
+        );
+        assert_eq!(
+            cost(task.run(&[f64::NAN, 0.0], &g)),
+            Err(TaskError::NotFinite)
+        );
+        assert_eq!(
+            cost(task.run(&[0.0, 0.0], &[0.0, 1.0])),
+            Err(TaskError::DimensionMismatch)
+        );
+        assert_eq!(
+            cost(task.run(&[0.0, 0.0], &[0.0, f64::INFINITY, 0.0])),
             Err(TaskError::NotFinite)
         );
     }

@@ -1,0 +1,464 @@
+//! Argument groups shared by every task command: the study (`--runs`, `--seed`, `--threads`),
+//! the learner (`--algo` and each learner's options) and the board link (`--via`,
+//! `--link-faults`).
+//!
+//! Learner options have no clap defaults: each task command resolves them over its own tuned
+//! defaults ([`LearnerArgs::resolve`]), and an option given for a learner it does not apply to is
+//! an error that names it (exit 2), never silently ignored.
+
+use crate::learn::crkr::{Acceptance, Prior};
+use crate::learn::remote::MAX_FAULT_RATE;
+use crate::learn::rwr::ShotSet;
+use crate::learn::{Algo, LearnerSpec, Scalar};
+use crate::link::Via;
+use clap::{Args, ValueEnum};
+use metaprim_core::crkr::{Eviction, VarianceMode};
+
+/// Largest CrKR buffer the CLI accepts: the packed factor grows as n²/2, so 4096 samples take
+/// about 70 MB per run at f64 (the benchmarks stop at 1024).
+pub const MAX_CAPACITY: usize = 4096;
+
+/// Largest `--runs`: a study keeps every run's curve in memory.
+pub const MAX_RUNS: usize = 10_000;
+
+/// The study: runs, seed, threads.
+#[derive(Args, Debug, Clone)]
+pub struct StudyArgs {
+    /// Independent learning runs (in parallel).
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+impl StudyArgs {
+    /// Checks the bounds.
+    pub fn check(&self) -> Result<(), String> {
+        if !(1..=MAX_RUNS).contains(&self.runs) {
+            return Err(format!(
+                "--runs must be between 1 and {MAX_RUNS}, got {}",
+                self.runs
+            ));
+        }
+        if self.threads == Some(0) {
+            return Err("--threads must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// `--variance` choices (the core's [`VarianceMode`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum VarianceArg {
+    /// σ² with "+ λ" (the paper's text).
+    Text,
+    /// Algorithm 1's box, without "+ λ".
+    Box,
+}
+
+/// `--rwr-set` choices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RwrSetArg {
+    /// The most recent shots (`--rwr-window`).
+    Window,
+    /// A CrKR-like sample buffer (`--capacity`, local eviction, `--bandwidths`, `--accept`).
+    Buffer,
+}
+
+/// The learner and its options.
+#[derive(Args, Debug, Clone)]
+pub struct LearnerArgs {
+    /// Learner.
+    #[arg(long, value_enum, default_value = "crkr")]
+    pub algo: Algo,
+    /// CrKR scalar type (default f64; f32 is the board's, and the default with --via).
+    #[arg(long, value_enum)]
+    pub scalar: Option<Scalar>,
+    /// CrKR λ (> 0) [default: 0.5, the paper's].
+    #[arg(long)]
+    pub lambda: Option<f64>,
+    /// CrKR buffer capacity (also RWR's buffer with --rwr-set buffer), at most 4096 [default:
+    /// the task's].
+    #[arg(long)]
+    pub capacity: Option<usize>,
+    /// CrKR eviction when full: oldest | worst-cost | local[:K] | cell:WIDTH [default: the
+    /// task's].
+    #[arg(long)]
+    pub eviction: Option<String>,
+    /// CrKR kernel bandwidths, one per state dimension [default: the task's; for the cannon,
+    /// chosen by leave-one-out cross-validation before the runs].
+    #[arg(long, value_delimiter = ',')]
+    pub bandwidths: Option<Vec<f64>>,
+    /// CrKR prior mean: initial (γ⁰) or zero (the literal formula) [default: initial].
+    #[arg(long, value_enum)]
+    pub prior: Option<Prior>,
+    /// Which shots are offered to the buffer: in-range (the task's accepted range) or all
+    /// [default: the task's].
+    #[arg(long, value_enum)]
+    pub accept: Option<Acceptance>,
+    /// CrKR variance: text (with + λ) or box (Algorithm 1's box) [default: text].
+    #[arg(long, value_enum)]
+    pub variance: Option<VarianceArg>,
+    /// Per meta-parameter multiplier of the exploration σ: CrKR's σ(s) and RWR's σ₀ [default:
+    /// the task's].
+    #[arg(long, value_delimiter = ',', alias = "exploration")]
+    pub exploration_scale: Option<Vec<f64>>,
+    /// CrKR forgetting window: samples stored more than this many episodes ago are dropped
+    /// [default: the task's; none but for the Kuka].
+    #[arg(long)]
+    pub max_age: Option<u64>,
+    /// Keep CrKR samples until evicted (no forgetting window), whatever the task's default.
+    #[arg(long, conflicts_with = "max_age")]
+    pub no_max_age: bool,
+    /// RWR regression set.
+    #[arg(long, value_enum)]
+    pub rwr_set: Option<RwrSetArg>,
+    /// RWR window length in shots.
+    #[arg(long)]
+    pub rwr_window: Option<usize>,
+    /// RWR initial exploration σ₀ (times --exploration-scale).
+    #[arg(long)]
+    pub rwr_sigma: Option<f64>,
+    /// RWR σ decay per update, in (0, 1].
+    #[arg(long)]
+    pub rwr_decay: Option<f64>,
+    /// RWR σ floor.
+    #[arg(long)]
+    pub rwr_sigma_min: Option<f64>,
+    /// RWR reward temperature β (>= 0).
+    #[arg(long)]
+    pub rwr_beta: Option<f64>,
+    /// RWR shots between updates.
+    #[arg(long)]
+    pub rwr_update_every: Option<usize>,
+    /// RWR ridge ρ toward the current weights.
+    #[arg(long)]
+    pub rwr_ridge: Option<f64>,
+    /// FD learning rate α.
+    #[arg(long)]
+    pub fd_alpha: Option<f64>,
+    /// FD perturbation half-width ε.
+    #[arg(long)]
+    pub fd_epsilon: Option<f64>,
+    /// FD largest step norm per gradient.
+    #[arg(long)]
+    pub fd_max_step: Option<f64>,
+    /// GPR noise variance σ_n².
+    #[arg(long)]
+    pub gp_noise: Option<f64>,
+    /// Shots of the CrKR teacher run of gpr-final.
+    #[arg(long)]
+    pub teacher_shots: Option<u64>,
+}
+
+/// Parses `--eviction`.
+pub fn parse_eviction(s: &str) -> Result<Eviction<f64>, String> {
+    let bad = || format!("--eviction {s:?}: expected oldest, worst-cost, local[:K] or cell:WIDTH");
+    Ok(match s.split_once(':') {
+        None if s == "oldest" => Eviction::Oldest,
+        None if s == "worst-cost" => Eviction::WorstCost,
+        None if s == "local" => Eviction::LocalWorst { k: 8 },
+        Some(("local", k)) => {
+            let k: u16 = k.parse().map_err(|_| bad())?;
+            if k == 0 {
+                return Err(bad());
+            }
+            Eviction::LocalWorst { k }
+        }
+        Some(("cell", w)) => {
+            let w: f64 = w.parse().map_err(|_| bad())?;
+            if !(w > 0.0 && w.is_finite()) {
+                return Err(bad());
+            }
+            Eviction::Cell { width: w }
+        }
+        _ => return Err(bad()),
+    })
+}
+
+fn positive(name: &str, v: f64) -> Result<f64, String> {
+    if v > 0.0 && v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("{name} must be a positive finite number, got {v}"))
+    }
+}
+
+fn positive_list(name: &str, v: &[f64], len: usize, what: &str) -> Result<Vec<f64>, String> {
+    if v.len() != len {
+        return Err(format!(
+            "{name} takes {len} comma-separated values ({what}), got {}",
+            v.len()
+        ));
+    }
+    for &x in v {
+        positive(name, x)?;
+    }
+    Ok(v.to_vec())
+}
+
+impl LearnerArgs {
+    /// The options given on the command line, by name, with whether each was given.
+    fn given(&self) -> [(&'static str, bool); 24] {
+        [
+            ("--scalar", self.scalar.is_some()),
+            ("--lambda", self.lambda.is_some()),
+            ("--capacity", self.capacity.is_some()),
+            ("--eviction", self.eviction.is_some()),
+            ("--bandwidths", self.bandwidths.is_some()),
+            ("--prior", self.prior.is_some()),
+            ("--accept", self.accept.is_some()),
+            ("--variance", self.variance.is_some()),
+            ("--exploration-scale", self.exploration_scale.is_some()),
+            ("--max-age", self.max_age.is_some()),
+            ("--no-max-age", self.no_max_age),
+            ("--rwr-set", self.rwr_set.is_some()),
+            ("--rwr-window", self.rwr_window.is_some()),
+            ("--rwr-sigma", self.rwr_sigma.is_some()),
+            ("--rwr-decay", self.rwr_decay.is_some()),
+            ("--rwr-sigma-min", self.rwr_sigma_min.is_some()),
+            ("--rwr-beta", self.rwr_beta.is_some()),
+            ("--rwr-update-every", self.rwr_update_every.is_some()),
+            ("--rwr-ridge", self.rwr_ridge.is_some()),
+            ("--fd-alpha", self.fd_alpha.is_some()),
+            ("--fd-epsilon", self.fd_epsilon.is_some()),
+            ("--fd-max-step", self.fd_max_step.is_some()),
+            ("--gp-noise", self.gp_noise.is_some()),
+            ("--teacher-shots", self.teacher_shots.is_some()),
+        ]
+    }
+
+    /// Whether option `name` applies to the chosen learner.
+    fn applies(&self, name: &str) -> bool {
+        let a = self.algo;
+        let rwr_buffer = a == Algo::Rwr && self.rwr_set == Some(RwrSetArg::Buffer);
+        match name {
+            "--capacity" | "--eviction" | "--bandwidths" | "--accept" => {
+                a.uses_crkr() || rwr_buffer
+            }
+            "--exploration-scale" => a != Algo::Fd,
+            n if n.starts_with("--rwr-") => a == Algo::Rwr,
+            n if n.starts_with("--fd-") => a == Algo::Fd,
+            "--gp-noise" => matches!(a, Algo::GprPrior | Algo::GprFinal),
+            "--teacher-shots" => a == Algo::GprFinal,
+            _ => a.uses_crkr(),
+        }
+    }
+
+    /// The learner spec: `defaults` (the task's tuned options for this learner) with the given
+    /// options applied, checked. `meta_dim`/`state_dim` size the per-dimension lists.
+    pub fn resolve(
+        &self,
+        mut spec: LearnerSpec,
+        state_dim: usize,
+        meta_dim: usize,
+    ) -> Result<LearnerSpec, String> {
+        for (name, given) in self.given() {
+            if given && !self.applies(name) {
+                return Err(format!(
+                    "{name} does not apply to --algo {}",
+                    self.algo.as_str()
+                ));
+            }
+        }
+        spec.algo = self.algo;
+        if let Some(s) = self.scalar {
+            spec.scalar = s;
+        }
+        let c = &mut spec.crkr;
+        if let Some(l) = self.lambda {
+            c.lambda = positive("--lambda", l)?;
+        }
+        if let Some(n) = self.capacity {
+            if !(2..=MAX_CAPACITY).contains(&n) {
+                return Err(format!(
+                    "--capacity must be between 2 and {MAX_CAPACITY}, got {n}"
+                ));
+            }
+            c.capacity = n;
+        }
+        if let Some(e) = &self.eviction {
+            c.eviction = parse_eviction(e)?;
+        }
+        if let Some(h) = &self.bandwidths {
+            c.bandwidths = positive_list("--bandwidths", h, state_dim, "one per state dimension")?;
+            spec.cv = false;
+        }
+        if let Some(p) = self.prior {
+            c.prior = p;
+        }
+        if let Some(a) = self.accept {
+            c.acceptance = a;
+        }
+        if let Some(v) = self.variance {
+            c.variance = match v {
+                VarianceArg::Text => VarianceMode::Text,
+                VarianceArg::Box => VarianceMode::Box,
+            };
+        }
+        if let Some(e) = &self.exploration_scale {
+            let e = positive_list("--exploration-scale", e, meta_dim, "one per meta-parameter")?;
+            c.exploration_scale = e.clone();
+            spec.rwr.sigma_scale = e;
+        }
+        match self.max_age {
+            Some(0) => return Err("--max-age must be at least 1".into()),
+            Some(m) => c.max_age = Some(m),
+            None if self.no_max_age => c.max_age = None,
+            None => {}
+        }
+        let r = &mut spec.rwr;
+        if let Some(v) = self.rwr_sigma {
+            r.sigma0 = positive("--rwr-sigma", v)?;
+        }
+        if let Some(v) = self.rwr_decay {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(format!("--rwr-decay must be in (0, 1], got {v}"));
+            }
+            r.sigma_decay = v;
+        }
+        if let Some(v) = self.rwr_sigma_min {
+            r.sigma_min = positive("--rwr-sigma-min", v)?;
+        }
+        if let Some(v) = self.rwr_beta {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("--rwr-beta must be a finite number >= 0, got {v}"));
+            }
+            r.beta = v;
+        }
+        if let Some(v) = self.rwr_update_every {
+            if v == 0 {
+                return Err("--rwr-update-every must be at least 1".into());
+            }
+            r.update_every = v;
+        }
+        if let Some(v) = self.rwr_ridge {
+            r.ridge = positive("--rwr-ridge", v)?;
+        }
+        if let Some(w) = self.rwr_window {
+            if w == 0 {
+                return Err("--rwr-window must be at least 1".into());
+            }
+            if self.rwr_set == Some(RwrSetArg::Buffer) {
+                return Err("--rwr-window does not apply to --rwr-set buffer".into());
+            }
+            r.shots = ShotSet::Window(w);
+        }
+        if self.rwr_set == Some(RwrSetArg::Buffer) {
+            let c = &spec.crkr;
+            spec.rwr.shots = ShotSet::Buffer {
+                capacity: c.capacity,
+                k: match c.eviction {
+                    Eviction::LocalWorst { k } => k as usize,
+                    _ => 8,
+                },
+                bandwidths: c.bandwidths.clone(),
+                in_range_only: c.acceptance == Acceptance::InRange,
+            };
+        }
+        let f = &mut spec.fd;
+        if let Some(v) = self.fd_alpha {
+            f.alpha = positive("--fd-alpha", v)?;
+        }
+        if let Some(v) = self.fd_epsilon {
+            f.epsilon = positive("--fd-epsilon", v)?;
+        }
+        if let Some(v) = self.fd_max_step {
+            f.max_step = positive("--fd-max-step", v)?;
+        }
+        if let Some(v) = self.gp_noise {
+            spec.gpr.noise = positive("--gp-noise", v)?;
+        }
+        if let Some(v) = self.teacher_shots {
+            if v == 0 {
+                return Err("--teacher-shots must be at least 1".into());
+            }
+            spec.gpr.teacher_shots = v;
+        }
+        Ok(spec)
+    }
+}
+
+/// The board link: where the CrKR policy lives.
+#[derive(Args, Debug, Clone)]
+pub struct BoardArgs {
+    /// Run the CrKR policy on a board: loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu.
+    #[arg(long)]
+    pub via: Option<Via>,
+    /// With --via: fraction of frames the link drops, duplicates, truncates or corrupts, in each
+    /// direction, in [0, 0.5] (the results stay the same).
+    #[arg(long, default_value_t = 0.0)]
+    pub link_faults: f64,
+}
+
+impl BoardArgs {
+    /// Checks the link options against the learner: only CrKR runs on a board, in f32.
+    pub fn check(&self, learner: &mut LearnerSpec, scalar_given: bool) -> Result<(), String> {
+        if !(0.0..=MAX_FAULT_RATE).contains(&self.link_faults) {
+            return Err(format!(
+                "--link-faults must be in [0, {MAX_FAULT_RATE}], got {}",
+                self.link_faults
+            ));
+        }
+        let Some(via) = &self.via else {
+            if self.link_faults > 0.0 {
+                return Err(
+                    "--link-faults needs --via (it damages the board link's frames)".into(),
+                );
+            }
+            return Ok(());
+        };
+        if learner.algo != Algo::Crkr {
+            return Err(format!(
+                "--via runs the CrKR policy on a board: use it with --algo crkr, not {}",
+                learner.algo.as_str()
+            ));
+        }
+        if scalar_given && learner.scalar == Scalar::F64 {
+            return Err(
+                "--via runs the policy on the board, whose scalar is f32: drop --scalar f64".into(),
+            );
+        }
+        learner.scalar = Scalar::F32;
+        if *via != Via::Loopback && learner.crkr.capacity > crate::link::BOARD_CAPACITY {
+            return Err(format!(
+                "--capacity {} exceeds the board's {} samples (pass --capacity {} or less with --via {})",
+                learner.crkr.capacity,
+                crate::link::BOARD_CAPACITY,
+                crate::link::BOARD_CAPACITY,
+                via_name(via)
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A `--via` value's kind, for messages.
+pub fn via_name(v: &Via) -> &'static str {
+    match v {
+        Via::Loopback => "loopback",
+        Via::Serial { .. } => "serial:..",
+        Via::Tcp { .. } => "tcp:..",
+        _ => "qemu",
+    }
+}
+
+/// Runs `go` on a rayon pool of `threads` workers (`None`: the global pool, all cores).
+pub fn with_threads<R: Send>(
+    threads: Option<usize>,
+    go: impl FnOnce() -> R + Send,
+) -> Result<R, String> {
+    match threads {
+        Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| e.to_string())?
+            .install(go)),
+        None => Ok(go()),
+    }
+}

@@ -1,0 +1,375 @@
+//! One study runner for every task and every learner: R independent runs of Algorithm 1 (paper
+//! sec. 2.3), each evaluating the mean policy at the task's evaluation points.
+//!
+//! One run `r`, for learning episodes j = 0..N:
+//! - [`Task::begin_episode`]`(j, N)` (the Kuka's drift);
+//! - at the task's evaluation points ([`Task::eval_points`]) the task evaluates the mean policy
+//!   ([`Task::evaluate`]: the cannon's test set, a darts game);
+//! - then (j < N) one learning episode: a state (proposed by the learner, e.g. finite
+//!   differences re-using a batch of states, or drawn by the task from the run's state stream),
+//!   meta-parameters sampled by the learner, the episode, the learner observes the outcome.
+//!   Every episode counts, also those a learner does not store.
+//!
+//! Seeds ([`derive_seed`]): run r draws its learning states from `(seed, STATES, r)` and its
+//! learner uses `(seed, LEARNER, r)`; the task of run r is built by the caller's factory from the
+//! study seed and r (the cannon's test set comes from `(seed, TEST, 0)`, which no run learns
+//! from; darts noise from `(seed, NOISE, r)` and `(seed, GAME_NOISE, r)`). The teacher of
+//! `gpr-final` runs on its own task with states from `(derive_seed(seed, TEACHER, r), STATES, 0)`.
+//! Runs are independent, so executing them in parallel (rayon) cannot change a number.
+
+use crate::learn::crkr::cross_validate_bandwidths;
+use crate::learn::{self, derive_seed, stream, LearnError, Learner, LearnerSpec, TaskInfo};
+use crate::sim::{Evaluation, Task};
+use metaprim_core::Rng;
+use rayon::prelude::*;
+
+/// Everything that defines a study besides the task; recorded in `summary.json`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudySpec {
+    /// Independent runs.
+    pub runs: usize,
+    /// Learning episodes per run (shots, rollouts; for GPR: demonstrations).
+    pub episodes: u64,
+    /// User seed.
+    pub seed: u64,
+    /// The learner and its options.
+    pub learner: LearnerSpec,
+    /// Label of the `algo` column (default: [`LearnerSpec::label`]).
+    pub label: Option<String>,
+}
+
+/// One run's record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRecord<E> {
+    /// The evaluations: (learning episodes done, record), in order.
+    pub evals: Vec<(u64, E)>,
+    /// The cost of every learning episode, in order.
+    pub episode_costs: Vec<f64>,
+    /// Simulation steps the run's task took ([`Task::steps`]).
+    pub steps: u64,
+}
+
+/// The result of a study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudyRecord<E> {
+    /// What was run (after cross-validation: with the chosen bandwidths).
+    pub spec: StudySpec,
+    /// The `algo` column.
+    pub label: String,
+    /// Cross-validation result: (chosen bandwidths, LOO error), if run.
+    pub cv: Option<(Vec<f64>, f64)>,
+    /// One record per run.
+    pub runs: Vec<RunRecord<E>>,
+}
+
+impl<E: Evaluation> StudyRecord<E> {
+    /// The study's `curve.csv` text (header, then every run's evaluation rows).
+    pub fn curve_csv(&self) -> String {
+        curve_csv(&[self])
+    }
+}
+
+/// The `curve.csv` text of several studies of one task (one header, their rows in order).
+pub fn curve_csv<E: Evaluation>(studies: &[&StudyRecord<E>]) -> String {
+    let mut s = String::from(E::CURVE_HEADER);
+    s.push('\n');
+    for st in studies {
+        for (r, run) in st.runs.iter().enumerate() {
+            for (_, e) in &run.evals {
+                e.curve_rows(&st.label, r, &mut s);
+            }
+        }
+    }
+    s
+}
+
+/// Builds the task of run `r` of a study (seeded from the study's seed and `r`).
+pub type TaskFactory<'a, T> = dyn Fn(u64) -> Result<T, LearnError> + Sync + 'a;
+
+/// Builds the learner of run `r`: `(spec, task, run) -> learner`. [`learn::make_learner`] by
+/// default; a board link passes its own ([`crate::learn::remote::factory`]).
+pub type LearnerFactory<'a> =
+    dyn Fn(&LearnerSpec, &TaskInfo, u64) -> Result<Box<dyn Learner>, LearnError> + Sync + 'a;
+
+/// Runs `episodes` learning episodes of `learner` on `task` without evaluating (a teacher's run).
+pub fn teach<T: Task>(
+    task: &mut T,
+    learner: &mut dyn Learner,
+    state_rng: &mut Rng,
+    episodes: u64,
+) -> Result<(), LearnError> {
+    let mut state = vec![0.0; task.state_dim()];
+    let mut meta = vec![0.0; task.meta_dim()];
+    for _ in 0..episodes {
+        episode(task, learner, state_rng, &mut state, &mut meta)?;
+    }
+    Ok(())
+}
+
+fn episode<T: Task>(
+    task: &mut T,
+    learner: &mut dyn Learner,
+    state_rng: &mut Rng,
+    state: &mut [f64],
+    meta: &mut [f64],
+) -> Result<f64, LearnError> {
+    if !learner.propose_state(state) {
+        task.draw_state(state_rng, state);
+    }
+    learner.sample(state, meta)?;
+    let o = task.run(state, meta)?;
+    learner.observe(state, meta, &o.feedback())?;
+    Ok(o.cost)
+}
+
+/// Runs Algorithm 1 for `episodes` episodes on one task and returns the run's record;
+/// `progress` gets the number of episodes done since its last call (every 1024 and at the end).
+pub fn run_one<T: Task>(
+    task: &mut T,
+    learner: &mut dyn Learner,
+    state_rng: &mut Rng,
+    episodes: u64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<RunRecord<T::Eval>, LearnError> {
+    let points = task.eval_points(episodes);
+    let mut out = RunRecord {
+        evals: Vec::with_capacity(points.len()),
+        episode_costs: Vec::with_capacity(usize::try_from(episodes).unwrap_or(0).min(1 << 24)),
+        steps: 0,
+    };
+    let mut next = 0usize;
+    let mut state = vec![0.0; task.state_dim()];
+    let mut meta = vec![0.0; task.meta_dim()];
+    let mut pending = 0u64;
+    for j in 0..=episodes {
+        task.begin_episode(j, episodes);
+        if points.get(next) == Some(&j) {
+            out.evals.push((j, task.evaluate(learner, j)?));
+            next += 1;
+        }
+        if j == episodes {
+            break;
+        }
+        let c = episode(task, learner, state_rng, &mut state, &mut meta)?;
+        out.episode_costs.push(c);
+        pending += 1;
+        if pending == 1024 {
+            progress(pending);
+            pending = 0;
+        }
+    }
+    progress(pending);
+    out.steps = task.steps();
+    Ok(out)
+}
+
+/// What a learner may know of a task: dimensions, state range, demonstrations, limits.
+pub fn task_info<T: Task>(task: &T) -> TaskInfo {
+    TaskInfo {
+        name: task.name(),
+        state_bounds: task.state_bounds().to_vec(),
+        meta_dim: task.meta_dim(),
+        demonstrations: task.demonstrations().to_vec(),
+        meta_limits: task.meta_limits().to_vec(),
+    }
+}
+
+/// Runs a study: `spec.runs` runs in parallel, the tasks from `make_task`, the learners from
+/// `make_learner`; `progress` receives episode counts as they are done.
+///
+/// When `spec.learner.cv` is set, the CrKR bandwidths are first chosen by cross-validation on
+/// 40 states of the `(seed, CV, 0)` stream against the task's per-state optimum (a task without
+/// one refuses; see [`cross_validate`]).
+pub fn run_study<T: Task>(
+    spec: &StudySpec,
+    make_task: &TaskFactory<'_, T>,
+    make_learner: &LearnerFactory<'_>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<StudyRecord<T::Eval>, LearnError> {
+    let mut spec = spec.clone();
+    if spec.runs == 0 || spec.episodes == 0 {
+        return Err(LearnError::BadConfig(
+            "runs and episodes must be at least 1".into(),
+        ));
+    }
+    let cv = if spec.learner.cv {
+        let mut task = make_task(0)?;
+        let r = cross_validate(&mut task, spec.seed, spec.learner.crkr.lambda)?;
+        spec.learner.crkr.bandwidths = r.0.clone();
+        Some(r)
+    } else {
+        None
+    };
+    let label = spec.label.clone().unwrap_or_else(|| spec.learner.label());
+    let runs: Result<Vec<_>, LearnError> = (0..spec.runs as u64)
+        .into_par_iter()
+        .map(|r| {
+            let mut task = make_task(r)?;
+            let info = task_info(&task);
+            let mut learner = make_learner(&spec.learner, &info, r)?;
+            let mut rng = Rng::new(derive_seed(spec.seed, stream::STATES, r));
+            run_one(
+                &mut task,
+                learner.as_mut(),
+                &mut rng,
+                spec.episodes,
+                progress,
+            )
+        })
+        .collect();
+    Ok(StudyRecord {
+        spec,
+        label,
+        cv,
+        runs: runs?,
+    })
+}
+
+/// The in-process learner factory of a study with seed `seed` over tasks from `make_task`:
+/// [`learn::make_learner`] seeded with `(seed, LEARNER, r)`; `gpr-final`'s CrKR teacher learns
+/// first on its own task (see the module docs).
+pub fn in_process<'a, T: Task>(
+    seed: u64,
+    make_task: &'a TaskFactory<'a, T>,
+) -> impl Fn(&LearnerSpec, &TaskInfo, u64) -> Result<Box<dyn Learner>, LearnError> + Sync + 'a {
+    move |spec: &LearnerSpec, info: &TaskInfo, r: u64| {
+        let learner_seed = derive_seed(seed, stream::LEARNER, r);
+        let teacher_seed = derive_seed(seed, stream::TEACHER, r);
+        let mut teach_on_task = |l: &mut dyn Learner, n: u64| -> Result<(), LearnError> {
+            let mut task = make_task(r)?;
+            let mut rng = Rng::new(derive_seed(teacher_seed, stream::STATES, 0));
+            teach(&mut task, l, &mut rng, n)
+        };
+        learn::make_learner(spec, info, learner_seed, teacher_seed, &mut teach_on_task)
+    }
+}
+
+/// Shot counts at which a run is evaluated on a log scale: 0 (the initial policy), then about
+/// 20 per decade, log-spaced and rounded, always including `episodes`. Sorted, no duplicates.
+pub fn log_points(episodes: u64) -> Vec<u64> {
+    let mut v = vec![0u64];
+    let per_decade = 20.0;
+    let mut i = 0.0f64;
+    loop {
+        let n = 10f64.powf(i / per_decade).round() as u64;
+        if n >= episodes {
+            break;
+        }
+        if v.last() != Some(&n) {
+            v.push(n);
+        }
+        i += 1.0;
+    }
+    if v.last() != Some(&episodes) {
+        v.push(episodes);
+    }
+    v
+}
+
+/// Every `every` episodes, and at `episodes`.
+pub fn every_points(episodes: u64, every: u64) -> Vec<u64> {
+    let every = every.max(1);
+    (0..=episodes)
+        .filter(|j| j % every == 0 || *j == episodes)
+        .collect()
+}
+
+/// `n` states drawn by `task` from a generator seeded with `seed`.
+pub fn draw_states<T: Task + ?Sized>(task: &mut T, n: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = Rng::new(seed);
+    (0..n)
+        .map(|_| {
+            let mut s = vec![0.0; task.state_dim()];
+            task.draw_state(&mut rng, &mut s);
+            s
+        })
+        .collect()
+}
+
+/// Mean cost of the learner's mean policy over `states`.
+pub fn mean_policy_cost<T: Task>(
+    task: &mut T,
+    learner: &mut dyn Learner,
+    states: &[Vec<f64>],
+) -> Result<f64, LearnError> {
+    let mut meta = vec![0.0; task.meta_dim()];
+    let mut sum = 0.0;
+    for s in states {
+        learner.predict(s, &mut meta)?;
+        sum += task.run(s, &meta)?.cost;
+    }
+    Ok(sum / states.len().max(1) as f64)
+}
+
+/// Candidate bandwidths for cross-validation: every pair from {0.1, 0.15, 0.2, 0.3, 0.5, 0.8, 1.2}
+/// (for a state of dimension d: every d-tuple).
+pub fn cv_candidates(state_dim: usize) -> Vec<Vec<f64>> {
+    let h = [0.1, 0.15, 0.2, 0.3, 0.5, 0.8, 1.2];
+    let mut out: Vec<Vec<f64>> = vec![Vec::new()];
+    for _ in 0..state_dim {
+        out = out
+            .into_iter()
+            .flat_map(|p| {
+                h.iter().map(move |x| {
+                    let mut q = p.clone();
+                    q.push(*x);
+                    q
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+/// Chooses CrKR bandwidths by leave-one-out cross-validation on 40 states of the `(seed, CV, 0)`
+/// stream against the task's per-state optimum ([`cross_validate_bandwidths`]). A task without
+/// an optimum is refused.
+pub fn cross_validate<T: Task>(
+    task: &mut T,
+    seed: u64,
+    lambda: f64,
+) -> Result<(Vec<f64>, f64), LearnError> {
+    let states = draw_states(task, 40, derive_seed(seed, stream::CV, 0));
+    let mut targets = Vec::with_capacity(states.len());
+    let mut costs = Vec::with_capacity(states.len());
+    for s in &states {
+        let o = task.optimum(s).ok_or(LearnError::BadConfig(format!(
+            "{} has no per-state optimum to cross-validate bandwidths against: give --bandwidths",
+            task.name()
+        )))?;
+        targets.push(o.meta);
+        costs.push(o.cost);
+    }
+    let candidates = cv_candidates(task.state_dim());
+    cross_validate_bandwidths(&states, &targets, &costs, lambda, &candidates)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_points_are_log_spaced_and_end_at_episodes() {
+        let p = log_points(10_000);
+        assert_eq!(p[0], 0);
+        assert_eq!(*p.last().unwrap(), 10_000);
+        assert!(p.windows(2).all(|w| w[0] < w[1]));
+        assert!(p.len() > 70 && p.len() < 100, "{}", p.len());
+        assert_eq!(log_points(0), vec![0]);
+        assert_eq!(log_points(1), vec![0, 1]);
+    }
+
+    #[test]
+    fn every_points_include_the_end() {
+        assert_eq!(every_points(25, 10), vec![0, 10, 20, 25]);
+        assert_eq!(every_points(20, 10), vec![0, 10, 20]);
+    }
+
+    #[test]
+    fn cv_candidates_cover_every_tuple() {
+        let c = cv_candidates(2);
+        assert_eq!(c.len(), 49);
+        assert_eq!(c[0], vec![0.1, 0.1]);
+        assert_eq!(c[1], vec![0.1, 0.15]);
+    }
+}
