@@ -1,14 +1,173 @@
 //! The arm of a dart thrower: its three throwing joints reduced to the vertical plane
-//! ([`PlanarArm`], derived from the 3D model), the fixed set-up of each of the paper's robots
-//! ([`DartRobot`], [`DartSetup`], [`Release`]), and the clamp of the task's meta-parameters to
-//! what the arm can do ([`clamp_meta`]).
+//! ([`PlanarArm`], derived from any 3D [`Robot`]: a built-in model or one loaded from URDF), the
+//! fixed set-up of each of the paper's robots ([`DartRobot`], [`DartSetup`], [`Release`]), and
+//! the clamp of the task's meta-parameters to what the arm can do ([`clamp_meta`]).
 //!
-//! Fails ([`DartsError::NotPlanar`]) only when a model's throwing joints do not turn in one
-//! vertical plane.
+//! Fails ([`ArmError`], inside [`DartsError::Arm`]) when a model's throwing joints are missing,
+//! out of order, or do not turn in one vertical plane; reading a URDF fails with
+//! [`DartUrdfError`].
 
 use super::demonstration::HumanThrow;
 use super::DartsError;
-use metaprim_robots::{fk_chain, Robot, RobotModel, BARRETT_WAM, CBI_ARM, KUKA_KR6_R900_SIXX};
+use crate::robot_urdf::{UrdfError, UrdfRobot};
+use metaprim_robots::{fk_chain, KinematicsError, Robot, BARRETT_WAM, CBI_ARM, KUKA_KR6_R900_SIXX};
+use std::path::Path;
+
+/// Why a robot cannot be reduced to the planar three-joint thrower.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum ArmError {
+    /// The chain has `dof` moving joints; the throwing joints need at least `needed`.
+    TooFewJoints {
+        /// Moving joints of the chain.
+        dof: usize,
+        /// Joints the throwing joints need (3, or the largest index given + 1).
+        needed: usize,
+    },
+    /// No moving joint of the chain has this name.
+    NoSuchJoint(String),
+    /// The throwing joints (indices in the chain) are not distinct and ordered base to tip.
+    NotInChainOrder([usize; 3]),
+    /// The held posture has `got` values for a chain of `expected` joints.
+    WrongHold {
+        /// The chain's moving joints.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// A throwing joint's axis is not normal to the vertical `x`-`z` throwing plane (along the
+    /// world `y` axis) at the reference posture, so the joint would not turn the arm in it.
+    AxisNotNormalToPlane {
+        /// Index of the joint in the chain.
+        joint: usize,
+        /// Its name.
+        name: String,
+        /// Its unit axis in the world frame at the reference posture.
+        axis_world: [f64; 3],
+    },
+    /// The tool's z axis (the launcher's groove) is not in the throwing plane, needed for a
+    /// launcher release.
+    ToolNotInPlane {
+        /// Length of the tool's unit z axis projected on the plane (1 if it lies in it).
+        in_plane_length: f64,
+    },
+    /// Forward kinematics refused the chain (a zero axis, a NaN in the held posture).
+    Kinematics(KinematicsError),
+}
+
+impl std::fmt::Display for ArmError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ArmError::TooFewJoints { dof, needed } => write!(
+                f,
+                "the chain has {dof} moving joints, the throwing joints need {needed}"
+            ),
+            ArmError::NoSuchJoint(n) => write!(f, "the chain has no moving joint named {n:?}"),
+            ArmError::NotInChainOrder(a) => write!(
+                f,
+                "throwing joints {a:?} must be distinct and ordered from the base to the tip"
+            ),
+            ArmError::WrongHold { expected, got } => {
+                write!(f, "held posture has {got} values for {expected} joints")
+            }
+            ArmError::AxisNotNormalToPlane {
+                joint,
+                name,
+                axis_world,
+            } => write!(
+                f,
+                "joint {joint} ({name}) turns about {axis_world:?} in the world, not about the \
+                 normal (0, ±1, 0) of the vertical throwing plane"
+            ),
+            ArmError::ToolNotInPlane { in_plane_length } => write!(
+                f,
+                "the tool's z axis is not in the throwing plane (projected length \
+                 {in_plane_length}); the launcher needs it there"
+            ),
+            ArmError::Kinematics(e) => write!(f, "forward kinematics: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for ArmError {}
+
+impl From<ArmError> for DartsError {
+    fn from(e: ArmError) -> Self {
+        DartsError::Arm(e)
+    }
+}
+
+/// Which three moving joints of a robot throw: the planar shoulder, elbow and wrist, base to
+/// tip. Indices count moving joints only (as [`Robot::joints`]; a URDF's fixed joints are folded
+/// away).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ThrowingJoints<'a> {
+    /// The joints named like the throwing joints of the built-in model the set-up is based on
+    /// ([`DartRobot::throwing_joint_names`]): right for a URDF exported from that model, or one
+    /// that keeps its joint names (ROS-Industrial's KR 6 URDF names its axes `joint_a1`…).
+    #[default]
+    SameNamesAsBuiltIn,
+    /// The joints with these names.
+    Named([&'a str; 3]),
+    /// The joints at these indices.
+    Indices([usize; 3]),
+}
+
+impl ThrowingJoints<'_> {
+    /// The indices of the three joints in `robot`, the names looked up for `based_on`.
+    pub fn resolve<R: Robot + ?Sized>(
+        &self,
+        robot: &R,
+        based_on: DartRobot,
+    ) -> Result<[usize; 3], ArmError> {
+        let dof = robot.dof();
+        if dof < 3 {
+            return Err(ArmError::TooFewJoints { dof, needed: 3 });
+        }
+        let by_name = |names: [&str; 3]| -> Result<[usize; 3], ArmError> {
+            let mut out = [0; 3];
+            for (o, name) in out.iter_mut().zip(names) {
+                *o = (0..dof)
+                    .find(|&i| robot.joint_name(i) == Some(name))
+                    .ok_or_else(|| ArmError::NoSuchJoint(name.to_string()))?;
+            }
+            Ok(out)
+        };
+        match *self {
+            ThrowingJoints::SameNamesAsBuiltIn => by_name(based_on.throwing_joint_names()),
+            ThrowingJoints::Named(names) => by_name(names),
+            ThrowingJoints::Indices(a) => Ok(a),
+        }
+    }
+}
+
+/// Why a dart set-up could not be built from a URDF file.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum DartUrdfError {
+    /// The file is not a usable URDF chain.
+    Urdf(UrdfError),
+    /// The chain is not a planar thrower (or the set-up refused it).
+    Setup(DartsError),
+}
+
+impl std::fmt::Display for DartUrdfError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DartUrdfError::Urdf(e) => e.fmt(f),
+            DartUrdfError::Setup(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for DartUrdfError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            DartUrdfError::Urdf(e) => Some(e),
+            DartUrdfError::Setup(e) => Some(e),
+        }
+    }
+}
 
 /// The three throwing joints of a robot reduced to the vertical plane: joint points and link
 /// vectors at the reference configuration (active joints at zero), and the sign that maps each
@@ -39,50 +198,73 @@ fn rot2(v: [f64; 2], a: f64) -> [f64; 2] {
 }
 
 impl PlanarArm {
-    /// Derives the planar arm from `robot` with all joints at `hold` except `active` (set to 0),
-    /// the robot's base at height `base_height_m`. Fails if an active axis is not parallel to
-    /// the world y axis (then the joint does not move in the x-z plane).
-    pub fn from_robot<const N: usize>(
-        robot: &RobotModel<N>,
-        hold: &[f64; N],
+    /// Derives the planar arm from any [`Robot`] (a built-in model, a [`UrdfRobot`]) with all
+    /// joints at `hold` except `active` (set to 0), the robot's base at height `base_height_m`.
+    /// The kinematics and the position and velocity limits are the robot's.
+    ///
+    /// Fails if `hold` does not fit the chain, `active` is out of range or not ordered base to
+    /// tip, or an active axis is not along the world y axis at that posture (then the joint does
+    /// not move in the x-z plane).
+    pub fn from_robot<R: Robot + ?Sized>(
+        robot: &R,
+        hold: &[f64],
         active: [usize; 3],
         base_height_m: f64,
     ) -> Result<Self, DartsError> {
-        let mut q = *hold;
-        for &a in &active {
-            if a >= N {
-                return Err(DartsError::NotPlanar(format!("joint index {a} >= {N}")));
+        let n_dof = robot.dof();
+        if hold.len() != n_dof {
+            return Err(ArmError::WrongHold {
+                expected: n_dof,
+                got: hold.len(),
             }
+            .into());
+        }
+        if !base_height_m.is_finite() {
+            return Err(DartsError::NotFinite("base height"));
+        }
+        if active[2] >= n_dof {
+            return Err(ArmError::TooFewJoints {
+                dof: n_dof,
+                needed: active[2].max(active[1]).max(active[0]) + 1,
+            }
+            .into());
+        }
+        if !(active[0] < active[1] && active[1] < active[2]) {
+            return Err(ArmError::NotInChainOrder(active).into());
+        }
+        let mut q = hold.to_vec();
+        for &a in &active {
             q[a] = 0.0;
         }
-        let mut frames = Vec::with_capacity(N + 1);
-        fk_chain(&robot.joints, &robot.tool, &q, |_, p| frames.push(*p))
-            .map_err(|e| DartsError::NotPlanar(e.to_string()))?;
+        let joints = robot.joints();
+        let mut frames = Vec::with_capacity(n_dof + 1);
+        fk_chain(joints, robot.tool(), &q, |_, p| frames.push(*p)).map_err(ArmError::Kinematics)?;
         let mut pts = [[0.0; 2]; 4];
         let mut sign = [0.0; 3];
         for (k, &a) in active.iter().enumerate() {
             let f = &frames[a];
-            let ax = robot.joints[a].axis;
+            let ax = joints[a].axis;
             let n = (ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]).sqrt();
-            let world: Vec<f64> = (0..3)
-                .map(|r| (0..3).map(|c| f.rot[r][c] * ax[c]).sum::<f64>() / n)
-                .collect();
-            if (world[1].abs() - 1.0).abs() > 1e-9 {
-                return Err(DartsError::NotPlanar(format!(
-                    "joint {} axis {:?} is not along y",
-                    robot.joint_name(a).unwrap_or("?"),
-                    world
-                )));
+            let world: [f64; 3] =
+                [0, 1, 2].map(|r| (0..3).map(|c| f.rot[r][c] * ax[c]).sum::<f64>() / n);
+            let off_axis = (world[1].abs() - 1.0).abs();
+            if off_axis.is_nan() || off_axis > 1e-9 {
+                return Err(ArmError::AxisNotNormalToPlane {
+                    joint: a,
+                    name: robot.joint_name(a).unwrap_or("?").to_string(),
+                    axis_world: world,
+                }
+                .into());
             }
             // Rotation about +y turns x towards -z: clockwise in (x, z).
             sign[k] = -world[1].signum();
             pts[k] = [f.pos[0], f.pos[2] + base_height_m];
         }
-        let tool = frames[N];
+        let tool = frames[n_dof];
         pts[3] = [tool.pos[0], tool.pos[2] + base_height_m];
         let links = [0, 1, 2].map(|k| [pts[k + 1][0] - pts[k][0], pts[k + 1][1] - pts[k][1]]);
         let tool_dir = [tool.rot[0][2], tool.rot[2][2]];
-        let j = |k: usize| robot.joints[active[k]];
+        let j = |k: usize| joints[active[k]];
         Ok(PlanarArm {
             active,
             shoulder: pts[0],
@@ -167,6 +349,42 @@ impl DartRobot {
             DartRobot::Kuka => "Kuka KR 6",
         }
     }
+
+    /// The built-in 3D model whose arm [`DartSetup::new`] derives.
+    pub fn model(self) -> &'static dyn Robot {
+        match self {
+            DartRobot::Wam => &BARRETT_WAM,
+            DartRobot::Cbi => &CBI_ARM,
+            DartRobot::Kuka => &KUKA_KR6_R900_SIXX,
+        }
+    }
+
+    /// Indices of the three throwing joints in [`DartRobot::model`]: the WAM's J2, J4, J6, the
+    /// KR 6's A2, A3, A5, the CBi's shoulder, elbow and wrist flexion.
+    pub fn throwing_joints(self) -> [usize; 3] {
+        match self {
+            DartRobot::Wam => [1, 3, 5],
+            DartRobot::Cbi => [0, 3, 5],
+            DartRobot::Kuka => [1, 2, 4],
+        }
+    }
+
+    /// Names of [`DartRobot::throwing_joints`] in [`DartRobot::model`] (its URDF joint names).
+    pub fn throwing_joint_names(self) -> [&'static str; 3] {
+        match self {
+            DartRobot::Wam => ["wam_j2", "wam_j4", "wam_j6"],
+            DartRobot::Cbi => ["shoulder_flexion", "elbow_flexion", "wrist_flexion"],
+            DartRobot::Kuka => ["joint_a2", "joint_a3", "joint_a5"],
+        }
+    }
+
+    /// Height of the robot's base frame above the floor, m (see [`DartSetup::new`]).
+    pub fn base_height_m(self) -> f64 {
+        match self {
+            DartRobot::Wam | DartRobot::Kuka => 0.60,
+            DartRobot::Cbi => metaprim_robots::models::CBI_SHOULDER_HEIGHT_M,
+        }
+    }
 }
 
 impl std::str::FromStr for DartRobot {
@@ -246,47 +464,95 @@ impl DartSetup {
     ///   τ ≈ 1.03 (faster, the sled releases the dart late and it falls to the floor), so the
     ///   board sits where slower throws reach its lower half.
     pub fn new(robot: DartRobot) -> Result<Self, DartsError> {
-        let (arm, link_mass_kg, release, board_distance_m, board_height_m, demo) = match robot {
-            DartRobot::Wam => {
-                let arm = PlanarArm::from_robot(&BARRETT_WAM, &[0.0; 7], [1, 3, 5], 0.60)?;
-                (
-                    arm,
-                    [3.9, 2.1, 0.6],
-                    Release::Launcher { mu: 0.8 },
-                    2.0,
-                    0.92,
-                    HumanThrow::wam(),
-                )
+        let model = robot.model();
+        let arm = PlanarArm::from_robot(
+            model,
+            &vec![0.0; model.dof()],
+            robot.throwing_joints(),
+            robot.base_height_m(),
+        )?;
+        let setup = Self::with_arm(robot, arm);
+        setup.check_launcher()?;
+        Ok(setup)
+    }
+
+    /// The set-up of `based_on` with its arm taken from another model of the robot, `robot` (a
+    /// [`UrdfRobot`], say): the throwing joints chosen by `joints`, every other joint held at
+    /// zero, the base at [`DartRobot::base_height_m`]. The kinematics and the position and
+    /// velocity limits are `robot`'s; everything else is `based_on`'s (link masses, motors, the
+    /// launcher or the timed release, the dart, the board, and the demonstration).
+    ///
+    /// The demonstration is in joint space, so it throws as intended only if the throwing joints
+    /// keep the built-in model's zero posture and sense of rotation; the simulation clamps it to
+    /// `robot`'s limits. Fails with [`DartsError::Arm`] if the joints are missing, out of order
+    /// or not normal to the throwing plane, or (launcher release) if the tool's z axis is not in
+    /// the plane.
+    pub fn from_robot<R: Robot + ?Sized>(
+        robot: &R,
+        based_on: DartRobot,
+        joints: ThrowingJoints<'_>,
+    ) -> Result<Self, DartsError> {
+        let active = joints.resolve(robot, based_on)?;
+        let arm = PlanarArm::from_robot(
+            robot,
+            &vec![0.0; robot.dof()],
+            active,
+            based_on.base_height_m(),
+        )?;
+        let setup = Self::with_arm(based_on, arm);
+        setup.check_launcher()?;
+        Ok(setup)
+    }
+
+    /// [`DartSetup::from_robot`] with the arm read from a URDF file: the chain from its root link
+    /// to `tip` (or to its only leaf link if `None`), see [`UrdfRobot::from_urdf_file`].
+    pub fn from_urdf_file(
+        path: &Path,
+        tip: Option<&str>,
+        based_on: DartRobot,
+        joints: ThrowingJoints<'_>,
+    ) -> Result<Self, DartUrdfError> {
+        let robot = UrdfRobot::from_urdf_file(path, tip).map_err(DartUrdfError::Urdf)?;
+        Self::from_robot(&robot, based_on, joints).map_err(DartUrdfError::Setup)
+    }
+
+    /// A launcher needs the tool's z axis (its groove's normal side) in the throwing plane.
+    fn check_launcher(&self) -> Result<(), ArmError> {
+        if let Release::Launcher { .. } = self.release {
+            let in_plane_length = self.arm.tool_dir[0].hypot(self.arm.tool_dir[1]);
+            if in_plane_length.is_nan() || (in_plane_length - 1.0).abs() > 1e-9 {
+                return Err(ArmError::ToolNotInPlane { in_plane_length });
             }
-            DartRobot::Kuka => {
-                let arm = PlanarArm::from_robot(&KUKA_KR6_R900_SIXX, &[0.0; 6], [1, 2, 4], 0.60)?;
-                (
-                    arm,
-                    [9.0, 6.0, 1.0],
-                    Release::Timed { fraction: 0.85 },
-                    2.37,
-                    1.73,
-                    HumanThrow::kuka(),
-                )
-            }
-            DartRobot::Cbi => {
-                let arm = PlanarArm::from_robot(
-                    &CBI_ARM,
-                    &[0.0; 7],
-                    [0, 3, 5],
-                    metaprim_robots::models::CBI_SHOULDER_HEIGHT_M,
-                )?;
-                (
-                    arm,
-                    [2.0, 1.2, 0.4],
-                    Release::Timed { fraction: 0.89 },
-                    2.0,
-                    1.25,
-                    HumanThrow::cbi(),
-                )
-            }
+        }
+        Ok(())
+    }
+
+    /// `robot`'s set-up around a given planar arm (the numbers of [`DartSetup::new`]).
+    fn with_arm(robot: DartRobot, arm: PlanarArm) -> Self {
+        let (link_mass_kg, release, board_distance_m, board_height_m, demo) = match robot {
+            DartRobot::Wam => (
+                [3.9, 2.1, 0.6],
+                Release::Launcher { mu: 0.8 },
+                2.0,
+                0.92,
+                HumanThrow::wam(),
+            ),
+            DartRobot::Kuka => (
+                [9.0, 6.0, 1.0],
+                Release::Timed { fraction: 0.85 },
+                2.37,
+                1.73,
+                HumanThrow::kuka(),
+            ),
+            DartRobot::Cbi => (
+                [2.0, 1.2, 0.4],
+                Release::Timed { fraction: 0.89 },
+                2.0,
+                1.25,
+                HumanThrow::cbi(),
+            ),
         };
-        Ok(DartSetup {
+        DartSetup {
             robot,
             arm,
             link_mass_kg,
@@ -299,7 +565,7 @@ impl DartSetup {
             dart_cda_m2: 1.0e-4,
             dt_s: 0.001,
             demo,
-        })
+        }
     }
 }
 
@@ -318,4 +584,262 @@ pub fn clamp_meta(arm: &PlanarArm, meta: [f64; 3]) -> [f64; 3] {
         c(meta[1], TIME_SCALE_RANGE.0, TIME_SCALE_RANGE.1),
         c(meta[2], -YAW_LIMIT_RAD, YAW_LIMIT_RAD),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot_urdf::{to_urdf_string, write_urdf_file};
+    use crate::sim::darts::{DartTask, ThrowNoise};
+    use metaprim_core::Rng;
+    use metaprim_robots::{Origin, RobotModel, BIOROB};
+
+    const ROBOTS: [DartRobot; 3] = [DartRobot::Wam, DartRobot::Cbi, DartRobot::Kuka];
+
+    /// The built-in model of `robot` written as URDF and read back.
+    fn exported(robot: DartRobot) -> UrdfRobot {
+        let xml = match robot {
+            DartRobot::Wam => to_urdf_string(&BARRETT_WAM),
+            DartRobot::Cbi => to_urdf_string(&CBI_ARM),
+            DartRobot::Kuka => to_urdf_string(&KUKA_KR6_R900_SIXX),
+        };
+        UrdfRobot::from_urdf_str(&xml.unwrap(), None).unwrap()
+    }
+
+    fn reload<const N: usize>(m: &RobotModel<N>) -> UrdfRobot {
+        UrdfRobot::from_urdf_str(&to_urdf_string(m).unwrap(), None).unwrap()
+    }
+
+    fn largest_difference(a: &PlanarArm, b: &PlanarArm) -> f64 {
+        let mut d: f64 = 0.0;
+        let mut m = |x: &[f64], y: &[f64]| {
+            for (p, q) in x.iter().zip(y) {
+                d = d.max((p - q).abs());
+            }
+        };
+        m(&a.shoulder, &b.shoulder);
+        for k in 0..3 {
+            m(&a.links[k], &b.links[k]);
+        }
+        m(&a.sign, &b.sign);
+        m(&a.tool_dir, &b.tool_dir);
+        m(&a.lower, &b.lower);
+        m(&a.upper, &b.upper);
+        m(&a.velocity, &b.velocity);
+        d
+    }
+
+    /// The planar points and tool direction of `arm` against the 3D forward kinematics of
+    /// `robot` at random throwing-joint angles (other joints at zero).
+    fn check_against_fk<R: Robot + ?Sized>(robot: &R, arm: &PlanarArm, base_height_m: f64) {
+        let mut rng = Rng::new(5);
+        for _ in 0..100 {
+            let qa = [0, 1, 2].map(|k| rng.uniform(arm.lower[k], arm.upper[k]));
+            let mut q = vec![0.0; robot.dof()];
+            for k in 0..3 {
+                q[arm.active[k]] = qa[k];
+            }
+            let mut frames = Vec::new();
+            fk_chain(robot.joints(), robot.tool(), &q, |_, p| frames.push(*p)).unwrap();
+            let pts = arm.points(&qa);
+            let at = |p: &metaprim_robots::Pose<f64>| [p.pos[0], p.pos[2] + base_height_m];
+            let want = [
+                at(&frames[arm.active[0]]),
+                at(&frames[arm.active[1]]),
+                at(&frames[arm.active[2]]),
+                at(&frames[robot.dof()]),
+            ];
+            for k in 0..4 {
+                for c in 0..2 {
+                    assert!(
+                        (pts[k][c] - want[k][c]).abs() < 1e-12,
+                        "{}: point {k} {pts:?} vs {want:?}",
+                        robot.name()
+                    );
+                }
+            }
+            let tool = &frames[robot.dof()];
+            let dir = arm.tool_direction(&qa);
+            assert!((dir[0] - tool.rot[0][2]).abs() < 1e-12);
+            assert!((dir[1] - tool.rot[2][2]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_planar_arm_follows_the_3d_kinematics() {
+        for robot in ROBOTS {
+            let arm = DartSetup::new(robot).unwrap().arm;
+            assert_eq!(arm.active, robot.throwing_joints());
+            let names = arm.active.map(|i| robot.model().joint_name(i).unwrap());
+            assert_eq!(names, robot.throwing_joint_names());
+            check_against_fk(robot.model(), &arm, robot.base_height_m());
+        }
+    }
+
+    #[test]
+    fn a_urdf_export_of_a_builtin_robot_gives_the_same_arm_and_throw() {
+        for robot in ROBOTS {
+            let builtin = DartSetup::new(robot).unwrap();
+            let urdf = exported(robot);
+            let setup = DartSetup::from_robot(&urdf, robot, ThrowingJoints::default()).unwrap();
+            assert_eq!(setup.arm.active, builtin.arm.active);
+            let d = largest_difference(&setup.arm, &builtin.arm);
+            assert!(d < 1e-12, "{robot:?}: arms differ by {d}");
+            // Everything but the arm is the built-in robot's.
+            let same_arm = DartSetup {
+                arm: builtin.arm.clone(),
+                ..setup.clone()
+            };
+            assert_eq!(same_arm, builtin);
+
+            let mut a = DartTask::new(robot, 1).unwrap();
+            let mut b = DartTask::with_setup(setup, 1).unwrap();
+            let g0 = a.primitive().demo_meta();
+            assert_eq!(b.primitive().demo_meta(), g0);
+            for meta in [g0, [g0[0] - 0.1, 0.95, 0.05]] {
+                let (ta, _) = a.throw_with(meta, ThrowNoise::default(), 0).unwrap();
+                let (tb, _) = b.throw_with(meta, ThrowNoise::default(), 0).unwrap();
+                assert_eq!(ta.reached_wall, tb.reached_wall, "{robot:?} {meta:?}");
+                assert_eq!(ta.field, tb.field, "{robot:?} {meta:?}");
+                for c in 0..2 {
+                    assert!(
+                        (ta.impact[c] - tb.impact[c]).abs() < 1e-9,
+                        "{robot:?} {meta:?}: {:?} vs {:?}",
+                        ta.impact,
+                        tb.impact
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_setup_reads_a_urdf_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("wam.urdf");
+        write_urdf_file(&BARRETT_WAM, &path).unwrap();
+        let setup =
+            DartSetup::from_urdf_file(&path, None, DartRobot::Wam, ThrowingJoints::default())
+                .unwrap();
+        let urdf = exported(DartRobot::Wam);
+        let direct = DartSetup::from_robot(&urdf, DartRobot::Wam, ThrowingJoints::default());
+        assert_eq!(setup, direct.unwrap());
+        let missing = dir.path().join("none.urdf");
+        let e = DartSetup::from_urdf_file(&missing, None, DartRobot::Wam, Default::default());
+        assert!(
+            matches!(e, Err(DartUrdfError::Urdf(UrdfError::Io(_)))),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn another_arm_throws_with_named_joints() {
+        // The BioRob's three pitch joints as a CBi-like thrower: a different chain, other names.
+        let urdf = reload(&BIOROB);
+        let joints = ThrowingJoints::Named(["shoulder_pitch", "elbow_pitch", "wrist_pitch"]);
+        let setup = DartSetup::from_robot(&urdf, DartRobot::Cbi, joints).unwrap();
+        assert_eq!(setup.arm.active, [1, 2, 3]);
+        check_against_fk(&urdf, &setup.arm, DartRobot::Cbi.base_height_m());
+        let by_index =
+            DartSetup::from_robot(&urdf, DartRobot::Cbi, ThrowingJoints::Indices([1, 2, 3]));
+        assert_eq!(by_index.unwrap(), setup);
+    }
+
+    #[test]
+    fn an_axis_out_of_the_throwing_plane_is_an_error() {
+        // The WAM's elbow (J4) turned about its frame's y axis instead of z: in the world at the
+        // reference posture that axis is vertical, not normal to the plane.
+        let mut tilted = BARRETT_WAM;
+        tilted.joints[3].axis = [0.0, 1.0, 0.0];
+        let urdf = reload(&tilted);
+        let e = DartSetup::from_robot(&urdf, DartRobot::Wam, ThrowingJoints::default());
+        match e {
+            Err(DartsError::Arm(ArmError::AxisNotNormalToPlane {
+                joint,
+                name,
+                axis_world,
+            })) => {
+                assert_eq!((joint, name.as_str()), (3, "wam_j4"));
+                assert!(axis_world[1].abs() < 1e-9, "{axis_world:?}");
+            }
+            other => panic!("expected AxisNotNormalToPlane, got {other:?}"),
+        }
+        // A launcher whose groove is turned out of the plane.
+        let mut twisted = BARRETT_WAM;
+        twisted.tool = Origin::new([0.0, 0.0, 0.0609], [std::f64::consts::FRAC_PI_2, 0.0, 0.0]);
+        let e = DartSetup::from_robot(&reload(&twisted), DartRobot::Wam, Default::default());
+        assert!(
+            matches!(e, Err(DartsError::Arm(ArmError::ToolNotInPlane { in_plane_length })) if in_plane_length < 1e-9),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn missing_or_misordered_joints_are_errors() {
+        let biorob = reload(&BIOROB);
+        // Default names of the WAM are not in the BioRob.
+        let e = DartSetup::from_robot(&biorob, DartRobot::Wam, ThrowingJoints::default());
+        assert_eq!(
+            e,
+            Err(DartsError::Arm(ArmError::NoSuchJoint("wam_j2".into())))
+        );
+        let wam = exported(DartRobot::Wam);
+        let e = DartSetup::from_robot(
+            &wam,
+            DartRobot::Wam,
+            ThrowingJoints::Named(["wam_j2", "elbow", "wam_j6"]),
+        );
+        assert_eq!(
+            e,
+            Err(DartsError::Arm(ArmError::NoSuchJoint("elbow".into())))
+        );
+        let e = DartSetup::from_robot(&biorob, DartRobot::Wam, ThrowingJoints::Indices([1, 3, 5]));
+        assert_eq!(
+            e,
+            Err(DartsError::Arm(ArmError::TooFewJoints {
+                dof: 4,
+                needed: 6
+            }))
+        );
+        let two: RobotModel<2> = RobotModel {
+            name: "two_links",
+            joint_names: ["a", "b"],
+            joints: [BIOROB.joints[1], BIOROB.joints[2]],
+            tool: BIOROB.tool,
+        };
+        let e = DartSetup::from_robot(
+            &reload(&two),
+            DartRobot::Cbi,
+            ThrowingJoints::Indices([0, 1, 2]),
+        );
+        assert_eq!(
+            e,
+            Err(DartsError::Arm(ArmError::TooFewJoints {
+                dof: 2,
+                needed: 3
+            }))
+        );
+        let e = DartSetup::from_robot(&wam, DartRobot::Wam, ThrowingJoints::Indices([3, 1, 5]));
+        assert_eq!(
+            e,
+            Err(DartsError::Arm(ArmError::NotInChainOrder([3, 1, 5])))
+        );
+        let e = PlanarArm::from_robot(&BARRETT_WAM, &[0.0; 6], [1, 3, 5], 0.6);
+        assert_eq!(
+            e,
+            Err(DartsError::Arm(ArmError::WrongHold {
+                expected: 7,
+                got: 6
+            }))
+        );
+        let e = PlanarArm::from_robot(&BARRETT_WAM, &[f64::NAN; 7], [1, 3, 5], 0.6);
+        assert_eq!(
+            e,
+            Err(DartsError::Arm(ArmError::Kinematics(
+                KinematicsError::NotFinite
+            )))
+        );
+        let e = PlanarArm::from_robot(&BARRETT_WAM, &[0.0; 7], [1, 3, 5], f64::INFINITY);
+        assert_eq!(e, Err(DartsError::NotFinite("base height")));
+    }
 }

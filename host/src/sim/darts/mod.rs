@@ -5,8 +5,9 @@
 //! 1. **The arm.** Three joints of the robot that turn about axes perpendicular to the throwing
 //!    plane (the WAM's J2, J4, J6; the KR 6's A2, A3, A5; the CBi's shoulder, elbow and wrist
 //!    flexion) with every other joint held. Their planar geometry is *derived from the 3D model*
-//!    of `metaprim-robots` ([`PlanarArm::from_robot`]; a test checks it against the 3D forward
-//!    kinematics). Each link is a rapier2d rigid body (a capsule with an assumed mass) joined by
+//!    of `metaprim-robots`, or of any [`Robot`](metaprim_robots::Robot) such as an arm loaded
+//!    from URDF ([`PlanarArm::from_robot`], [`DartSetup::from_urdf_file`]; a test checks it
+//!    against the 3D forward kinematics). Each link is a rapier2d rigid body (a capsule with an assumed mass) joined by
 //!    revolute joints whose motors track the joint reference with a PD law (rapier's
 //!    acceleration-based motor: stiffness `kp`, damping `kd`). The reference is clamped to the
 //!    robot's position and velocity limits before it reaches the motors, and the rapier joints
@@ -53,7 +54,8 @@ mod physics;
 mod task;
 
 pub use arm::{
-    clamp_meta, DartRobot, DartSetup, PlanarArm, Release, TIME_SCALE_RANGE, YAW_LIMIT_RAD,
+    clamp_meta, ArmError, DartRobot, DartSetup, DartUrdfError, PlanarArm, Release, ThrowingJoints,
+    TIME_SCALE_RANGE, YAW_LIMIT_RAD,
 };
 pub use board::{
     around_the_clock, field_at, field_centre, Field, BOARD_NUMBERS, BOARD_RADIUS_M, BULL_RADIUS_M,
@@ -75,8 +77,9 @@ pub enum DartsError {
     YawOutOfRange(f64),
     /// The time scale is not positive.
     BadTimeScale(f64),
-    /// The robot's active joints are not all perpendicular to one vertical plane.
-    NotPlanar(String),
+    /// The robot cannot be reduced to the planar thrower (joints missing, out of order, or not
+    /// all normal to one vertical plane).
+    Arm(ArmError),
     /// The imitation fit or the DMP refused (the message says why).
     Fit(String),
 }
@@ -87,7 +90,7 @@ impl std::fmt::Display for DartsError {
             DartsError::NotFinite(w) => write!(f, "{w} is NaN or infinite"),
             DartsError::YawOutOfRange(y) => write!(f, "yaw {y} rad turns away from the wall"),
             DartsError::BadTimeScale(t) => write!(f, "time scale {t} must be positive"),
-            DartsError::NotPlanar(w) => write!(f, "the throwing joints are not planar: {w}"),
+            DartsError::Arm(e) => write!(f, "the throwing arm: {e}"),
             DartsError::Fit(w) => write!(f, "throwing primitive: {w}"),
         }
     }

@@ -60,7 +60,13 @@ static BOARD_BOUNDS: [(f64, f64); 2] = [(-BOARD_RADIUS_M, BOARD_RADIUS_M); 2];
 impl DartTask {
     /// The task of `robot`, its noise drawn from a generator seeded with `noise_seed`.
     pub fn new(robot: DartRobot, noise_seed: u64) -> Result<Self, DartsError> {
-        let setup = DartSetup::new(robot)?;
+        Self::with_setup(DartSetup::new(robot)?, noise_seed)
+    }
+
+    /// The task on a given set-up (e.g. [`DartSetup::from_urdf_file`]): the primitive imitates
+    /// the set-up's demonstration; the noise (if `setup.robot` is the Kuka) is drawn from a
+    /// generator seeded with `noise_seed`.
+    pub fn with_setup(setup: DartSetup, noise_seed: u64) -> Result<Self, DartsError> {
         let primitive = ThrowPrimitive::imitate(&setup.demo)?;
         Ok(Self {
             setup,
