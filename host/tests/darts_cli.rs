@@ -118,3 +118,51 @@ fn picture_of_a_throw() {
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
 }
+
+/// `--robot-urdf`: the WAM exported to URDF and read back throws exactly as the built-in WAM,
+/// so a study on it writes the same files; a missing file, a joint that does not exist and a
+/// wrong number of `--throwing-joints` are exit 2 with a message.
+#[test]
+fn a_urdf_arm_runs_the_study() {
+    let dir = tmp("darts-urdf");
+    let urdf = dir.join("wam.urdf");
+    metaprim_host::robot_urdf::write_urdf_file(&metaprim_robots::BARRETT_WAM, &urdf).unwrap();
+    let (a, b) = (dir.join("builtin"), dir.join("urdf"));
+    let base = [
+        "--robot",
+        "wam",
+        "--runs",
+        "1",
+        "--rollouts",
+        "8",
+        "--eval-every",
+        "4",
+    ];
+    for (out, extra) in [
+        (&a, vec![]),
+        (&b, vec!["--robot-urdf", urdf.to_str().unwrap()]),
+    ] {
+        let mut args = vec!["darts", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(&base);
+        args.extend_from_slice(&extra);
+        let o = metaprim(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for f in ["curve.csv", "summary.json"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let u = urdf.to_str().unwrap();
+    assert_bad_input(
+        &[
+            vec!["darts", "--robot-urdf", "/nonexistent.urdf"],
+            vec!["darts", "--robot-urdf", u, "--throwing-joints", "a,b"],
+            vec!["darts", "--robot-urdf", u, "--throwing-joints", "x,y,z"],
+            vec!["darts", "--throwing-joints", "a,b,c"],
+        ],
+        "",
+    );
+}

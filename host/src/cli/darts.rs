@@ -1,7 +1,7 @@
 //! `metaprim darts`: robot dart throwing, paper sec. 3.2 (Fig. 9), on a simulated Barrett WAM
 //! (launcher), CBi (hand release) or Kuka KR 6 (release-timing noise and drift).
 //!
-//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::sim::darts_study`]); with
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::sim::darts::study`]); with
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 
@@ -9,8 +9,8 @@ use super::args::{BoardArgs, LearnerArgs, StudyArgs};
 use super::study::run_and_write;
 use crate::learn::LearnError;
 use crate::report;
-use crate::sim::darts::{DartRobot, DartSetup, DartTask, ThrowNoise};
-use crate::sim::darts_study::{learner_defaults, study_task};
+use crate::sim::darts::study::{learner_defaults, study_task};
+use crate::sim::darts::{DartRobot, DartSetup, DartTask, ThrowNoise, ThrowingJoints};
 use crate::study::StudySpec;
 use clap::Args;
 use std::path::PathBuf;
@@ -30,7 +30,7 @@ pub struct DartsArgs {
     /// Learning rollouts per run.
     #[arg(long, default_value_t = 1000)]
     pub rollouts: u64,
-    /// The learner and its options (defaults: the darts study's, see `sim::darts_study`).
+    /// The learner and its options (defaults: the darts study's, see `sim::darts::study`).
     #[command(flatten)]
     pub learner: LearnerArgs,
     /// The board link.
@@ -45,6 +45,28 @@ pub struct DartsArgs {
     /// Draw one simulated throw (the demonstration's meta-parameters) into this PNG and exit.
     #[arg(long)]
     pub picture: Option<PathBuf>,
+    /// Take the arm's kinematics and limits from this URDF file instead of the built-in model
+    /// (the rest of the set-up, the demonstration included, is `--robot`'s).
+    #[arg(long)]
+    pub robot_urdf: Option<PathBuf>,
+    /// With --robot-urdf: the three throwing joints by name, base to tip [default: the names of
+    /// the built-in model's throwing joints].
+    #[arg(long, value_delimiter = ',', requires = "robot_urdf")]
+    pub throwing_joints: Option<Vec<String>>,
+}
+
+/// The set-up: the built-in robot's, or its arm replaced by a URDF's.
+pub fn setup_from_args(a: &DartsArgs) -> Result<DartSetup, String> {
+    let Some(path) = &a.robot_urdf else {
+        return DartSetup::new(a.robot).map_err(|e| e.to_string());
+    };
+    let joints = match a.throwing_joints.as_deref() {
+        None => ThrowingJoints::SameNamesAsBuiltIn,
+        Some([x, y, z]) => ThrowingJoints::Named([x.as_str(), y.as_str(), z.as_str()]),
+        Some(_) => return Err("--throwing-joints takes three comma-separated joint names".into()),
+    };
+    DartSetup::from_urdf_file(path, None, a.robot, joints)
+        .map_err(|e| format!("--robot-urdf {}: {e}", path.display()))
 }
 
 /// Validates the options and builds the study spec.
@@ -79,8 +101,9 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<StudySpec, String> {
     })
 }
 
-fn picture(robot: DartRobot, out: &std::path::Path) -> Result<(), String> {
-    let mut task = DartTask::new(robot, 0).map_err(|e| e.to_string())?;
+fn picture(setup: DartSetup, out: &std::path::Path) -> Result<(), String> {
+    let robot = setup.robot;
+    let mut task = DartTask::with_setup(setup, 0, 0, 1).map_err(|e| e.to_string())?;
     let g0 = task.primitive().demo_meta();
     let (t, o) = task
         .throw_with(g0, ThrowNoise::default(), 10)
@@ -101,10 +124,10 @@ fn picture(robot: DartRobot, out: &std::path::Path) -> Result<(), String> {
 /// Runs `metaprim darts`.
 pub fn run(a: &DartsArgs) -> Result<(), String> {
     let spec = spec_from_args(a)?;
+    let setup = setup_from_args(a)?;
     if let Some(p) = &a.picture {
-        return picture(a.robot, p);
+        return picture(setup, p);
     }
-    let setup = DartSetup::new(a.robot).map_err(|e| e.to_string())?;
     let (seed, every) = (spec.seed, a.eval_every);
     let make_task = move |r: u64| -> Result<DartTask, LearnError> {
         study_task(setup.clone(), seed, r, every).map_err(|e| LearnError::BadConfig(e.to_string()))

@@ -6,7 +6,7 @@
 //! over runs of the game's mean cost (21 throws, one per field), with ± one standard deviation
 //! over runs as error bars; linear axes as in the paper.
 
-use crate::sim::darts_study::DartGame;
+use crate::sim::darts::study::DartGame;
 use crate::sim::Evaluation;
 
 const CURVE_HEADER: &str = DartGame::CURVE_HEADER;

@@ -17,12 +17,11 @@
 //! command registry ([`crate::cli::Command`]).
 //!
 //! - [`cannon`]: the toy cannon of paper sec. 3.1 (Stokes-drag ballistic flight, closed form).
-//! - [`darts`]: robot dart throwing of paper sec. 3.2 (rapier2d arm, release, flight, board);
-//!   [`darts_study`]: its evaluation game, result files and tuned learner defaults.
+//! - [`darts`]: robot dart throwing of paper sec. 3.2 (rapier2d arm, release, flight, board;
+//!   [`darts::study`]: its evaluation game, result files and tuned learner defaults).
 
 pub mod cannon;
 pub mod darts;
-pub mod darts_study;
 
 use crate::learn::{LearnError, Learner};
 use crate::study::StudyRecord;

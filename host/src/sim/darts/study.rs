@@ -25,15 +25,13 @@
 //! Seeds: run r's learning-throw noise comes from `(seed, NOISE, r)`, its game noise from
 //! `(seed, GAME_NOISE, r)` (see [`crate::study`] for the rest).
 
-use super::darts::{
-    around_the_clock, field_centre, DartRobot, DartSetup, DartTask, DartsError, Field,
-};
-use super::{Evaluation, Task};
+use super::{around_the_clock, field_centre, DartRobot, DartSetup, DartTask, DartsError, Field};
 use crate::learn::crkr::{Acceptance, CrkrOptions};
 use crate::learn::fd::FdConfig;
 use crate::learn::rwr::{RwrConfig, ShotSet};
 use crate::learn::{derive_seed, Algo, GprOptions, LearnError, Learner, LearnerSpec, Scalar};
 use crate::report::median_shots;
+use crate::sim::{Evaluation, Task};
 use crate::study::{RunRecord, StudyRecord};
 use metaprim_core::crkr::Eviction;
 use serde_json::{json, Value};
