@@ -620,10 +620,12 @@ impl<'a> Handler<'a> {
             return Err(WireError::NonPositiveCost);
         }
         let l = self.learner()?;
-        let ins = l.insert(state, meta, cost).map_err(map_crkr)?;
+        // The core's observation step, as the host's in-process learner takes it (forgetting
+        // window, then the insertion).
+        let obs = l.observe(Some((state, meta, cost))).map_err(map_crkr)?;
         let len = l.len() as u16;
         self.reports = self.reports.wrapping_add(1);
-        match ins {
+        match obs.insertion.unwrap_or(crkr::Insertion::Rejected) {
             crkr::Insertion::Appended => Ok(Response::Reported {
                 insertion: Insertion::Appended,
                 len,

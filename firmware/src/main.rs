@@ -32,7 +32,7 @@ mod image {
     /// The board's own random seed (the host usually passes its random source per request).
     const SEED: u64 = 0x6d65_7461_7072_696d;
 
-    /// The learner's storage: 4·(cap(cap+1)/2 + cap·(ds + 2·dg + 3)) bytes = 52 992 bytes here.
+    /// The learner's storage: 4·(cap(cap+1)/2 + cap·(ds + 2·dg + 6) + 2) bytes = 54 536 bytes here.
     const WORDS: usize = Handler::storage_len(CAPACITY, MAX_STATE_DIM, MAX_META_DIM);
     static mut STORAGE: [f32; WORDS] = [0.0; WORDS];
 

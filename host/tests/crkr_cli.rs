@@ -10,8 +10,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn vectors() -> Value {
-    let p =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/data/crkr_vectors.json");
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/data/crkr_vectors.json");
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 

@@ -35,7 +35,7 @@ fn learn_in_process(seed: u64) -> (Vec<f32>, Vec<f32>, u64) {
         l.sample(&s, &mut rng, &mut g).unwrap();
         let cost = toy_cost(&s, &g);
         costs.push(cost);
-        l.insert(&s, &g, cost).unwrap();
+        l.observe(Some((&s, &g, cost))).unwrap();
     }
     (l.raw_storage().to_vec(), costs, l.evictions())
 }

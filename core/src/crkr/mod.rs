@@ -18,19 +18,37 @@
 //! # Memory
 //! [`Crkr::storage_len`]`(cap, ds, dg)` words of `T`:
 //! cap(cap + 1)/2 (packed L), plus cap·dg (B), cap·ds (states), cap·dg (meta-parameters),
-//! cap (costs) and 3·cap (scratch: rotation cosines, rotation sines / neighbour distances, and
-//! the solution y = L⁻¹k(s) of the last `predict`, kept so that an `insert` at the same state
-//! reuses it), i.e. **cap(cap + 1)/2 + cap·(ds + 2·dg + 4)**.
+//! cap (costs), 2·cap (birth stamps of the forgetting window, see below), 3·cap (scratch:
+//! rotation cosines, rotation sines / neighbour distances, and the solution y = L⁻¹k(s) of the
+//! last `predict`, kept so that an `insert` at the same state reuses it) and 2 (the window's
+//! observation clock), i.e. **cap(cap + 1)/2 + cap·(ds + 2·dg + 6) + 2**.
 //!
 //! The struct itself is a
 //! few hundred bytes (the [`Config`] arrays). Example: cap = 1024, ds = dg = 2 at f64 is
-//! 535 040 words = 4.28 MB; on the board cap = 64, ds = dg = 2 at f32 is 2 720 words = 10.9 kB.
+//! 537 090 words = 4.30 MB; on the board cap = 64, ds = dg = 2 at f32 is 2 850 words = 11.4 kB.
 //! Put big storage in a `Vec` (host) or a `static` (board), never on the stack.
 //!
 //! # Board cost
 //! Every op is O(n²) flops on the packed factor (append: n²/2 multiply-adds; remove of sample i:
 //! ~3(n − i)²/2 multiplies plus one square root and two divisions per trailing row; predict:
 //! n²/2 + n·dg multiply-adds) plus O(n·ds) kernel evaluations (one `exp` each).
+//!
+//! # Forgetting window
+//! Not in the paper: an addition for tasks that drift (the Kuka darts robot, BENCHMARKS.md
+//! "Darts"). [`Crkr::observe`] is the one entry point for an episode's outcome. It advances an
+//! observation clock by one for *every* observation, also one not offered to the buffer; then,
+//! with [`Config::max_age`] = `Some(a)`, while more than one sample is held and the oldest was
+//! stored more than `a` observations ago it removes it (index 0, oldest first); then it inserts
+//! the sample, if one was offered, with the eviction policy. The host's `CrkrLearner` and the
+//! board's request handler both call it, so they forget the same samples.
+//!
+//! The clock and one birth stamp per sample are `u32`s kept *in the storage*, each as two `T`
+//! words holding 16 bits (integers below 2¹⁶ are exact in f32 and f64), so a
+//! [`Crkr::raw_storage`] snapshot carries the window and no allocation is needed. Ages are
+//! wrapping differences, exact while an age is below 2³²: samples are kept in insertion order,
+//! so after the removals only a lone survivor can be older than the window, and its stamp is
+//! then moved up to exactly `a + 1` observations ago (it stays expired, and every age held stays
+//! ≤ a + 1). Without a window the clock and stamps are kept but never consulted.
 
 mod cholesky;
 mod eviction;
@@ -106,6 +124,11 @@ pub struct Config<T> {
     pub exploration_scale: [T; MAX_META_DIM],
     /// Policy when the buffer is full.
     pub eviction: Eviction<T>,
+    /// Forgetting window in observations (see the module docs, "Forgetting window"): before
+    /// each [`Crkr::observe`], samples stored more than this many observations ago are removed,
+    /// oldest first, keeping at least one. `None` (default, the paper's CrKR): a sample stays
+    /// until the eviction policy drops it.
+    pub max_age: Option<u32>,
 }
 
 impl<T: Real> Config<T> {
@@ -124,6 +147,7 @@ impl<T: Real> Config<T> {
             prior_mean: None,
             exploration_scale: [T::ONE; MAX_META_DIM],
             eviction: Eviction::default(),
+            max_age: None,
         };
         c.validate(bandwidths.len(), 1)?;
         Ok(c)
@@ -211,6 +235,35 @@ pub enum Insertion {
     Rejected,
 }
 
+/// What one [`Crkr::observe`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Observed {
+    /// Samples the forgetting window removed before the insertion (0 without a window).
+    pub forgotten: usize,
+    /// How the offered sample entered the buffer; `None` when no sample was offered.
+    pub insertion: Option<Insertion>,
+}
+
+/// Words of `T` per `u32` kept in the storage (16 bits each, exact in f32 and f64).
+const U32_WORDS: usize = 2;
+
+/// Writes `v` as two `T` words of 16 bits (low first).
+fn put_u32<T: Real>(w: &mut [T], v: u32) {
+    w[0] = T::from_f64(f64::from(v & 0xffff));
+    w[1] = T::from_f64(f64::from(v >> 16));
+}
+
+/// Reads a `u32` written by [`put_u32`].
+fn get_u32<T: Real>(w: &[T]) -> u32 {
+    (w[0].to_f64() as u32 & 0xffff) | ((w[1].to_f64() as u32 & 0xffff) << 16)
+}
+
+/// Whether `v` is a word [`put_u32`] can write: an integer in [0, 2¹⁶).
+fn is_u16_word<T: Real>(v: T) -> bool {
+    let x = v.to_f64();
+    x.is_finite() && (0.0..65536.0).contains(&x) && libm::floor(x) == x
+}
+
 /// Offsets of the parts of the storage (see the module docs for the formula).
 #[derive(Clone, Copy, Debug)]
 struct Layout {
@@ -218,9 +271,11 @@ struct Layout {
     states: usize,
     metas: usize,
     costs: usize,
+    stamps: usize,
     s1: usize,
     s2: usize,
     s3: usize,
+    clock: usize,
     end: usize,
 }
 
@@ -231,18 +286,22 @@ impl Layout {
         let states = b.checked_add(cap.checked_mul(dg)?)?;
         let metas = states.checked_add(cap.checked_mul(ds)?)?;
         let costs = metas.checked_add(cap.checked_mul(dg)?)?;
-        let s1 = costs.checked_add(cap)?;
+        let stamps = costs.checked_add(cap)?;
+        let s1 = stamps.checked_add(cap.checked_mul(U32_WORDS)?)?;
         let s2 = s1.checked_add(cap)?;
         let s3 = s2.checked_add(cap)?;
-        let end = s3.checked_add(cap)?;
+        let clock = s3.checked_add(cap)?;
+        let end = clock.checked_add(U32_WORDS)?;
         Some(Layout {
             b,
             states,
             metas,
             costs,
+            stamps,
             s1,
             s2,
             s3,
+            clock,
             end,
         })
     }
@@ -255,9 +314,11 @@ struct Parts<'a, T> {
     states: &'a mut [T],
     metas: &'a mut [T],
     costs: &'a mut [T],
+    stamps: &'a mut [T],
     s1: &'a mut [T],
     s2: &'a mut [T],
     s3: &'a mut [T],
+    clock: &'a mut [T],
 }
 
 fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
@@ -265,18 +326,22 @@ fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
     let (b, rest) = rest.split_at_mut(lay.states - lay.b);
     let (states, rest) = rest.split_at_mut(lay.metas - lay.states);
     let (metas, rest) = rest.split_at_mut(lay.costs - lay.metas);
-    let (costs, rest) = rest.split_at_mut(lay.s1 - lay.costs);
+    let (costs, rest) = rest.split_at_mut(lay.stamps - lay.costs);
+    let (stamps, rest) = rest.split_at_mut(lay.s1 - lay.stamps);
     let (s1, rest) = rest.split_at_mut(lay.s2 - lay.s1);
-    let (s2, s3) = rest.split_at_mut(lay.s3 - lay.s2);
+    let (s2, rest) = rest.split_at_mut(lay.s3 - lay.s2);
+    let (s3, clock) = rest.split_at_mut(lay.clock - lay.s3);
     Parts {
         l,
         b,
         states,
         metas,
         costs,
+        stamps,
         s1,
         s2,
         s3,
+        clock,
     }
 }
 
@@ -302,18 +367,33 @@ pub struct Crkr<T: Real, S: AsRef<[T]> + AsMut<[T]>> {
 }
 
 impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
-    /// Words of `T` the storage must hold: cap(cap+1)/2 + cap·(ds + 2·dg + 4) (saturating).
+    /// Words of `T` the storage must hold: cap(cap+1)/2 + cap·(ds + 2·dg + 6) + 2 (saturating).
     pub const fn storage_len(capacity: usize, state_dim: usize, meta_dim: usize) -> usize {
         let tri = capacity.saturating_mul(capacity.saturating_add(1)) / 2;
         let per = state_dim
             .saturating_add(meta_dim.saturating_mul(2))
-            .saturating_add(4);
+            .saturating_add(4 + U32_WORDS);
         tri.saturating_add(capacity.saturating_mul(per))
+            .saturating_add(U32_WORDS)
     }
 
-    /// An empty learner over `storage` (its contents are ignored). Errors: `BadConfig` for
-    /// capacity 0, dims 0 or > 16, or an invalid config; `StorageTooSmall`.
+    /// An empty learner over `storage` (its contents are ignored; the clock starts at 0).
+    /// Errors: `BadConfig` for capacity 0, dims 0 or > 16, or an invalid config;
+    /// `StorageTooSmall`.
     pub fn new(
+        storage: S,
+        capacity: usize,
+        state_dim: usize,
+        meta_dim: usize,
+        config: Config<T>,
+    ) -> Result<Self, CrkrError> {
+        let mut me = Self::over(storage, capacity, state_dim, meta_dim, config)?;
+        me.set_clock(0);
+        Ok(me)
+    }
+
+    /// [`Crkr::new`] without touching the storage (the clock words keep what they hold).
+    fn over(
         storage: S,
         capacity: usize,
         state_dim: usize,
@@ -345,6 +425,26 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             memo: None,
             evictions: 0,
             rejections: 0,
+        })
+    }
+
+    /// Observations so far: the forgetting window's clock (wrapping at 2³²), advanced by
+    /// [`Crkr::observe`] only.
+    pub fn clock(&self) -> u32 {
+        get_u32(&self.storage.as_ref()[self.lay.clock..self.lay.end])
+    }
+
+    fn set_clock(&mut self, v: u32) {
+        let (c, e) = (self.lay.clock, self.lay.end);
+        put_u32(&mut self.storage.as_mut()[c..e], v);
+    }
+
+    /// The clock value when sample `i` was stored ([`Crkr::clock`]; for a lone survivor older
+    /// than the window, moved up as the module docs say); `None` if `i >= len()`.
+    pub fn birth(&self, i: usize) -> Option<u32> {
+        (i < self.len).then(|| {
+            let o = self.lay.stamps + i * U32_WORDS;
+            get_u32(&self.storage.as_ref()[o..o + U32_WORDS])
         })
     }
 
@@ -493,6 +593,8 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         p.states[n * ds..(n + 1) * ds].copy_from_slice(state);
         p.metas[n * dg..(n + 1) * dg].copy_from_slice(meta);
         p.costs[n] = cost;
+        let now = get_u32(p.clock);
+        put_u32(&mut p.stamps[n * U32_WORDS..(n + 1) * U32_WORDS], now);
         self.len = n + 1;
         Ok(())
     }
@@ -513,6 +615,8 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         p.states.copy_within((i + 1) * ds..n * ds, i * ds);
         p.metas.copy_within((i + 1) * dg..n * dg, i * dg);
         p.costs.copy_within(i + 1..n, i);
+        p.stamps
+            .copy_within((i + 1) * U32_WORDS..n * U32_WORDS, i * U32_WORDS);
         self.len = n - 1;
         Ok(())
     }
@@ -572,11 +676,55 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         p.states.copy_within((i + 1) * ds..n * ds, i * ds);
         p.metas.copy_within((i + 1) * dg..n * dg, i * dg);
         p.costs.copy_within(i + 1..n, i);
+        p.stamps
+            .copy_within((i + 1) * U32_WORDS..n * U32_WORDS, i * U32_WORDS);
         self.len = n - 1;
         self.evictions += 1;
         self.push_unchecked(state, meta, cost)?;
         Ok(Insertion::Replaced {
             evicted: choice.index,
+        })
+    }
+
+    /// One observation of Algorithm 1's loop, with the forgetting window (see the module docs,
+    /// "Forgetting window"): advances [`Crkr::clock`] by one, removes the samples older than
+    /// [`Config::max_age`] (oldest first, keeping at least one), then, if `sample` =
+    /// `Some((state, meta, cost))`, [`Crkr::insert`]s it stamped with the new clock. `None` is an
+    /// observation the caller's acceptance rule does not offer to the buffer: it still counts.
+    ///
+    /// Errors: an offered sample is validated first (as `insert`), and a factor made invalid by
+    /// a failed refactorization gives `NotPositiveDefinite`; then nothing changed. After the
+    /// clock advanced, only the insertion can fail (numerically, as `insert` says); the clock and
+    /// the removals stay.
+    pub fn observe(&mut self, sample: Option<(&[T], &[T], T)>) -> Result<Observed, CrkrError> {
+        if let Some((s, g, c)) = sample {
+            self.check_sample(s, g, c)?;
+        } else if !self.factor_ok {
+            return Err(CrkrError::NotPositiveDefinite);
+        }
+        let now = self.clock().wrapping_add(1);
+        self.set_clock(now);
+        let mut forgotten = 0;
+        if let Some(age) = self.config.max_age {
+            let old = |me: &Self| me.birth(0).is_some_and(|b| now.wrapping_sub(b) > age);
+            while self.len > 1 && old(self) {
+                self.remove(0)?;
+                forgotten += 1;
+            }
+            if old(self) {
+                // The lone survivor: keep it exactly expired so that no age held exceeds age + 1.
+                let o = self.lay.stamps;
+                let born = now.wrapping_sub(age).wrapping_sub(1);
+                put_u32(&mut self.storage.as_mut()[o..o + U32_WORDS], born);
+            }
+        }
+        let insertion = match sample {
+            Some((s, g, c)) => Some(self.insert(s, g, c)?),
+            None => None,
+        };
+        Ok(Observed {
+            forgotten,
+            insertion,
         })
     }
 
@@ -630,16 +778,19 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     }
 
     /// Whole learner state for snapshots: the first `storage_len(cap, ds, dg)` words (samples,
-    /// factor, B; scratch included, it does not matter). With the same config, capacity, dims
-    /// and `len`, [`Crkr::from_raw`] restores bit-identical predictions. The eviction/rejection
-    /// counters are not part of it.
+    /// factor, B, the window's birth stamps and clock; scratch included, it does not matter).
+    /// With the same config, capacity, dims and `len`, [`Crkr::from_raw`] restores
+    /// bit-identical predictions and the same forgetting. The eviction/rejection counters are
+    /// not part of it.
     pub fn raw_storage(&self) -> &[T] {
         &self.storage.as_ref()[..self.lay.end]
     }
 
     /// Rebuilds a learner from storage holding a `raw_storage` image with `len` samples.
-    /// Validates dimensions, config, finiteness of the used parts, costs > 0 and a positive
-    /// factor diagonal (it does not re-check that L matches the samples; `refactorize` does).
+    /// Validates dimensions, config, finiteness of the used parts, costs > 0, a positive
+    /// factor diagonal, and that the clock and the used stamps are words [`Crkr::observe`]
+    /// writes (`BadConfig` otherwise); it does not re-check that L matches the samples
+    /// (`refactorize` does).
     pub fn from_raw(
         storage: S,
         capacity: usize,
@@ -648,7 +799,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         len: usize,
         config: Config<T>,
     ) -> Result<Self, CrkrError> {
-        let mut me = Self::new(storage, capacity, state_dim, meta_dim, config)?;
+        let mut me = Self::over(storage, capacity, state_dim, meta_dim, config)?;
         if len > capacity {
             return Err(CrkrError::IndexOutOfRange);
         }
@@ -668,6 +819,13 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         }
         if !(0..len).all(|r| p.l[cholesky::row_start(r) + r] > T::ZERO) {
             return Err(CrkrError::NotPositiveDefinite);
+        }
+        if !p.stamps[..len * U32_WORDS]
+            .iter()
+            .chain(p.clock.iter())
+            .all(|&v| is_u16_word(v))
+        {
+            return Err(CrkrError::BadConfig);
         }
         me.len = len;
         Ok(me)

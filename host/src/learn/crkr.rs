@@ -32,7 +32,7 @@
 use super::gp::kernel;
 use super::{LearnError, Learner};
 use crate::sim::Outcome;
-use metaprim_core::crkr::{Config, Crkr, Eviction, Insertion, VarianceMode};
+use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
 use metaprim_core::{Real, Rng};
 use nalgebra::DMatrix;
 
@@ -79,7 +79,8 @@ pub struct CrkrOptions {
     /// this many observations ago are removed (oldest first; the most recent one is always
     /// kept), a sliding window in time on top of the eviction policy. `None` (default): a sample
     /// stays until the eviction policy drops it. The paper's CrKR has no such window; it is an
-    /// addition for the Kuka's drift (see BENCHMARKS.md "Darts").
+    /// addition for the Kuka's drift (see BENCHMARKS.md "Darts"). It is the core's
+    /// [`Config::max_age`] (the same code runs on a board), at most `u32::MAX`.
     pub max_age: Option<u64>,
 }
 
@@ -118,11 +119,6 @@ pub struct CrkrLearner<T: Real> {
     s: Vec<T>,
     g: Vec<T>,
     label: String,
-    max_age: Option<u64>,
-    /// Observations so far, and for each stored sample (in the core's insertion order) the
-    /// observation count when it was stored.
-    clock: u64,
-    born: std::collections::VecDeque<u64>,
 }
 
 fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
@@ -154,6 +150,11 @@ impl<T: Real> CrkrLearner<T> {
         for (d, &e) in opts.exploration_scale.iter().enumerate() {
             cfg.exploration_scale[d] = T::from_f64(e);
         }
+        cfg.max_age = opts
+            .max_age
+            .map(u32::try_from)
+            .transpose()
+            .map_err(|_| LearnError::BadConfig("max_age above 4294967295".into()))?;
         if opts.prior == Prior::Initial {
             let mut p = [T::from_f64(0.0); metaprim_core::crkr::MAX_META_DIM];
             for (d, &v) in init.meta.iter().enumerate() {
@@ -179,9 +180,6 @@ impl<T: Real> CrkrLearner<T> {
             s,
             g,
             label: label.into(),
-            max_age: opts.max_age,
-            clock: 0,
-            born: std::collections::VecDeque::from([0]),
         })
     }
 
@@ -216,29 +214,16 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         meta: &[f64],
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
-        self.clock += 1;
-        if let Some(age) = self.max_age {
-            while self.born.len() > 1 && self.clock - self.born[0] > age {
-                self.crkr.remove(0)?;
-                self.born.pop_front();
-            }
-        }
+        // Every observation advances the core's forgetting window; only the shots the
+        // acceptance rule takes are offered to the buffer.
         if self.acceptance == Acceptance::InRange && !outcome.in_range {
+            self.crkr.observe(None)?;
             return Ok(());
         }
         to_t(state, &mut self.s);
         to_t(meta, &mut self.g);
-        match self
-            .crkr
-            .insert(&self.s, &self.g, T::from_f64(outcome.cost))?
-        {
-            Insertion::Appended => self.born.push_back(self.clock),
-            Insertion::Replaced { evicted } => {
-                self.born.remove(evicted);
-                self.born.push_back(self.clock);
-            }
-            Insertion::Rejected => {}
-        }
+        let cost = T::from_f64(outcome.cost);
+        self.crkr.observe(Some((&self.s, &self.g, cost)))?;
         Ok(())
     }
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
