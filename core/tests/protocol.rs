@@ -19,25 +19,23 @@ pub fn all_requests() -> Vec<RequestBody> {
         RequestBody::Hello { version: VERSION },
         RequestBody::Configure(LearnerConfig {
             capacity: u16::MAX,
-            state_dim: u8::MAX,
-            meta_dim: u8::MAX,
             bandwidths: big.clone(),
             lambda: 0.5,
             variance: Variance::Box,
             prior_mean: Some(big.clone()),
             exploration_scale: big.clone(),
             eviction: Eviction::Cell { width: 1.5 },
+            max_age: Some(u32::MAX),
         }),
         RequestBody::Configure(LearnerConfig {
             capacity: 128,
-            state_dim: 2,
-            meta_dim: 2,
             bandwidths: v(&[0.3, 0.2]),
             lambda: 0.5,
             variance: Variance::Text,
             prior_mean: None,
             exploration_scale: v(&[1.0, 1.0]),
             eviction: Eviction::LocalWorst { k: 8 },
+            max_age: None,
         }),
         RequestBody::LoadLimits {
             lo: big.clone(),
@@ -81,6 +79,7 @@ pub fn all_requests() -> Vec<RequestBody> {
         },
         RequestBody::RestoreCommit { crc: u32::MAX },
         RequestBody::Reset,
+        RequestBody::Tick,
     ]
 }
 
@@ -112,10 +111,12 @@ pub fn all_results() -> Vec<Result<Response, WireError>> {
         Ok(Response::Reported {
             insertion: Insertion::Appended,
             len: u16::MAX,
+            forgotten: u16::MAX,
         }),
         Ok(Response::Reported {
             insertion: Insertion::Replaced { evicted: u16::MAX },
             len: 1,
+            forgotten: 0,
         }),
         Ok(Response::Prediction {
             mean: big.clone(),
@@ -156,6 +157,10 @@ pub fn all_results() -> Vec<Result<Response, WireError>> {
             bytes: (0..CHUNK_BYTES).map(|i| i as u8).collect(),
         }),
         Ok(Response::Restored { len: u16::MAX }),
+        Ok(Response::Ticked {
+            forgotten: u16::MAX,
+            len: u16::MAX,
+        }),
     ];
     for e in [
         WireError::Undecodable,
@@ -173,6 +178,10 @@ pub fn all_results() -> Vec<Result<Response, WireError>> {
         WireError::BadRequest,
         WireError::Stale,
         WireError::Internal,
+        WireError::IncompatibleSnapshot {
+            format: u16::MAX,
+            version: u16::MAX,
+        },
     ] {
         assert!(!e.to_string().is_empty());
         out.push(Err(e));
@@ -307,4 +316,36 @@ fn cobs_handles_long_runs() {
             assert_eq!(&enc[..m], &data[..], "len {len} fill {fill}");
         }
     }
+}
+
+/// The snapshot header starts with the format and the version, which `snapshot_format` reads;
+/// a protocol-2 header (it began with the version, no format field) reads as format 2.
+#[test]
+fn snapshot_format_is_read_from_any_header() {
+    let h = SnapshotHeader {
+        format: SNAPSHOT_FORMAT,
+        version: VERSION,
+        config: LearnerConfig {
+            capacity: 8,
+            bandwidths: v(&[0.5]),
+            lambda: 0.5,
+            variance: Variance::Text,
+            prior_mean: None,
+            exploration_scale: v(&[1.0]),
+            eviction: Eviction::Oldest,
+            max_age: Some(3),
+        },
+        len: 2,
+        rng: Rng::new(1),
+    };
+    let mut buf = [0u8; 256];
+    let body = postcard::to_slice(&h, &mut buf).unwrap();
+    let mut snap = (body.len() as u16).to_le_bytes().to_vec();
+    snap.extend_from_slice(&body);
+    snap.extend_from_slice(&[0; 8]);
+    assert_eq!(snapshot_format(&snap), Some((SNAPSHOT_FORMAT, VERSION)));
+    // Protocol 2: header length 3, then version 2 and a capacity of 8 (varints).
+    assert_eq!(snapshot_format(&[3, 0, 2, 8, 1]), Some((2, 2)));
+    assert_eq!(snapshot_format(&[9, 0, 2]), None);
+    assert_eq!(snapshot_format(&[1]), None);
 }

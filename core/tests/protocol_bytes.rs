@@ -1,5 +1,11 @@
 //! Pins the exact bytes of a few frames: a silent change of the encoding (field order, variant
 //! order, integer encoding, CRC, COBS) fails here. Change these only with a new `VERSION`.
+//!
+//! Protocol 3 changed the hello and unknown-version frames (they carry the version, now 3: one
+//! byte of the message and so the CRC) and added the configure, tick, reported, ticked and
+//! incompatible-snapshot frames below (new or changed layouts: `LearnerConfig` without
+//! `state_dim`/`meta_dim` and with `max_age`, `Reported` with `forgotten`). The report, sampled,
+//! DMP frames are as in protocol 2: their layout did not change.
 
 use metaprim_core::protocol::*;
 
@@ -13,9 +19,9 @@ fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
-/// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `02`
-/// (version 2), then the CRC-32 LE `09 d2 8d 10`; COBS turns the zero into the code bytes `02` and
-/// `06`; `00` ends the frame. The expected frames of this file were computed independently of the
+/// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `03`
+/// (version 3), then the CRC-32 LE `9f e2 8a 67`; COBS turns the zero into the code bytes `02` and
+/// `06`; `00` ends the frame. (Protocol 2's frame was `0201060209d28d1000`: version byte `02`.) The expected frames of this file were computed independently of the
 /// Rust code (a 30-line Python encoder: LEB128 varints, f32 LE, zlib's CRC-32, COBS).
 #[test]
 fn hello_request_bytes() {
@@ -23,7 +29,7 @@ fn hello_request_bytes() {
         seq: 1,
         body: RequestBody::Hello { version: VERSION },
     };
-    assert_eq!(hex(&frame(&req)), "0201060209d28d1000");
+    assert_eq!(hex(&frame(&req)), "020106039fe28a6700");
 }
 
 #[test]
@@ -65,7 +71,67 @@ fn error_reply_bytes() {
         seq: SEQ_NONE,
         result: Err(WireError::UnknownVersion { board: VERSION }),
     };
-    assert_eq!(hex(&frame(&reply)), "0108010302c487a5e500");
+    // Protocol 2: "0108010302c487a5e500" (the board's version byte was 02).
+    assert_eq!(hex(&frame(&reply)), "010801030352b7a29200");
+}
+
+/// New in protocol 3: the configuration has no `state_dim`/`meta_dim` (postcard: capacity
+/// `40`, then the bandwidths vector directly) and ends with `max_age` (`01 3c`: Some(60)).
+#[test]
+fn configure_request_bytes() {
+    let req = Request {
+        seq: 12,
+        body: RequestBody::Configure(LearnerConfig {
+            capacity: 64,
+            bandwidths: Vector::from_slice(&[0.5, 1.25]).unwrap(),
+            lambda: 0.5,
+            variance: Variance::Text,
+            prior_mean: Some(Vector::from_slice(&[1.0, 10.0]).unwrap()),
+            exploration_scale: Vector::from_slice(&[3.0, 3.0]).unwrap(),
+            eviction: Eviction::Cell { width: 0.5 },
+            max_age: Some(60),
+        }),
+    };
+    assert_eq!(
+        hex(&frame(&req)),
+        "050c0140020101023f0103a03f0101023f0301020103803f01042041020103404001044040030101083f\
+         013c181ea89800"
+    );
+}
+
+/// New in protocol 3: the forgetting window's messages.
+#[test]
+fn window_message_bytes() {
+    let tick = Request {
+        seq: 13,
+        body: RequestBody::Tick,
+    };
+    assert_eq!(hex(&frame(&tick)), "070d11404cc79e00");
+    let reported = Reply {
+        seq: 14,
+        result: Ok(Response::Reported {
+            insertion: Insertion::Replaced { evicted: 5 },
+            len: 64,
+            forgotten: 2,
+        }),
+    };
+    assert_eq!(hex(&frame(&reported)), "020e0a03010540025455f32a00");
+    let ticked = Reply {
+        seq: 13,
+        result: Ok(Response::Ticked {
+            forgotten: 1,
+            len: 63,
+        }),
+    };
+    assert_eq!(hex(&frame(&ticked)), "020d080b013f31c09a9d00");
+    let refused = Reply {
+        seq: 20,
+        result: Err(WireError::IncompatibleSnapshot {
+            format: 2,
+            version: 2,
+        }),
+    };
+    assert_eq!(hex(&frame(&refused)), "0a14010f0202a9e59a3c00");
 }
 
 #[test]

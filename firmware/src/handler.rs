@@ -17,22 +17,25 @@
 //!   or runs is clamped to the loaded limits ([`metaprim_robots::Limits::clamp`]), and the reply
 //!   says whether it clamped. Without limits those requests answer [`WireError::NotConfigured`].
 //!
-//! Snapshot format (bytes, little-endian): `u16` header length, the postcard-encoded
-//! [`SnapshotHeader`], then the learner's `raw_storage` as `f32` words. Restoring it gives
-//! bit-identical predictions (the core's `Crkr::from_raw`). Limits are not part of a snapshot:
-//! they stay as loaded across a restore, and a host reloads them after a `Reset`.
+//! Snapshot format ([`metaprim_core::protocol::snapshot`]): `u16` header length, the
+//! postcard-encoded [`SnapshotHeader`] (starting with [`SNAPSHOT_FORMAT`] and [`VERSION`]),
+//! then the learner's `raw_storage` as `f32` words. Restoring it gives bit-identical
+//! predictions and forgetting (the core's `Crkr::from_raw`); a snapshot of another format or
+//! protocol version is refused with [`WireError::IncompatibleSnapshot`]. Limits are not part of
+//! a snapshot: they stay as loaded across a restore, and a host reloads them after a `Reset`.
 
 use metaprim_core::crkr::{self, Crkr, CrkrError};
 use metaprim_core::dmp::{Dmp, DmpConfig, DmpError, DmpState, Formulation, Integrator, MetaParams};
 use metaprim_core::protocol::frame::CRC32;
+pub use metaprim_core::protocol::SnapshotHeader;
 use metaprim_core::protocol::{
-    decode_with_crc, encode, Capabilities, Chunk, ErrorCounts, Eviction, FrameDecoder, FrameError,
-    Insertion, LearnerConfig, Reply, Request, RequestBody, Response, Scalar, Stats, TrajPoint,
-    Variance, Vector, WireError, CHUNK_BYTES, MAX_DIM, MAX_FRAME, SEQ_NONE, TRAJ_POINTS, VERSION,
+    decode_with_crc, encode, snapshot_format, Capabilities, Chunk, ErrorCounts, Eviction,
+    FrameDecoder, FrameError, Insertion, LearnerConfig, Reply, Request, RequestBody, Response,
+    Scalar, Stats, TrajPoint, Variance, Vector, WireError, CHUNK_BYTES, MAX_DIM, MAX_FRAME,
+    SEQ_NONE, SNAPSHOT_FORMAT, TRAJ_POINTS, VERSION,
 };
 use metaprim_core::Rng;
 use metaprim_robots::Limits;
-use serde::{Deserialize, Serialize};
 
 /// Why a handler could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -54,20 +57,6 @@ impl core::fmt::Display for HandlerError {
 }
 
 impl core::error::Error for HandlerError {}
-
-/// The first part of a snapshot: everything besides the storage words needed to rebuild the
-/// learner.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SnapshotHeader {
-    /// Protocol version that wrote it.
-    pub version: u16,
-    /// The learner's configuration.
-    pub config: LearnerConfig,
-    /// Samples held.
-    pub len: u16,
-    /// The board's own random source.
-    pub rng: Rng,
-}
 
 /// Degrees of freedom of the board's DMP.
 pub const DMP_DOFS: usize = metaprim_core::protocol::MAX_DOFS;
@@ -170,11 +159,8 @@ fn padded(v: &[f32], fill: f32) -> [f32; MAX_DIM] {
 
 /// The core's CrKR configuration for a wire configuration, checked against the dimensions.
 fn to_core_config(c: &LearnerConfig) -> Result<crkr::Config<f32>, WireError> {
-    let (ds, dg) = (c.state_dim as usize, c.meta_dim as usize);
-    if c.bandwidths.len() != ds
-        || c.exploration_scale.len() != dg
-        || c.prior_mean.as_ref().is_some_and(|p| p.len() != dg)
-    {
+    let dg = c.meta_dim();
+    if c.prior_mean.as_ref().is_some_and(|p| p.len() != dg) {
         return Err(WireError::WrongDims);
     }
     finite(&c.bandwidths)?;
@@ -198,6 +184,7 @@ fn to_core_config(c: &LearnerConfig) -> Result<crkr::Config<f32>, WireError> {
         Eviction::LocalWorst { k } => crkr::Eviction::LocalWorst { k },
         Eviction::Cell { width } => crkr::Eviction::Cell { width },
     };
+    cfg.max_age = c.max_age;
     Ok(cfg)
 }
 
@@ -423,6 +410,7 @@ impl<'a> Handler<'a> {
             RequestBody::RestoreBegin { total_bytes } => self.restore_begin(total_bytes),
             RequestBody::RestoreChunk { offset, bytes } => self.restore_chunk(offset, &bytes),
             RequestBody::RestoreCommit { crc } => self.restore_commit(crc),
+            RequestBody::Tick => self.tick(),
             RequestBody::Reset => {
                 self.discard_learner();
                 self.shapes.loaded = 0;
@@ -476,7 +464,7 @@ impl<'a> Handler<'a> {
     }
 
     fn check_config_dims(&self, c: &LearnerConfig) -> Result<(), WireError> {
-        let (ds, dg) = (c.state_dim as usize, c.meta_dim as usize);
+        let (ds, dg) = (c.state_dim(), c.meta_dim());
         if ds == 0 || dg == 0 || ds > self.max_state_dim || dg > self.max_meta_dim {
             return Err(WireError::WrongDims);
         }
@@ -490,11 +478,7 @@ impl<'a> Handler<'a> {
         self.check_config_dims(&c)?;
         let cfg = to_core_config(&c)?;
         let storage = self.take_storage();
-        let (cap, ds, dg) = (
-            c.capacity as usize,
-            c.state_dim as usize,
-            c.meta_dim as usize,
-        );
+        let (cap, ds, dg) = (c.capacity as usize, c.state_dim(), c.meta_dim());
         // Try on a reborrow first: `Crkr::new` consumes its storage even when it fails.
         if let Err(e) = Crkr::new(&mut storage[..], cap, ds, dg, cfg) {
             self.slot = Slot::Empty(storage);
@@ -624,20 +608,33 @@ impl<'a> Handler<'a> {
         // window, then the insertion).
         let obs = l.observe(Some((state, meta, cost))).map_err(map_crkr)?;
         let len = l.len() as u16;
+        let forgotten = obs.forgotten as u16;
         self.reports = self.reports.wrapping_add(1);
         match obs.insertion.unwrap_or(crkr::Insertion::Rejected) {
             crkr::Insertion::Appended => Ok(Response::Reported {
                 insertion: Insertion::Appended,
                 len,
+                forgotten,
             }),
             crkr::Insertion::Replaced { evicted } => Ok(Response::Reported {
                 insertion: Insertion::Replaced {
                     evicted: evicted as u16,
                 },
                 len,
+                forgotten,
             }),
             _ => Err(WireError::Refused),
         }
+    }
+
+    /// An observation not offered to the buffer: the core's `observe(None)`.
+    fn tick(&mut self) -> Result<Response, WireError> {
+        let l = self.learner()?;
+        let obs = l.observe(None).map_err(map_crkr)?;
+        Ok(Response::Ticked {
+            forgotten: obs.forgotten as u16,
+            len: l.len() as u16,
+        })
     }
 
     fn load_dmp(
@@ -750,6 +747,7 @@ impl<'a> Handler<'a> {
             return Err(WireError::NotConfigured);
         };
         let h = SnapshotHeader {
+            format: SNAPSHOT_FORMAT,
             version: VERSION,
             config: c.clone(),
             len: l.len() as u16,
@@ -868,36 +866,41 @@ impl<'a> Handler<'a> {
 
     fn restore_commit(&mut self, crc: u32) -> Result<Response, WireError> {
         let r = self.restore.take().ok_or(WireError::BadRequest)?;
-        if r.received != r.total || r.header_len > HEADER_MAX {
+        if r.received != r.total || r.header_len > HEADER_MAX || r.total < 2 + r.header_len {
             return Err(WireError::BadRequest);
         }
-        let header: SnapshotHeader =
-            postcard::from_bytes(&r.header[..r.header_len]).map_err(|_| WireError::Undecodable)?;
-        if header.version != VERSION {
-            return Err(WireError::UnknownVersion { board: VERSION });
-        }
-        self.check_config_dims(&header.config)?;
-        let cfg = to_core_config(&header.config)?;
-        let c = &header.config;
-        let (cap, ds, dg) = (
-            c.capacity as usize,
-            c.state_dim as usize,
-            c.meta_dim as usize,
-        );
-        let words = Crkr::<f32, &mut [f32]>::storage_len(cap, ds, dg);
-        if r.total != 2 + r.header_len + 4 * words {
-            return Err(WireError::BadRequest);
-        }
+        // The CRC first (over the bytes as received, whatever they say), then the format, then
+        // the header: a foreign snapshot is named as such, never misread.
+        let body = r.total - 2 - r.header_len;
         let mut d = CRC32.digest();
         d.update(&(r.header_len as u16).to_le_bytes());
         d.update(&r.header[..r.header_len]);
         if let Slot::Empty(storage) = &self.slot {
-            for w in storage.iter().take(words) {
-                d.update(&w.to_le_bytes());
+            for (k, w) in storage.iter().take(body.div_ceil(4)).enumerate() {
+                let b = w.to_le_bytes();
+                d.update(&b[..(body - 4 * k).min(4)]);
             }
         }
         if d.finalize() != crc {
             return Err(WireError::CrcMismatch);
+        }
+        let mut prefix = [0u8; 2 + HEADER_MAX];
+        prefix[..2].copy_from_slice(&(r.header_len as u16).to_le_bytes());
+        prefix[2..2 + r.header_len].copy_from_slice(&r.header[..r.header_len]);
+        let (format, version) =
+            snapshot_format(&prefix[..2 + r.header_len]).ok_or(WireError::Undecodable)?;
+        if format != SNAPSHOT_FORMAT || version != VERSION {
+            return Err(WireError::IncompatibleSnapshot { format, version });
+        }
+        let header: SnapshotHeader =
+            postcard::from_bytes(&r.header[..r.header_len]).map_err(|_| WireError::Undecodable)?;
+        self.check_config_dims(&header.config)?;
+        let cfg = to_core_config(&header.config)?;
+        let c = &header.config;
+        let (cap, ds, dg) = (c.capacity as usize, c.state_dim(), c.meta_dim());
+        let words = Crkr::<f32, &mut [f32]>::storage_len(cap, ds, dg);
+        if body != 4 * words {
+            return Err(WireError::BadRequest);
         }
         let storage = self.take_storage();
         let len = header.len as usize;

@@ -15,14 +15,13 @@ pub fn v(xs: &[f32]) -> Vector {
 pub fn config(capacity: u16, eviction: Eviction) -> LearnerConfig {
     LearnerConfig {
         capacity,
-        state_dim: 2,
-        meta_dim: 2,
         bandwidths: v(&[0.4, 0.3]),
         lambda: 0.5,
         variance: Variance::Text,
         prior_mean: Some(v(&[1.0, 10.0])),
         exploration_scale: v(&[1.0, 1.0]),
         eviction,
+        max_age: None,
     }
 }
 

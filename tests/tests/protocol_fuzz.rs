@@ -116,8 +116,9 @@ fn arb_body() -> impl Strategy<Value = RequestBody> {
                         Eviction::Cell { width: lambda }
                     },
                 );
-                c.state_dim = ds;
-                c.meta_dim = dg;
+                c.bandwidths = (0..ds).map(|d| 0.2 + 0.1 * f32::from(d)).collect();
+                c.exploration_scale = (0..dg).map(|_| 1.0).collect();
+                c.max_age = (ds == 1).then_some(u32::from(dg));
                 c.lambda = lambda;
                 RequestBody::Configure(c)
             }

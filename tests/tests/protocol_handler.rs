@@ -76,13 +76,21 @@ fn typed_errors_for_bad_requests() {
             Err(WireError::BadConfig)
         );
         let mut c = config(8, Eviction::Oldest);
-        c.state_dim = 7;
+        c.bandwidths = v(&[0.4; 7]);
+        assert_eq!(
+            one(h, next(), RequestBody::Configure(c)),
+            Err(WireError::WrongDims)
+        );
+        // The dimensions are the vectors' lengths (protocol 3); a prior of another length than
+        // the exploration scale, or no bandwidth at all, is refused.
+        let mut c = config(8, Eviction::Oldest);
+        c.prior_mean = Some(v(&[1.0]));
         assert_eq!(
             one(h, next(), RequestBody::Configure(c)),
             Err(WireError::WrongDims)
         );
         let mut c = config(8, Eviction::Oldest);
-        c.bandwidths = v(&[0.4]);
+        c.bandwidths = v(&[]);
         assert_eq!(
             one(h, next(), RequestBody::Configure(c)),
             Err(WireError::WrongDims)
@@ -197,7 +205,8 @@ fn typed_errors_for_bad_requests() {
             one(h, next(), rep(v(&[2.5, 0.5]), g.clone(), 0.5)),
             Ok(Response::Reported {
                 insertion: Insertion::Replaced { .. },
-                len: 2
+                len: 2,
+                forgotten: 0
             })
         ));
         // A DMP run before any DMP shape was loaded.
@@ -517,7 +526,6 @@ fn dmp_runs_stream_the_same_trajectory_as_the_core() {
     let mut c = ready_client(8, Eviction::Oldest);
     // Learner with meta = (goal per DoF, duration): 8 dims, state 2.
     let mut cfg = config(8, Eviction::Oldest);
-    cfg.meta_dim = (D + 1) as u8;
     cfg.prior_mean = None;
     cfg.exploration_scale = (0..D + 1).map(|_| 1.0).collect();
     c.call(RequestBody::Configure(cfg)).unwrap();
@@ -620,7 +628,6 @@ fn dmp_client(
 ) -> metaprim_host::link::Client<metaprim_host::link::Loopback<'static>> {
     let mut c = ready_client(8, Eviction::Oldest);
     let mut cfg = config(8, Eviction::Oldest);
-    cfg.meta_dim = meta_dim as u8;
     cfg.prior_mean = None;
     cfg.exploration_scale = (0..meta_dim).map(|_| 1.0).collect();
     c.call(RequestBody::Configure(cfg)).unwrap();
@@ -734,7 +741,6 @@ fn dmp_requests_have_typed_errors() {
     c.call(RequestBody::Reset).unwrap();
     c.call(RequestBody::Configure({
         let mut cfg = config(8, Eviction::Oldest);
-        cfg.meta_dim = 1;
         cfg.prior_mean = None;
         cfg.exploration_scale = v(&[1.0]);
         cfg
@@ -809,4 +815,81 @@ fn dmp_duration_only_and_moving_goal_layouts() {
     for (g, w) in got.iter().zip(&want) {
         assert_eq!((g.pos, g.vel), *w);
     }
+}
+
+/// A snapshot written by protocol 2 (its header began with the version and had no format field;
+/// hand-made here byte by byte, with a valid CRC) is refused with a clear error on the host and
+/// on the board, never misread; the board stays usable.
+#[test]
+fn an_old_format_snapshot_is_refused_clearly() {
+    use metaprim_core::protocol::frame::CRC32;
+    // Protocol 2's header: version 2, LearnerConfig { capacity 8, state_dim 2, meta_dim 2,
+    // bandwidths [0.4, 0.3], λ 0.5, Text, no prior, scale [1, 1], Oldest }, len 0, rng.
+    let mut header = vec![2u8, 8, 2, 2, 2];
+    for x in [0.4f32, 0.3] {
+        header.extend_from_slice(&x.to_le_bytes());
+    }
+    header.extend_from_slice(&0.5f32.to_le_bytes());
+    header.extend_from_slice(&[0, 0, 2]);
+    for x in [1.0f32, 1.0] {
+        header.extend_from_slice(&x.to_le_bytes());
+    }
+    header.extend_from_slice(&[0, 0, 1, 2, 3, 4]);
+    let mut old = (header.len() as u16).to_le_bytes().to_vec();
+    old.extend_from_slice(&header);
+    // The protocol-2 storage of capacity 8, ds = dg = 2: 8·9/2 + 8·(2 + 4 + 4) = 116 words.
+    old.extend(std::iter::repeat_n(0u8, 4 * 116));
+    let crc = CRC32.checksum(&old);
+    let mut kept = old.clone();
+    kept.extend_from_slice(&crc.to_le_bytes());
+
+    let mut c = ready_client(8, Eviction::Oldest);
+    let e = c.restore(&kept).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ClientError::IncompatibleSnapshot {
+                format: 2,
+                version: 2
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("format 2 of protocol 2"), "{e}");
+
+    // Straight to the board, past the host's check.
+    let total = old.len() as u32;
+    c.call(RequestBody::RestoreBegin { total_bytes: total })
+        .unwrap();
+    for (k, chunk) in old.chunks(CHUNK_BYTES).enumerate() {
+        c.call(RequestBody::RestoreChunk {
+            offset: (k * CHUNK_BYTES) as u32,
+            bytes: Chunk::from_slice(chunk).unwrap(),
+        })
+        .unwrap();
+    }
+    let r = c.call(RequestBody::RestoreCommit { crc });
+    assert!(
+        matches!(
+            r,
+            Err(ClientError::Board(WireError::IncompatibleSnapshot {
+                format: 2,
+                version: 2
+            }))
+        ),
+        "{r:?}"
+    );
+    // No learner was made from it; a new configuration works.
+    assert_eq!(
+        c.call(RequestBody::Stats)
+            .map(|r| match r {
+                Response::Stats(s) => s.capacity,
+                _ => u16::MAX,
+            })
+            .unwrap(),
+        0
+    );
+    assert!(c
+        .call(RequestBody::Configure(config(8, Eviction::Oldest)))
+        .is_ok());
 }

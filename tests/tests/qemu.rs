@@ -118,14 +118,13 @@ fn v(xs: &[f32]) -> Vector {
 fn config() -> LearnerConfig {
     LearnerConfig {
         capacity: CAPACITY,
-        state_dim: 2,
-        meta_dim: 2,
         bandwidths: v(&[0.3, 0.3]),
         lambda: 0.5,
         variance: Variance::Text,
         prior_mean: Some(v(&[1.0, 10.0])),
         exploration_scale: v(&[1.0, 1.0]),
         eviction: Eviction::LocalWorst { k: 8 },
+        max_age: None,
     }
 }
 
@@ -457,14 +456,13 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
         "configure",
         RequestBody::Configure(LearnerConfig {
             capacity: 128,
-            state_dim: ds as u8,
-            meta_dim: dg as u8,
             bandwidths: v(&[0.5; 6]),
             lambda: 0.5,
             variance: Variance::Text,
             prior_mean: None,
             exploration_scale: v(&[1.0; 15]),
             eviction,
+            max_age: None,
         }),
     );
     call(

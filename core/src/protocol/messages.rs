@@ -63,9 +63,11 @@ pub enum RequestBody {
         /// the board makes exactly the draws an in-process learner would.)
         rng: Option<Rng>,
     },
-    /// Reports an episode's outcome: the learner inserts (s, γ, c) (Algorithm 1's update).
-    /// Answered with [`Response::Reported`], or [`WireError::Refused`] when the buffer's eviction
-    /// policy rejects the sample.
+    /// Reports an episode's outcome offered to the buffer: one observation of the core's
+    /// `Crkr::observe` (the forgetting window ages the samples, then the learner inserts
+    /// (s, γ, c), Algorithm 1's update). Answered with [`Response::Reported`], or
+    /// [`WireError::Refused`] when the buffer's eviction policy rejects the sample (the
+    /// observation still counted).
     Report {
         /// State of the episode.
         state: Vector,
@@ -129,6 +131,12 @@ pub enum RequestBody {
     },
     /// Forgets the learner, the limits and the DMP; back to the state after boot (counters too).
     Reset,
+    /// An observation the host's acceptance rule did not offer to the buffer (e.g. a shot out
+    /// of range): it advances the learner's observation clock and applies the forgetting
+    /// window ([`LearnerConfig::max_age`]) without a sample, as the in-process learner does.
+    /// Answered with [`Response::Ticked`]. A host without a window may skip it (it would change
+    /// nothing the host can see).
+    Tick,
 }
 
 /// A reply from the board, for the request with the same `seq` (or [`SEQ_NONE`](super::SEQ_NONE)).
@@ -164,6 +172,8 @@ pub enum Response {
         insertion: Insertion,
         /// Samples held now.
         len: u16,
+        /// Samples the forgetting window removed before the insertion.
+        forgotten: u16,
     },
     /// Mean policy at a state.
     Prediction {
@@ -211,6 +221,13 @@ pub enum Response {
         /// Samples it holds.
         len: u16,
     },
+    /// A [`RequestBody::Tick`] was applied.
+    Ticked {
+        /// Samples the forgetting window removed.
+        forgotten: u16,
+        /// Samples held now.
+        len: u16,
+    },
 }
 
 /// Everything that can go wrong, as the board reports it.
@@ -250,6 +267,15 @@ pub enum WireError {
     Stale,
     /// The board could not encode its reply (a bug, never expected).
     Internal,
+    /// A restored snapshot was written in another snapshot format or protocol version than
+    /// the board's ([`SNAPSHOT_FORMAT`](super::SNAPSHOT_FORMAT), [`VERSION`](super::VERSION));
+    /// the fields are the snapshot's. Nothing was restored.
+    IncompatibleSnapshot {
+        /// The snapshot's format.
+        format: u16,
+        /// The protocol version that wrote it.
+        version: u16,
+    },
 }
 
 impl core::fmt::Display for WireError {
@@ -272,6 +298,13 @@ impl core::fmt::Display for WireError {
             WireError::BadRequest => f.write_str("request out of order or out of range"),
             WireError::Stale => f.write_str("stale sequence number"),
             WireError::Internal => f.write_str("internal board error"),
+            WireError::IncompatibleSnapshot { format, version } => write!(
+                f,
+                "snapshot of format {format} (protocol {version}); this board reads format {} of \
+                 protocol {}",
+                super::SNAPSHOT_FORMAT,
+                super::VERSION
+            ),
         }
     }
 }
@@ -336,15 +369,14 @@ pub enum Eviction {
     },
 }
 
-/// The learner's configuration (paper sec. 2.3; mirrors the core's CrKR `Config`).
+/// The learner's configuration (paper sec. 2.3; mirrors the core's CrKR `Config`, see
+/// [`convert`](super::convert)). The state dimension is the length of `bandwidths`, the
+/// meta-parameter dimension that of `exploration_scale` (protocol 3 dropped the separate
+/// `state_dim` and `meta_dim`, which repeated them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnerConfig {
     /// Sample buffer capacity (at most the board's).
     pub capacity: u16,
-    /// State dimension.
-    pub state_dim: u8,
-    /// Meta-parameter dimension.
-    pub meta_dim: u8,
     /// Gaussian kernel bandwidths, one per state dimension, > 0.
     pub bandwidths: Vector,
     /// Cost regularisation λ > 0.
@@ -357,6 +389,21 @@ pub struct LearnerConfig {
     pub exploration_scale: Vector,
     /// Eviction policy when full.
     pub eviction: Eviction,
+    /// Forgetting window in observations (the core's `Config::max_age`): samples stored more
+    /// than this many observations ([`RequestBody::Report`] or [`RequestBody::Tick`]) ago are
+    /// removed before the next one, keeping at least one. `None`: no window.
+    pub max_age: Option<u32>,
+}
+
+impl LearnerConfig {
+    /// State dimension (the number of bandwidths).
+    pub fn state_dim(&self) -> usize {
+        self.bandwidths.len()
+    }
+    /// Meta-parameter dimension (the length of the exploration scale).
+    pub fn meta_dim(&self) -> usize {
+        self.exploration_scale.len()
+    }
 }
 
 /// How a reported sample entered the buffer (mirrors the core's CrKR `Insertion`, without the

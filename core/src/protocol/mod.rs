@@ -12,6 +12,7 @@
 //!   answers a repeated sequence number with the identical cached [`Reply`] and never applies a
 //!   request twice. A [`RequestBody::Hello`] exchanges [`VERSION`] and the board's
 //!   [`Capabilities`].
+//! - [`snapshot`]: the header of a learner snapshot and its format number.
 //!
 //! The scalar on the wire is `f32` (the board's scalar). Everything here is `no_std` and
 //! allocation-free: bounded vectors are `heapless::Vec`s with the capacities given below.
@@ -21,16 +22,22 @@
 
 pub mod frame;
 pub mod messages;
+pub mod snapshot;
 
 pub use frame::{decode, decode_with_crc, encode, FrameDecoder, FrameError};
 pub use messages::*;
+pub use snapshot::{snapshot_format, SnapshotHeader, SNAPSHOT_FORMAT};
 
 /// Protocol version exchanged in the hello handshake. A board refuses every other version with
 /// [`WireError::UnknownVersion`].
 ///
 /// History: 1 = first release (DMP requests answered `NotSupported`); 2 = `RunDmp` carries the
-/// integration step `dt_s` and the DMP requests are served.
-pub const VERSION: u16 = 2;
+/// integration step `dt_s` and the DMP requests are served; 3 = the forgetting window:
+/// `LearnerConfig` gains `max_age` and loses `state_dim`/`meta_dim` (the lengths of
+/// `bandwidths`/`exploration_scale`), `Reported` gains `forgotten`, new `Tick`/`Ticked`, and
+/// snapshots start with a format number ([`SNAPSHOT_FORMAT`], refused otherwise with
+/// [`WireError::IncompatibleSnapshot`]).
+pub const VERSION: u16 = 3;
 
 /// Largest frame on the wire in bytes, delimiter included. Receivers discard longer frames
 /// (reported as [`FrameError::TooLong`]).

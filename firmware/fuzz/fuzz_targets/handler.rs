@@ -56,14 +56,13 @@ fuzz_target!(|data: &[u8]| {
     let mut setup = vec![
         RequestBody::Configure(LearnerConfig {
             capacity: 8,
-            state_dim: 2,
-            meta_dim: 1,
             bandwidths: v(&[0.4, 0.3]),
             lambda: 0.5,
             variance: Variance::Text,
             prior_mean: Some(v(&[0.5])),
             exploration_scale: v(&[1.0]),
             eviction: Eviction::LocalWorst { k: 2 },
+            max_age: None,
         }),
         RequestBody::LoadLimits {
             lo: v(&[0.05]),

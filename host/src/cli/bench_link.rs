@@ -60,14 +60,13 @@ fn cannon_config() -> LearnerConfig {
     let (_, g0, _) = cannon::initial_example();
     LearnerConfig {
         capacity: link::BOARD_CAPACITY as u16,
-        state_dim: 2,
-        meta_dim: 2,
         bandwidths: v(&[0.3, 0.3]),
         lambda: 0.5,
         variance: Variance::Text,
         prior_mean: Some(v(&[g0[0] as f32, g0[1] as f32])),
         exploration_scale: v(&[1.0, 1.0]),
         eviction: Eviction::LocalWorst { k: 8 },
+        max_age: None,
     }
 }
 
@@ -169,7 +168,6 @@ pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
 
     // A streamed DMP rollout: 7 DoF, duration 1 s at 2 ms (501 points, start included).
     let mut cfg = cannon_config();
-    cfg.meta_dim = 1;
     cfg.prior_mean = None;
     cfg.exploration_scale = v(&[1.0]);
     call(&mut c, RequestBody::Configure(cfg))?;

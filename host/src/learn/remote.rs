@@ -230,8 +230,6 @@ pub fn learner_config(
     let capacity = u16::try_from(opts.capacity).map_err(|_| bad("capacity above 65535"))?;
     Ok(LearnerConfig {
         capacity,
-        state_dim: u8::try_from(ds).map_err(|_| bad("state dimension"))?,
-        meta_dim: u8::try_from(dg).map_err(|_| bad("meta dimension"))?,
         bandwidths: vector(&opts.bandwidths)?,
         lambda: opts.lambda as f32,
         variance: match opts.variance {
@@ -251,6 +249,7 @@ pub fn learner_config(
                 width: width as f32,
             },
         },
+        max_age: None,
     })
 }
 

@@ -12,8 +12,8 @@ use std::time::{Duration, Instant};
 use embedded_io::{Read, Write};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
-    decode, encode, Capabilities, Chunk, FrameDecoder, FrameError, Reply, Request, RequestBody,
-    Response, WireError, CHUNK_BYTES, MAX_FRAME, SEQ_NONE, VERSION,
+    decode, encode, snapshot_format, Capabilities, Chunk, FrameDecoder, FrameError, Reply, Request,
+    RequestBody, Response, WireError, CHUNK_BYTES, MAX_FRAME, SEQ_NONE, SNAPSHOT_FORMAT, VERSION,
 };
 
 /// Client settings.
@@ -52,6 +52,15 @@ pub enum ClientError {
     Unexpected(Box<Response>),
     /// A request too large to frame (a bug in the caller).
     Encode(FrameError),
+    /// A snapshot to restore was written in another snapshot format or protocol version
+    /// (the snapshot's numbers; this host writes and reads [`SNAPSHOT_FORMAT`] of [`VERSION`]).
+    /// Nothing was sent.
+    IncompatibleSnapshot {
+        /// The snapshot's format.
+        format: u16,
+        /// The protocol version that wrote it.
+        version: u16,
+    },
 }
 
 impl std::fmt::Display for ClientError {
@@ -64,6 +73,11 @@ impl std::fmt::Display for ClientError {
             ClientError::Board(e) => write!(f, "board error: {e}"),
             ClientError::Unexpected(r) => write!(f, "unexpected reply from the board: {r:?}"),
             ClientError::Encode(e) => write!(f, "cannot encode request: {e}"),
+            ClientError::IncompatibleSnapshot { format, version } => write!(
+                f,
+                "the snapshot has format {format} of protocol {version}; this host reads \
+                 format {SNAPSHOT_FORMAT} of protocol {VERSION} (take a new snapshot)"
+            ),
         }
     }
 }
@@ -220,13 +234,21 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
         Ok(out)
     }
 
-    /// Uploads a snapshot taken by [`Client::snapshot`]; returns the samples restored. The
-    /// board checks the CRC-32 it wrote and refuses a damaged snapshot
-    /// (`Board(CrcMismatch)`), keeping no learner.
+    /// Uploads a snapshot taken by [`Client::snapshot`]; returns the samples restored. A
+    /// snapshot of another format or protocol version is refused before anything is sent
+    /// ([`ClientError::IncompatibleSnapshot`]; the board would refuse it too, with
+    /// `WireError::IncompatibleSnapshot`). The board checks the CRC-32 it wrote and refuses a
+    /// damaged snapshot (`Board(CrcMismatch)`), keeping no learner.
     pub fn restore(&mut self, snapshot: &[u8]) -> Result<u16, ClientError> {
         let Some((snapshot, crc)) = snapshot.split_last_chunk::<4>() else {
             return Err(ClientError::Board(WireError::BadRequest));
         };
+        match snapshot_format(snapshot) {
+            Some((SNAPSHOT_FORMAT, VERSION)) | None => {} // None: the board names the damage
+            Some((format, version)) => {
+                return Err(ClientError::IncompatibleSnapshot { format, version })
+            }
+        }
         let crc = u32::from_le_bytes(*crc);
         let total =
             u32::try_from(snapshot.len()).map_err(|_| ClientError::Board(WireError::BadRequest))?;
