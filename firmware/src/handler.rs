@@ -24,15 +24,15 @@
 //! protocol version is refused with [`WireError::IncompatibleSnapshot`]. Limits are not part of
 //! a snapshot: they stay as loaded across a restore, and a host reloads them after a `Reset`.
 
-use metaprim_core::crkr::{self, Crkr, CrkrError};
+use metaprim_core::crkr::{self, Crkr};
 use metaprim_core::dmp::{Dmp, DmpConfig, DmpError, DmpState, Formulation, Integrator, MetaParams};
 use metaprim_core::protocol::frame::CRC32;
 pub use metaprim_core::protocol::SnapshotHeader;
 use metaprim_core::protocol::{
-    decode_with_crc, encode, snapshot_format, Capabilities, Chunk, ErrorCounts, Eviction,
-    FrameDecoder, FrameError, Insertion, LearnerConfig, Reply, Request, RequestBody, Response,
-    Scalar, Stats, TrajPoint, Variance, Vector, WireError, CHUNK_BYTES, MAX_DIM, MAX_FRAME,
-    SEQ_NONE, SNAPSHOT_FORMAT, TRAJ_POINTS, VERSION,
+    decode_with_crc, encode, snapshot_format, Capabilities, Chunk, ErrorCounts, FrameDecoder,
+    FrameError, Insertion, LearnerConfig, Reply, Request, RequestBody, Response, Scalar, Stats,
+    TrajPoint, Vector, WireError, CHUNK_BYTES, MAX_DIM, MAX_FRAME, SEQ_NONE, SNAPSHOT_FORMAT,
+    TRAJ_POINTS, VERSION,
 };
 use metaprim_core::Rng;
 use metaprim_robots::Limits;
@@ -120,18 +120,7 @@ pub struct Handler<'a> {
     errors: ErrorCounts,
 }
 
-fn map_crkr(e: CrkrError) -> WireError {
-    match e {
-        CrkrError::NonPositiveCost => WireError::NonPositiveCost,
-        CrkrError::NotFinite => WireError::NotFinite,
-        CrkrError::DimensionMismatch => WireError::WrongDims,
-        CrkrError::Full => WireError::Refused,
-        CrkrError::IndexOutOfRange => WireError::BadRequest,
-        CrkrError::NotPositiveDefinite => WireError::NumericFailure,
-        CrkrError::BadConfig | CrkrError::StorageTooSmall => WireError::BadConfig,
-        _ => WireError::Internal,
-    }
-}
+use metaprim_core::protocol::convert::{crkr_error_to_wire as map_crkr, to_core_config};
 
 fn map_dmp(e: DmpError) -> WireError {
     match e {
@@ -155,37 +144,6 @@ fn padded(v: &[f32], fill: f32) -> [f32; MAX_DIM] {
     let mut out = [fill; MAX_DIM];
     out[..v.len()].copy_from_slice(v);
     out
-}
-
-/// The core's CrKR configuration for a wire configuration, checked against the dimensions.
-fn to_core_config(c: &LearnerConfig) -> Result<crkr::Config<f32>, WireError> {
-    let dg = c.meta_dim();
-    if c.prior_mean.as_ref().is_some_and(|p| p.len() != dg) {
-        return Err(WireError::WrongDims);
-    }
-    finite(&c.bandwidths)?;
-    finite(&c.exploration_scale)?;
-    if let Some(p) = &c.prior_mean {
-        finite(p)?;
-    }
-    if !c.lambda.is_finite() {
-        return Err(WireError::NotFinite);
-    }
-    let mut cfg = crkr::Config::new(&c.bandwidths, c.lambda).map_err(map_crkr)?;
-    cfg.variance = match c.variance {
-        Variance::Text => crkr::VarianceMode::Text,
-        Variance::Box => crkr::VarianceMode::Box,
-    };
-    cfg.prior_mean = c.prior_mean.as_ref().map(|p| padded(p, 0.0));
-    cfg.exploration_scale = padded(&c.exploration_scale, 1.0);
-    cfg.eviction = match c.eviction {
-        Eviction::Oldest => crkr::Eviction::Oldest,
-        Eviction::WorstCost => crkr::Eviction::WorstCost,
-        Eviction::LocalWorst { k } => crkr::Eviction::LocalWorst { k },
-        Eviction::Cell { width } => crkr::Eviction::Cell { width },
-    };
-    cfg.max_age = c.max_age;
-    Ok(cfg)
 }
 
 impl<'a> Handler<'a> {

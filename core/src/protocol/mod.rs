@@ -12,6 +12,7 @@
 //!   answers a repeated sequence number with the identical cached [`Reply`] and never applies a
 //!   request twice. A [`RequestBody::Hello`] exchanges [`VERSION`] and the board's
 //!   [`Capabilities`].
+//! - [`convert`]: every mapping between the core's CrKR types and the wire's.
 //! - [`snapshot`]: the header of a learner snapshot and its format number.
 //!
 //! The scalar on the wire is `f32` (the board's scalar). Everything here is `no_std` and
@@ -20,6 +21,7 @@
 //! The encoding is pinned by tests (`core/tests/protocol_bytes.rs`): changing a message's layout
 //! changes bytes those tests hold, and must come with a new [`VERSION`].
 
+pub mod convert;
 pub mod frame;
 pub mod messages;
 pub mod snapshot;

@@ -33,6 +33,7 @@ use super::gp::kernel;
 use super::{LearnError, Learner};
 use crate::sim::Outcome;
 use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
+use metaprim_core::protocol::convert;
 use metaprim_core::{Real, Rng};
 use nalgebra::DMatrix;
 
@@ -139,14 +140,7 @@ impl<T: Real> CrkrLearner<T> {
         let bw: Vec<T> = opts.bandwidths.iter().map(|&h| T::from_f64(h)).collect();
         let mut cfg = Config::new(&bw, T::from_f64(opts.lambda))?;
         cfg.variance = opts.variance;
-        cfg.eviction = match opts.eviction {
-            Eviction::Oldest => Eviction::Oldest,
-            Eviction::WorstCost => Eviction::WorstCost,
-            Eviction::LocalWorst { k } => Eviction::LocalWorst { k },
-            Eviction::Cell { width } => Eviction::Cell {
-                width: T::from_f64(width),
-            },
-        };
+        cfg.eviction = convert::eviction_to(opts.eviction);
         for (d, &e) in opts.exploration_scale.iter().enumerate() {
             cfg.exploration_scale[d] = T::from_f64(e);
         }

@@ -26,9 +26,9 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use metaprim_core::crkr::{CrkrError, Eviction as CoreEviction, VarianceMode};
+use metaprim_core::crkr::CrkrError;
 use metaprim_core::protocol::{
-    Capabilities, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
+    convert, Capabilities, LearnerConfig, RequestBody, Response, Vector, WireError,
 };
 use metaprim_core::Rng;
 
@@ -232,23 +232,13 @@ pub fn learner_config(
         capacity,
         bandwidths: vector(&opts.bandwidths)?,
         lambda: opts.lambda as f32,
-        variance: match opts.variance {
-            VarianceMode::Box => Variance::Box,
-            _ => Variance::Text,
-        },
+        variance: convert::variance_to_wire(opts.variance),
         prior_mean: match opts.prior {
             Prior::Initial => Some(vector(&init.meta)?),
             Prior::Zero => None,
         },
         exploration_scale: vector(&opts.exploration_scale)?,
-        eviction: match opts.eviction {
-            CoreEviction::Oldest => Eviction::Oldest,
-            CoreEviction::WorstCost => Eviction::WorstCost,
-            CoreEviction::LocalWorst { k } => Eviction::LocalWorst { k },
-            CoreEviction::Cell { width } => Eviction::Cell {
-                width: width as f32,
-            },
-        },
+        eviction: convert::eviction_to_wire(opts.eviction),
         max_age: None,
     })
 }
