@@ -12,6 +12,7 @@
 //!   answers a repeated sequence number with the identical cached [`Reply`] and never applies a
 //!   request twice. A [`RequestBody::Hello`] exchanges [`VERSION`] and the board's
 //!   [`Capabilities`].
+//! - [`endpoints`]: each request type paired with its reply type (a typed client's view).
 //! - [`convert`]: every mapping between the core's CrKR types and the wire's.
 //! - [`snapshot`]: the header of a learner snapshot and its format number.
 //!
@@ -22,6 +23,7 @@
 //! changes bytes those tests hold, and must come with a new [`VERSION`].
 
 pub mod convert;
+pub mod endpoints;
 pub mod frame;
 pub mod messages;
 pub mod snapshot;

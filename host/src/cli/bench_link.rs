@@ -12,7 +12,9 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use metaprim_core::protocol::{
-    DmpShape, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, MAX_BASES, MAX_DOFS,
+    endpoints::{self, Endpoint},
+    DmpShape, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, MAX_BASES,
+    MAX_DOFS,
 };
 use metaprim_core::Rng;
 
@@ -45,6 +47,10 @@ fn v(x: &[f32]) -> Vector {
 
 fn call(c: &mut BoardClient, body: RequestBody) -> Result<Response, String> {
     c.call(body).map_err(|e| e.to_string())
+}
+
+fn request<E: Endpoint>(c: &mut BoardClient, req: E) -> Result<E::Reply, String> {
+    c.request(req).map_err(|e| e.to_string())
 }
 
 /// Times `count` calls of `body()`; returns calls per second.
@@ -109,21 +115,17 @@ pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
         let mut s = [0.0; 2];
         task.draw_state(&mut states, &mut s);
         let before = c.stats();
-        let meta = match call(
+        let sampled = request(
             &mut c,
-            RequestBody::Sample {
+            endpoints::Sample {
                 state: f(s),
                 rng: Some(rng.clone()),
             },
-        )? {
-            Response::Sampled {
-                meta, rng: Some(r), ..
-            } => {
-                rng = r;
-                meta
-            }
-            other => return Err(format!("unexpected reply {other:?}")),
-        };
+        )?;
+        let meta = sampled.meta;
+        rng = sampled
+            .rng
+            .ok_or("the board did not return the random source")?;
         let mid = c.stats();
         task.reset(&s).map_err(|e| e.to_string())?;
         let g = [f64::from(meta[0]), f64::from(meta[1])];
@@ -149,10 +151,7 @@ pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
         report_b += after.bytes_tx + after.bytes_rx - mid.bytes_tx - mid.bytes_rx;
     }
     let n = f64::from(a.episodes);
-    let stats = match call(&mut c, RequestBody::Stats)? {
-        Response::Stats(s) => s,
-        other => return Err(format!("unexpected reply {other:?}")),
-    };
+    let stats = request(&mut c, endpoints::Stats)?;
     let before = c.stats();
     call(&mut c, RequestBody::Predict { state: f(s0) })?;
     let after = c.stats();
@@ -191,23 +190,21 @@ pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
     }
     let before = c.stats();
     let t0 = Instant::now();
-    let steps = match call(
+    let (steps, _) = request(
         &mut c,
-        RequestBody::RunDmp {
+        endpoints::RunDmp {
             meta: v(&[1.0]),
             dt_s: 0.002,
         },
-    )? {
-        Response::DmpStarted { steps, .. } => steps,
-        other => return Err(format!("unexpected reply {other:?}")),
-    };
+    )?;
     let mut got = 0u32;
     let mut frames = 1u64;
     while got < steps {
-        match call(&mut c, RequestBody::StepDmp { step: got })? {
-            Response::Trajectory { points, .. } if !points.is_empty() => got += points.len() as u32,
-            other => return Err(format!("unexpected reply {other:?}")),
+        let (points, _) = request(&mut c, endpoints::StepDmp { step: got })?;
+        if points.is_empty() {
+            return Err(format!("the board streamed no point at step {got}"));
         }
+        got += points.len() as u32;
         frames += 1;
     }
     let dmp_s = t0.elapsed().as_secs_f64();

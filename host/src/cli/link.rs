@@ -9,7 +9,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
-use metaprim_core::protocol::{RequestBody, Response};
+use metaprim_core::protocol::endpoints;
 use metaprim_firmware::Handler;
 
 use crate::link::{self, Client, Via};
@@ -80,13 +80,9 @@ fn check(via: &Via, count: u32, timeout_ms: u64) -> Result<(), String> {
     let t0 = Instant::now();
     for _ in 0..count {
         let t = Instant::now();
-        match client
-            .call(RequestBody::Stats)
-            .map_err(|e| format!("stats request failed: {e}"))?
-        {
-            Response::Stats(_) => {}
-            other => return Err(format!("unexpected reply to stats: {other:?}")),
-        }
+        client
+            .request(endpoints::Stats)
+            .map_err(|e| format!("stats request failed: {e}"))?;
         worst = worst.max(t.elapsed());
     }
     let total = t0.elapsed();

@@ -27,9 +27,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use metaprim_core::crkr::CrkrError;
-use metaprim_core::protocol::{
-    convert, Capabilities, LearnerConfig, RequestBody, Response, Vector, WireError,
-};
+use metaprim_core::protocol::endpoints::{self, Endpoint};
+use metaprim_core::protocol::{convert, Capabilities, LearnerConfig, Vector, WireError};
 use metaprim_core::Rng;
 
 use super::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
@@ -300,7 +299,7 @@ impl RemoteCrkr {
             checkpoint: None,
             journal: Vec::new(),
         };
-        me.call(RequestBody::Reset)?;
+        me.request(endpoints::Reset)?;
         me.setup()?;
         let (s, g) = (vector(&me.init.state)?, vector(&me.init.meta)?);
         let cost = me.init.cost as f32;
@@ -310,7 +309,9 @@ impl RemoteCrkr {
 
     /// Configuration and limits (a board forgets its limits on reset; a restore keeps them).
     fn setup(&mut self) -> Result<(), LearnError> {
-        self.call(RequestBody::Configure(self.config.clone()))?;
+        self.request(endpoints::Configure {
+            config: self.config.clone(),
+        })?;
         self.load_limits()
     }
 
@@ -322,7 +323,7 @@ impl RemoteCrkr {
         let lo: Vec<f64> = lim.iter().map(|l| l.0).collect();
         let hi: Vec<f64> = lim.iter().map(|l| l.1).collect();
         let (lo, hi) = (vector(&lo)?, vector(&hi)?);
-        self.call(RequestBody::LoadLimits { lo, hi })?;
+        self.request(endpoints::LoadLimits { lo, hi })?;
         Ok(())
     }
 
@@ -333,23 +334,22 @@ impl RemoteCrkr {
             .ok_or(LearnError::Link("no board".into()))
     }
 
-    fn call(&mut self, body: RequestBody) -> Result<Response, LearnError> {
-        self.client()?.call(body).map_err(to_learn_error)
+    fn request<E: Endpoint>(&mut self, req: E) -> Result<E::Reply, LearnError> {
+        self.client()?.request(req).map_err(to_learn_error)
     }
 
     /// Reports one sample; a refusal by the buffer's policy is not an error.
     fn report(&mut self, state: Vector, meta: Vector, cost: f32) -> Result<(), LearnError> {
-        let body = RequestBody::Report {
+        let req = endpoints::Report {
             state: state.clone(),
             meta: meta.clone(),
             cost,
         };
-        match self.client()?.call(body) {
-            Ok(Response::Reported { .. }) | Err(ClientError::Board(WireError::Refused)) => {
+        match self.client()?.request(req) {
+            Ok(_) | Err(ClientError::Board(WireError::Refused)) => {
                 self.journal.push((state, meta, cost));
                 Ok(())
             }
-            Ok(other) => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
             Err(e) => Err(to_learn_error(e)),
         }
     }
@@ -371,10 +371,7 @@ impl RemoteCrkr {
 
     /// The board's counters.
     pub fn board_stats(&mut self) -> Result<metaprim_core::protocol::Stats, LearnError> {
-        match self.call(RequestBody::Stats)? {
-            Response::Stats(s) => Ok(s),
-            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
-        }
+        self.request(endpoints::Stats)
     }
 
     /// The board's learner as snapshot bytes (with their CRC-32, see
@@ -402,7 +399,7 @@ impl RemoteCrkr {
             .hello()
             .map_err(|e| LearnError::Link(format!("handshake: {e}")))?;
         self.lease.client = Some(client);
-        self.call(RequestBody::Reset)?;
+        self.request(endpoints::Reset)?;
         match self.checkpoint.clone() {
             Some(snap) => {
                 self.client()?.restore(&snap).map_err(to_learn_error)?;
@@ -436,22 +433,15 @@ impl Learner for RemoteCrkr {
     }
 
     fn sample(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
-        let body = RequestBody::Sample {
+        let req = endpoints::Sample {
             state: vector(state)?,
             rng: Some(self.rng.clone()),
         };
-        match self.call(body)? {
-            Response::Sampled {
-                meta,
-                clamped,
-                rng: Some(rng),
-                ..
-            } => {
-                self.rng = rng;
-                self.meta_out(&meta, clamped, meta_out)
-            }
-            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
-        }
+        let r = self.request(req)?;
+        self.rng = r.rng.ok_or(LearnError::Link(
+            "the board did not return the random source".into(),
+        ))?;
+        self.meta_out(&r.meta, r.clamped, meta_out)
     }
 
     fn observe(
@@ -467,12 +457,10 @@ impl Learner for RemoteCrkr {
     }
 
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
-        match self.call(RequestBody::Predict {
+        let r = self.request(endpoints::Predict {
             state: vector(state)?,
-        })? {
-            Response::Prediction { mean, clamped, .. } => self.meta_out(&mean, clamped, meta_out),
-            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
-        }
+        })?;
+        self.meta_out(&r.mean, r.clamped, meta_out)
     }
 }
 

@@ -10,6 +10,7 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use embedded_io::{Read, Write};
+use metaprim_core::protocol::endpoints::{self, Endpoint};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
     decode, encode, snapshot_format, Capabilities, Chunk, FrameDecoder, FrameError, Reply, Request,
@@ -48,8 +49,9 @@ pub enum ClientError {
     },
     /// The board answered with an error.
     Board(WireError),
-    /// The board answered with a response of the wrong kind.
-    Unexpected(Box<Response>),
+    /// The board answered with a response of another kind than the request's
+    /// ([`Endpoint::reply`] refused it).
+    UnexpectedReply(Box<Response>),
     /// A request too large to frame (a bug in the caller).
     Encode(FrameError),
     /// A snapshot to restore was written in another snapshot format or protocol version
@@ -71,7 +73,7 @@ impl std::fmt::Display for ClientError {
                 write!(f, "no valid reply from the board after {attempts} attempts")
             }
             ClientError::Board(e) => write!(f, "board error: {e}"),
-            ClientError::Unexpected(r) => write!(f, "unexpected reply from the board: {r:?}"),
+            ClientError::UnexpectedReply(r) => write!(f, "unexpected reply from the board: {r:?}"),
             ClientError::Encode(e) => write!(f, "cannot encode request: {e}"),
             ClientError::IncompatibleSnapshot { format, version } => write!(
                 f,
@@ -160,10 +162,15 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
 
     /// The handshake: checks the version and returns the board's capabilities.
     pub fn hello(&mut self) -> Result<Capabilities, ClientError> {
-        match self.call(RequestBody::Hello { version: VERSION })? {
-            Response::Hello(c) => Ok(c),
-            other => Err(ClientError::Unexpected(Box::new(other))),
-        }
+        self.request(endpoints::Hello { version: VERSION })
+    }
+
+    /// Sends a typed request and returns its typed reply (see
+    /// [`metaprim_core::protocol::endpoints`]); a response of another kind is
+    /// [`ClientError::UnexpectedReply`]. Retries as [`Client::call`].
+    pub fn request<E: Endpoint>(&mut self, req: E) -> Result<E::Reply, ClientError> {
+        let r = self.call(req.into_body())?;
+        E::reply(r).map_err(|r| ClientError::UnexpectedReply(Box::new(r)))
     }
 
     /// Sends a request and returns the board's response, resending on timeouts and link errors.
@@ -212,18 +219,18 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
     /// CRC-32. Returns the board's bytes followed by that CRC-32 (LE), so a snapshot damaged
     /// while kept is refused by [`Client::restore`]. Keep it to restore after a board reset.
     pub fn snapshot(&mut self) -> Result<Vec<u8>, ClientError> {
-        let (total, crc) = match self.call(RequestBody::SnapshotBegin)? {
-            Response::SnapshotInfo { total_bytes, crc } => (total_bytes, crc),
-            other => return Err(ClientError::Unexpected(Box::new(other))),
-        };
+        let (total, crc) = self.request(endpoints::SnapshotBegin)?;
         let mut out = Vec::with_capacity(total as usize);
         while (out.len() as u32) < total {
             let offset = out.len() as u32;
-            match self.call(RequestBody::SnapshotChunk { offset })? {
-                Response::Chunk { offset: o, bytes } if o == offset && !bytes.is_empty() => {
-                    out.extend_from_slice(&bytes)
+            match self.request(endpoints::SnapshotChunk { offset })? {
+                (o, bytes) if o == offset && !bytes.is_empty() => out.extend_from_slice(&bytes),
+                (offset, bytes) => {
+                    return Err(ClientError::UnexpectedReply(Box::new(Response::Chunk {
+                        offset,
+                        bytes,
+                    })))
                 }
-                other => return Err(ClientError::Unexpected(Box::new(other))),
             }
         }
         out.truncate(total as usize);
@@ -252,19 +259,16 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
         let crc = u32::from_le_bytes(*crc);
         let total =
             u32::try_from(snapshot.len()).map_err(|_| ClientError::Board(WireError::BadRequest))?;
-        self.call(RequestBody::RestoreBegin { total_bytes: total })?;
+        self.request(endpoints::RestoreBegin { total_bytes: total })?;
         for (k, chunk) in snapshot.chunks(CHUNK_BYTES).enumerate() {
             let bytes =
                 Chunk::from_slice(chunk).map_err(|_| ClientError::Board(WireError::BadRequest))?;
-            self.call(RequestBody::RestoreChunk {
+            self.request(endpoints::RestoreChunk {
                 offset: (k * CHUNK_BYTES) as u32,
                 bytes,
             })?;
         }
-        match self.call(RequestBody::RestoreCommit { crc })? {
-            Response::Restored { len } => Ok(len),
-            other => Err(ClientError::Unexpected(Box::new(other))),
-        }
+        self.request(endpoints::RestoreCommit { crc })
     }
 
     /// Reads until one reply decodes or the deadline passes (`None`).
