@@ -124,3 +124,65 @@ fn fault_injector_hits_every_kind() {
         assert!((0.35..0.65).contains(&hit), "hit fraction {hit}");
     }
 }
+
+/// A board with a forgetting window equals the in-process `CrkrLearner<f32>` with the same
+/// window, sample for sample, through the loopback: the shots the acceptance rule does not take
+/// reach the board as `Tick`s, so both clocks count every observation and both forget the same
+/// samples (the same core code runs on both sides).
+#[test]
+fn a_board_with_a_forgetting_window_equals_the_in_process_learner() {
+    use metaprim_host::learn::crkr::{CrkrLearner, CrkrOptions};
+    use metaprim_host::learn::experiment::cannon_initial;
+    use metaprim_host::learn::remote::{Boards, RemoteCrkr, META_LIMITS_MPS};
+    use metaprim_host::learn::Learner;
+    use metaprim_host::link::Via;
+    use metaprim_host::sim::cannon::Cannon;
+    use metaprim_host::sim::Task;
+
+    let (seed, max_age) = (31, 15u64);
+    let opts = CrkrOptions {
+        capacity: 24,
+        max_age: Some(max_age),
+        ..CrkrOptions::default()
+    };
+    let init = cannon_initial();
+    let boards = Boards::new(Via::Loopback, 0.0, 24, seed, Duration::ZERO).unwrap();
+    let mut board = RemoteCrkr::new(&boards, 0, &opts, &init, &META_LIMITS_MPS, seed).unwrap();
+    let mut local = CrkrLearner::<f32>::new(&opts, &init, seed).unwrap();
+    let mut task = Cannon::new();
+    let mut states = Rng::new(8);
+    let mut missed = 0;
+    for episode in 0..300 {
+        let mut s = [0.0; 2];
+        task.draw_state(&mut states, &mut s);
+        let (mut gb, mut gl) = ([0.0; 2], [0.0; 2]);
+        board.sample(&s, &mut gb).unwrap();
+        local.sample(&s, &mut gl).unwrap();
+        assert_eq!(gb, gl, "episode {episode}");
+        task.reset(&s).unwrap();
+        let out = task.run(&gb).unwrap();
+        missed += usize::from(!out.in_range);
+        board.observe(&s, &gb, &out).unwrap();
+        local.observe(&s, &gl, &out).unwrap();
+    }
+    assert!(missed > 0, "some shots were not offered (Ticks were sent)");
+    let c = local.inner();
+    assert_eq!(
+        u64::from(c.clock()),
+        1 + 300,
+        "the initial example and every shot"
+    );
+    assert!(
+        c.len() as u64 <= max_age + 1,
+        "the window acted: {} held",
+        c.len()
+    );
+    // The board's learner holds the same words: samples, factor, stamps and clock.
+    assert_eq!(
+        words(&board.snapshot().unwrap()),
+        c.raw_storage()
+            .iter()
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+    );
+}

@@ -7,7 +7,7 @@
 use metaprim_core::Rng;
 use metaprim_host::learn::crkr::{Acceptance, CrkrOptions};
 use metaprim_host::learn::experiment::cannon_initial;
-use metaprim_host::learn::remote::{Boards, RemoteCrkr};
+use metaprim_host::learn::remote::{Boards, RemoteCrkr, META_LIMITS_MPS};
 use metaprim_host::learn::Learner;
 use metaprim_host::link::{Loopback, Via};
 use metaprim_host::sim::cannon::Cannon;
@@ -24,7 +24,15 @@ fn opts() -> CrkrOptions {
 
 fn learner(seed: u64) -> RemoteCrkr {
     let boards = Boards::new(Via::Loopback, 0.0, 24, seed, Duration::ZERO).unwrap();
-    RemoteCrkr::new(&boards, 0, &opts(), &cannon_initial(), seed).unwrap()
+    RemoteCrkr::new(
+        &boards,
+        0,
+        &opts(),
+        &cannon_initial(),
+        &META_LIMITS_MPS,
+        seed,
+    )
+    .unwrap()
 }
 
 /// `n` episodes of Algorithm 1 on the cannon; returns their costs.

@@ -161,7 +161,9 @@ impl<T: Real> CrkrLearner<T> {
         let (mut s, mut g) = (Vec::new(), Vec::new());
         to_t(&init.state, &mut s);
         to_t(&init.meta, &mut g);
-        crkr.push(&s, &g, T::from_f64(init.cost))?;
+        // The initial example is the first observation (clock 1), as on a board, where it is
+        // the first `Report`: both learners then hold the same words.
+        crkr.observe(Some((&s, &g, T::from_f64(init.cost))))?;
         let label = if core::mem::size_of::<T>() == 4 {
             "crkr-f32"
         } else {

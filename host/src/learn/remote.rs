@@ -10,10 +10,14 @@
 //!   own and passes it with every `Sample`, the board draws from it and hands it back advanced
 //!   (so the board's own source plays no part, and a host that replays reports after a board
 //!   reset needs nothing from the board's memory);
-//! - the acceptance rule (in range or all) is applied here, before a report; a sample the
-//!   buffer's policy refuses (`WireError::Refused`) counts as observed, as in-process;
-//! - the board clamps samples and means to [`META_LIMITS_MPS`]; they are wide enough that CrKR's
-//!   samples never reach them on the cannon (the learner counts clamps: [`RemoteCrkr::clamps`]).
+//! - the acceptance rule (in range or all) is applied here: a shot it takes is a `Report`; a
+//!   shot it does not take is a `Tick` when the configuration has a forgetting window
+//!   (`max_age`), so the board's window counts every observation as the in-process one does
+//!   (without a window a `Tick` would change nothing, and none is sent); a sample the buffer's
+//!   policy refuses (`WireError::Refused`) counts as observed, as in-process;
+//! - the board clamps samples and means to the limits the caller gives [`RemoteCrkr::new`] (the
+//!   task's robot limits; the cannon's [`factory`] passes [`META_LIMITS_MPS`], wide enough that
+//!   CrKR's samples never reach them; the learner counts clamps: [`RemoteCrkr::clamps`]).
 //!
 //! Exactly-once over a faulty link is the protocol's job: the client resends, the board answers
 //! a repeated sequence number from its cache.
@@ -221,11 +225,11 @@ pub fn learner_config(
             "bandwidths / exploration scale do not match the task's dimensions",
         ));
     }
-    if opts.max_age.is_some() {
-        return Err(bad(
-            "the board's learner has no forgetting window (max_age): it keeps samples until evicted",
-        ));
-    }
+    let max_age = opts
+        .max_age
+        .map(u32::try_from)
+        .transpose()
+        .map_err(|_| bad("max_age above 4294967295"))?;
     let capacity = u16::try_from(opts.capacity).map_err(|_| bad("capacity above 65535"))?;
     Ok(LearnerConfig {
         capacity,
@@ -238,12 +242,18 @@ pub fn learner_config(
         },
         exploration_scale: vector(&opts.exploration_scale)?,
         eviction: convert::eviction_to_wire(opts.eviction),
-        max_age: None,
+        max_age,
     })
 }
 
-/// A report the board applied since the last checkpoint (state, meta-parameters, cost).
-type Report = (Vector, Vector, f32);
+/// An observation the board applied since the last checkpoint.
+#[derive(Clone, Debug)]
+enum Observation {
+    /// A `Report` (state, meta-parameters, cost).
+    Report(Vector, Vector, f32),
+    /// A `Tick`: an observation not offered to the buffer.
+    Tick,
+}
 
 /// The CrKR policy on a board (see the module docs).
 pub struct RemoteCrkr {
@@ -253,21 +263,35 @@ pub struct RemoteCrkr {
     init: InitialExample,
     rng: Rng,
     acceptance: Acceptance,
+    limits: Vec<(f64, f64)>,
     checkpoint: Option<Vec<u8>>,
-    journal: Vec<Report>,
+    journal: Vec<Observation>,
 }
 
 impl RemoteCrkr {
     /// Configures run `run`'s board like [`CrkrLearner::new`](super::crkr::CrkrLearner::new)
     /// with `seed`: handshake, reset, configuration, limits, and the initial example.
+    /// `limits` are the robot's `(lo, hi)` per meta-parameter (finite, lo ≤ hi, one per
+    /// meta dimension): the board clamps every sample and mean to them.
     pub fn new(
         boards: &Arc<Boards>,
         run: u64,
         opts: &CrkrOptions,
         init: &InitialExample,
+        limits: &[(f64, f64)],
         seed: u64,
     ) -> Result<Self, LearnError> {
         let config = learner_config(opts, init)?;
+        if limits.len() != init.meta.len()
+            || !limits
+                .iter()
+                .all(|&(lo, hi)| lo.is_finite() && hi.is_finite() && lo <= hi)
+        {
+            return Err(LearnError::BadConfig(format!(
+                "need {} finite meta-parameter limits with lo <= hi, got {limits:?}",
+                init.meta.len()
+            )));
+        }
         let mut lease = boards.lease(run)?;
         let c = lease
             .client
@@ -296,6 +320,7 @@ impl RemoteCrkr {
             init: init.clone(),
             rng: Rng::new(seed),
             acceptance: opts.acceptance,
+            limits: limits.to_vec(),
             checkpoint: None,
             journal: Vec::new(),
         };
@@ -316,12 +341,8 @@ impl RemoteCrkr {
     }
 
     fn load_limits(&mut self) -> Result<(), LearnError> {
-        let dg = self.init.meta.len();
-        let lim: Vec<(f64, f64)> = (0..dg)
-            .map(|d| META_LIMITS_MPS.get(d).copied().unwrap_or((-30.0, 30.0)))
-            .collect();
-        let lo: Vec<f64> = lim.iter().map(|l| l.0).collect();
-        let hi: Vec<f64> = lim.iter().map(|l| l.1).collect();
+        let lo: Vec<f64> = self.limits.iter().map(|l| l.0).collect();
+        let hi: Vec<f64> = self.limits.iter().map(|l| l.1).collect();
         let (lo, hi) = (vector(&lo)?, vector(&hi)?);
         self.request(endpoints::LoadLimits { lo, hi })?;
         Ok(())
@@ -347,11 +368,18 @@ impl RemoteCrkr {
         };
         match self.client()?.request(req) {
             Ok(_) | Err(ClientError::Board(WireError::Refused)) => {
-                self.journal.push((state, meta, cost));
+                self.journal.push(Observation::Report(state, meta, cost));
                 Ok(())
             }
             Err(e) => Err(to_learn_error(e)),
         }
+    }
+
+    /// An observation not offered to the buffer (only sent with a forgetting window).
+    fn tick(&mut self) -> Result<(), LearnError> {
+        self.request(endpoints::Tick)?;
+        self.journal.push(Observation::Tick);
+        Ok(())
     }
 
     /// The board's capabilities (from the handshake).
@@ -407,8 +435,11 @@ impl RemoteCrkr {
             }
             None => self.setup()?,
         }
-        for (s, g, c) in std::mem::take(&mut self.journal) {
-            self.report(s, g, c)?;
+        for o in std::mem::take(&mut self.journal) {
+            match o {
+                Observation::Report(s, g, c) => self.report(s, g, c)?,
+                Observation::Tick => self.tick()?,
+            }
         }
         Ok(())
     }
@@ -451,7 +482,10 @@ impl Learner for RemoteCrkr {
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
         if self.acceptance == Acceptance::InRange && !outcome.in_range {
-            return Ok(());
+            return match self.config.max_age {
+                Some(_) => self.tick(),
+                None => Ok(()),
+            };
         }
         self.report(vector(state)?, vector(meta)?, outcome.cost as f32)
     }
@@ -477,7 +511,14 @@ pub fn factory(
             )));
         }
         let seed = derive_seed(spec.seed, stream::LEARNER, run);
-        let l = RemoteCrkr::new(&boards, run, &spec.crkr, &cannon_initial(), seed)?;
+        let l = RemoteCrkr::new(
+            &boards,
+            run,
+            &spec.crkr,
+            &cannon_initial(),
+            &META_LIMITS_MPS,
+            seed,
+        )?;
         Ok(Box::new(l) as Box<dyn Learner>)
     }
 }
@@ -486,17 +527,19 @@ pub fn factory(
 mod tests {
     use super::*;
 
-    /// The board keeps samples until evicted: a forgetting window is refused, not ignored.
+    /// The forgetting window goes to the board (protocol 3), converted to the wire's u32.
     #[test]
-    fn a_forgetting_window_is_refused_for_the_board() {
+    fn a_forgetting_window_is_passed_to_the_board() {
         let init = InitialExample {
             state: vec![2.0, 0.0],
             meta: vec![5.0, 0.8],
             cost: 1.0,
         };
         let mut opts = CrkrOptions::default();
-        assert!(learner_config(&opts, &init).is_ok());
+        assert_eq!(learner_config(&opts, &init).unwrap().max_age, None);
         opts.max_age = Some(10);
+        assert_eq!(learner_config(&opts, &init).unwrap().max_age, Some(10));
+        opts.max_age = Some(u64::from(u32::MAX) + 1);
         assert!(matches!(
             learner_config(&opts, &init),
             Err(LearnError::BadConfig(_))
