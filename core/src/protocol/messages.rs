@@ -94,7 +94,7 @@ pub enum RequestBody {
         /// Integration step in seconds (explicit Euler), > 0.
         dt_s: f32,
     },
-    /// Pulls the next [`TRAJ_POINTS`](super::TRAJ_POINTS) points of the running DMP, from step
+    /// Pulls the next [`TRAJ_POINTS`] points of the running DMP, from step
     /// `step` (which must be the next one not yet streamed). Answered with
     /// [`Response::Trajectory`].
     StepDmp {
