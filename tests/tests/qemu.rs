@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use metaprim_core::protocol::{
-    Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
+    endpoints, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
 };
 use metaprim_core::Rng;
 use metaprim_host::link::qemu::{self, BuildOptions, QemuBoard, QemuOptions};
@@ -180,29 +180,24 @@ fn episode<T: Transport>(c: &mut Client<T>, h: &mut HostState) -> Result<f32, Cl
     let mut s = [0.0f64; 2];
     task.draw_state(&mut h.rng, &mut s);
     let s32 = [s[0] as f32, s[1] as f32];
-    let meta = match c.call(RequestBody::Sample {
+    let sampled = c.request(endpoints::Sample {
         state: v(&s32),
         rng: Some(h.rng.clone()),
-    })? {
-        Response::Sampled {
-            meta, rng: Some(r), ..
-        } => {
-            h.rng = r;
-            meta
-        }
-        other => panic!("{other:?}"),
-    };
+    })?;
+    h.rng = sampled
+        .rng
+        .expect("the board returns the host's random source");
+    let meta = sampled.meta;
     task.reset(&s).unwrap();
     let out = task.run(&[f64::from(meta[0]), f64::from(meta[1])]).unwrap();
     let cost = out.cost as f32;
     if out.in_range {
-        match c.call(RequestBody::Report {
+        match c.request(endpoints::Report {
             state: v(&s32),
             meta,
             cost,
         }) {
-            Ok(Response::Reported { .. }) | Err(ClientError::Board(WireError::Refused)) => {}
-            Ok(other) => panic!("{other:?}"),
+            Ok(_) | Err(ClientError::Board(WireError::Refused)) => {}
             Err(e) => return Err(e),
         }
     }
@@ -220,15 +215,12 @@ fn test_cost<T: Transport>(c: &mut Client<T>) -> f64 {
     for _ in 0..N {
         let mut s = [0.0f64; 2];
         task.draw_state(&mut rng, &mut s);
-        let mean = match c
-            .call(RequestBody::Predict {
+        let mean = c
+            .request(endpoints::Predict {
                 state: v(&[s[0] as f32, s[1] as f32]),
             })
             .expect("predict")
-        {
-            Response::Prediction { mean, .. } => mean,
-            other => panic!("{other:?}"),
-        };
+            .mean;
         total += metaprim_host::sim::cannon::shot_cost(s, [f64::from(mean[0]), f64::from(mean[1])]);
     }
     total / N as f64
