@@ -341,7 +341,7 @@ fn snapshot_format_is_read_from_any_header() {
     let mut buf = [0u8; 256];
     let body = postcard::to_slice(&h, &mut buf).unwrap();
     let mut snap = (body.len() as u16).to_le_bytes().to_vec();
-    snap.extend_from_slice(&body);
+    snap.extend_from_slice(body);
     snap.extend_from_slice(&[0; 8]);
     assert_eq!(snapshot_format(&snap), Some((SNAPSHOT_FORMAT, VERSION)));
     // Protocol 2: header length 3, then version 2 and a capacity of 8 (varints).

@@ -19,6 +19,9 @@ pub trait Endpoint {
     /// The request as sent.
     fn into_body(self) -> RequestBody;
     /// The reply out of the board's response; the response back if it is of another kind.
+    /// (The error is the whole `Response`, a few hundred bytes: no allocator to box it, and it
+    /// is the rare path.)
+    #[allow(clippy::result_large_err)]
     fn reply(r: Response) -> Result<Self::Reply, Response>;
 }
 
@@ -63,6 +66,7 @@ macro_rules! endpoint {
 }
 
 /// [`Response::Ok`] as `()`.
+#[allow(clippy::result_large_err)]
 fn ok(r: Response) -> Result<(), Response> {
     match r {
         Response::Ok => Ok(()),
