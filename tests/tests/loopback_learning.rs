@@ -35,7 +35,7 @@ fn learn_in_process(seed: u64) -> (Vec<f32>, Vec<f32>, u64) {
         l.sample(&s, &mut rng, &mut g).unwrap();
         let cost = toy_cost(&s, &g);
         costs.push(cost);
-        l.insert(&s, &g, cost).unwrap();
+        l.observe(Some((&s, &g, cost))).unwrap();
     }
     (l.raw_storage().to_vec(), costs, l.evictions())
 }
@@ -123,4 +123,64 @@ fn fault_injector_hits_every_kind() {
         let hit = k.faults() as f64 / k.frames as f64;
         assert!((0.35..0.65).contains(&hit), "hit fraction {hit}");
     }
+}
+
+/// A board with a forgetting window equals the in-process `CrkrLearner<f32>` with the same
+/// window, sample for sample, through the loopback: the shots the acceptance rule does not take
+/// reach the board as `Tick`s, so both clocks count every observation and both forget the same
+/// samples (the same core code runs on both sides).
+#[test]
+fn a_board_with_a_forgetting_window_equals_the_in_process_learner() {
+    use metaprim_host::learn::crkr::{CrkrLearner, CrkrOptions};
+    use metaprim_host::learn::remote::{Boards, RemoteCrkr};
+    use metaprim_host::learn::Learner;
+    use metaprim_host::link::Via;
+    use metaprim_host::sim::cannon::Cannon;
+    use metaprim_host::sim::Task;
+
+    let (seed, max_age) = (31, 15u64);
+    let opts = CrkrOptions {
+        capacity: 24,
+        max_age: Some(max_age),
+        ..CrkrOptions::default()
+    };
+    let mut task = Cannon::new();
+    let init = task.demonstrations()[0].clone();
+    let boards = Boards::new(Via::Loopback, 0.0, 24, seed, Duration::ZERO).unwrap();
+    let mut board = RemoteCrkr::new(&boards, 0, &opts, &init, task.meta_limits(), seed).unwrap();
+    let mut local = CrkrLearner::<f32>::new(&opts, &init, seed).unwrap();
+    let mut states = Rng::new(8);
+    let mut missed = 0;
+    for episode in 0..300 {
+        let mut s = [0.0; 2];
+        task.draw_state(&mut states, &mut s);
+        let (mut gb, mut gl) = ([0.0; 2], [0.0; 2]);
+        board.sample(&s, &mut gb).unwrap();
+        local.sample(&s, &mut gl).unwrap();
+        assert_eq!(gb, gl, "episode {episode}");
+        let out = task.run(&s, &gb).unwrap().feedback();
+        missed += usize::from(!out.accepted);
+        board.observe(&s, &gb, &out).unwrap();
+        local.observe(&s, &gl, &out).unwrap();
+    }
+    assert!(missed > 0, "some shots were not offered (Ticks were sent)");
+    let c = local.inner();
+    assert_eq!(
+        u64::from(c.clock()),
+        1 + 300,
+        "the initial example and every shot"
+    );
+    assert!(
+        c.len() as u64 <= max_age + 1,
+        "the window acted: {} held",
+        c.len()
+    );
+    // The board's learner holds the same words: samples, factor, stamps and clock.
+    assert_eq!(
+        words(&board.snapshot().unwrap()),
+        c.raw_storage()
+            .iter()
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+    );
 }

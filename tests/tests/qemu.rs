@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use metaprim_core::protocol::{
-    Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
+    endpoints, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
 };
 use metaprim_core::Rng;
 use metaprim_host::link::qemu::{self, BuildOptions, QemuBoard, QemuOptions};
@@ -118,14 +118,13 @@ fn v(xs: &[f32]) -> Vector {
 fn config() -> LearnerConfig {
     LearnerConfig {
         capacity: CAPACITY,
-        state_dim: 2,
-        meta_dim: 2,
         bandwidths: v(&[0.3, 0.3]),
         lambda: 0.5,
         variance: Variance::Text,
         prior_mean: Some(v(&[1.0, 10.0])),
         exploration_scale: v(&[1.0, 1.0]),
         eviction: Eviction::LocalWorst { k: 8 },
+        max_age: None,
     }
 }
 
@@ -181,30 +180,25 @@ fn episode<T: Transport>(c: &mut Client<T>, h: &mut HostState) -> Result<f32, Cl
     let mut s = [0.0f64; 2];
     task.draw_state(&mut h.rng, &mut s);
     let s32 = [s[0] as f32, s[1] as f32];
-    let meta = match c.call(RequestBody::Sample {
+    let sampled = c.request(endpoints::Sample {
         state: v(&s32),
         rng: Some(h.rng.clone()),
-    })? {
-        Response::Sampled {
-            meta, rng: Some(r), ..
-        } => {
-            h.rng = r;
-            meta
-        }
-        other => panic!("{other:?}"),
-    };
+    })?;
+    h.rng = sampled
+        .rng
+        .expect("the board returns the host's random source");
+    let meta = sampled.meta;
     let out = task
         .run(&s, &[f64::from(meta[0]), f64::from(meta[1])])
         .unwrap();
     let cost = out.cost as f32;
     if out.accepted {
-        match c.call(RequestBody::Report {
+        match c.request(endpoints::Report {
             state: v(&s32),
             meta,
             cost,
         }) {
-            Ok(Response::Reported { .. }) | Err(ClientError::Board(WireError::Refused)) => {}
-            Ok(other) => panic!("{other:?}"),
+            Ok(_) | Err(ClientError::Board(WireError::Refused)) => {}
             Err(e) => return Err(e),
         }
     }
@@ -222,15 +216,12 @@ fn test_cost<T: Transport>(c: &mut Client<T>) -> f64 {
     for _ in 0..N {
         let mut s = [0.0f64; 2];
         task.draw_state(&mut rng, &mut s);
-        let mean = match c
-            .call(RequestBody::Predict {
+        let mean = c
+            .request(endpoints::Predict {
                 state: v(&[s[0] as f32, s[1] as f32]),
             })
             .expect("predict")
-        {
-            Response::Prediction { mean, .. } => mean,
-            other => panic!("{other:?}"),
-        };
+            .mean;
         total += metaprim_host::sim::cannon::shot_cost(s, [f64::from(mean[0]), f64::from(mean[1])]);
     }
     total / N as f64
@@ -458,14 +449,13 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
         "configure",
         RequestBody::Configure(LearnerConfig {
             capacity: 128,
-            state_dim: ds as u8,
-            meta_dim: dg as u8,
             bandwidths: v(&[0.5; 6]),
             lambda: 0.5,
             variance: Variance::Text,
             prior_mean: None,
             exploration_scale: v(&[1.0; 15]),
             eviction,
+            max_age: None,
         }),
     );
     call(

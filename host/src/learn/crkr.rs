@@ -32,7 +32,8 @@
 use super::gp::kernel;
 use super::{LearnError, Learner};
 use crate::sim::Outcome;
-use metaprim_core::crkr::{Config, Crkr, Eviction, Insertion, VarianceMode};
+use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
+use metaprim_core::protocol::convert;
 use metaprim_core::{Real, Rng};
 use nalgebra::DMatrix;
 
@@ -81,7 +82,8 @@ pub struct CrkrOptions {
     /// this many observations ago are removed (oldest first; the most recent one is always
     /// kept), a sliding window in time on top of the eviction policy. `None` (default): a sample
     /// stays until the eviction policy drops it. The paper's CrKR has no such window; it is an
-    /// addition for the Kuka's drift (see BENCHMARKS.md "Darts").
+    /// addition for the Kuka's drift (see BENCHMARKS.md "Darts"). It is the core's
+    /// [`Config::max_age`] (the same code runs on a board), at most `u32::MAX`.
     pub max_age: Option<u64>,
 }
 
@@ -113,11 +115,6 @@ pub struct CrkrLearner<T: Real> {
     s: Vec<T>,
     g: Vec<T>,
     label: String,
-    max_age: Option<u64>,
-    /// Observations so far, and for each stored sample (in the core's insertion order) the
-    /// observation count when it was stored.
-    clock: u64,
-    born: std::collections::VecDeque<u64>,
 }
 
 fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
@@ -138,17 +135,15 @@ impl<T: Real> CrkrLearner<T> {
         let bw: Vec<T> = opts.bandwidths.iter().map(|&h| T::from_f64(h)).collect();
         let mut cfg = Config::new(&bw, T::from_f64(opts.lambda))?;
         cfg.variance = opts.variance;
-        cfg.eviction = match opts.eviction {
-            Eviction::Oldest => Eviction::Oldest,
-            Eviction::WorstCost => Eviction::WorstCost,
-            Eviction::LocalWorst { k } => Eviction::LocalWorst { k },
-            Eviction::Cell { width } => Eviction::Cell {
-                width: T::from_f64(width),
-            },
-        };
+        cfg.eviction = convert::eviction_to(opts.eviction);
         for (d, &e) in opts.exploration_scale.iter().enumerate() {
             cfg.exploration_scale[d] = T::from_f64(e);
         }
+        cfg.max_age = opts
+            .max_age
+            .map(u32::try_from)
+            .transpose()
+            .map_err(|_| LearnError::BadConfig("max_age above 4294967295".into()))?;
         if opts.prior == Prior::Initial {
             let mut p = [T::from_f64(0.0); metaprim_core::crkr::MAX_META_DIM];
             for (d, &v) in init.meta.iter().enumerate() {
@@ -161,7 +156,9 @@ impl<T: Real> CrkrLearner<T> {
         let (mut s, mut g) = (Vec::new(), Vec::new());
         to_t(&init.state, &mut s);
         to_t(&init.meta, &mut g);
-        crkr.push(&s, &g, T::from_f64(init.cost))?;
+        // The initial example is the first observation (clock 1), as on a board, where it is
+        // the first `Report`: both learners then hold the same words.
+        crkr.observe(Some((&s, &g, T::from_f64(init.cost))))?;
         let label = if core::mem::size_of::<T>() == 4 {
             "crkr-f32"
         } else {
@@ -174,9 +171,6 @@ impl<T: Real> CrkrLearner<T> {
             s,
             g,
             label: label.into(),
-            max_age: opts.max_age,
-            clock: 0,
-            born: std::collections::VecDeque::from([0]),
         })
     }
 
@@ -211,29 +205,16 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         meta: &[f64],
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
-        self.clock += 1;
-        if let Some(age) = self.max_age {
-            while self.born.len() > 1 && self.clock - self.born[0] > age {
-                self.crkr.remove(0)?;
-                self.born.pop_front();
-            }
-        }
+        // Every observation advances the core's forgetting window; only the shots the
+        // acceptance rule takes are offered to the buffer.
         if self.acceptance == Acceptance::InRange && !outcome.accepted {
+            self.crkr.observe(None)?;
             return Ok(());
         }
         to_t(state, &mut self.s);
         to_t(meta, &mut self.g);
-        match self
-            .crkr
-            .insert(&self.s, &self.g, T::from_f64(outcome.cost))?
-        {
-            Insertion::Appended => self.born.push_back(self.clock),
-            Insertion::Replaced { evicted } => {
-                self.born.remove(evicted);
-                self.born.push_back(self.clock);
-            }
-            Insertion::Rejected => {}
-        }
+        let cost = T::from_f64(outcome.cost);
+        self.crkr.observe(Some((&self.s, &self.g, cost)))?;
         Ok(())
     }
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {

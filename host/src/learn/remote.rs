@@ -10,10 +10,14 @@
 //!   own and passes it with every `Sample`, the board draws from it and hands it back advanced
 //!   (so the board's own source plays no part, and a host that replays reports after a board
 //!   reset needs nothing from the board's memory);
-//! - the acceptance rule (in range or all) is applied here, before a report; a sample the
-//!   buffer's policy refuses (`WireError::Refused`) counts as observed, as in-process;
-//! - the board clamps samples and means to [`META_LIMITS_MPS`]; they are wide enough that CrKR's
-//!   samples never reach them on the cannon (the learner counts clamps: [`RemoteCrkr::clamps`]).
+//! - the acceptance rule (in range or all) is applied here: a shot it takes is a `Report`; a
+//!   shot it does not take is a `Tick` when the configuration has a forgetting window
+//!   (`max_age`), so the board's window counts every observation as the in-process one does
+//!   (without a window a `Tick` would change nothing, and none is sent); a sample the buffer's
+//!   policy refuses (`WireError::Refused`) counts as observed, as in-process;
+//! - the board clamps samples and means to the limits the caller gives [`RemoteCrkr::new`]: the
+//!   task's ([`crate::sim::Task::meta_limits`], the robot's own where there is a robot; the
+//!   learner counts clamps: [`RemoteCrkr::clamps`]); [`factory`] passes them.
 //!
 //! Exactly-once over a faulty link is the protocol's job: the client resends, the board answers
 //! a repeated sequence number from its cache.
@@ -26,21 +30,15 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use metaprim_core::crkr::{CrkrError, Eviction as CoreEviction, VarianceMode};
-use metaprim_core::protocol::{
-    Capabilities, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
-};
+use metaprim_core::crkr::CrkrError;
+use metaprim_core::protocol::endpoints::{self, Endpoint};
+use metaprim_core::protocol::{convert, Capabilities, LearnerConfig, Vector, WireError};
 use metaprim_core::Rng;
 
 use super::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
 use super::{derive_seed, stream, Algo, LearnError, Learner, LearnerSpec, TaskInfo};
 use crate::link::{self, Client, ClientError, Faulty, Transport, Via};
 use crate::sim::Outcome;
-
-/// Limits of the cannon's meta-parameters (initial velocity `[vx0, vz0]`, m/s) that the board
-/// clamps to: a muzzle speed the toy cannon could have. CrKR's samples on the cannon stay within
-/// a few m/s of γ⁰ = (1, 10) m/s, so they never bind there.
-pub const META_LIMITS_MPS: [(f64, f64); 2] = [(-30.0, 30.0), (-30.0, 30.0)];
 
 /// Largest `--link-faults` rate: above it a request needs so many resends that runs stall.
 pub const MAX_FAULT_RATE: f64 = 0.5;
@@ -221,40 +219,35 @@ pub fn learner_config(
             "bandwidths / exploration scale do not match the task's dimensions",
         ));
     }
-    if opts.max_age.is_some() {
-        return Err(bad(
-            "the board's learner has no forgetting window (max_age): it keeps samples until evicted",
-        ));
-    }
+    let max_age = opts
+        .max_age
+        .map(u32::try_from)
+        .transpose()
+        .map_err(|_| bad("max_age above 4294967295"))?;
     let capacity = u16::try_from(opts.capacity).map_err(|_| bad("capacity above 65535"))?;
     Ok(LearnerConfig {
         capacity,
-        state_dim: u8::try_from(ds).map_err(|_| bad("state dimension"))?,
-        meta_dim: u8::try_from(dg).map_err(|_| bad("meta dimension"))?,
         bandwidths: vector(&opts.bandwidths)?,
         lambda: opts.lambda as f32,
-        variance: match opts.variance {
-            VarianceMode::Box => Variance::Box,
-            _ => Variance::Text,
-        },
+        variance: convert::variance_to_wire(opts.variance),
         prior_mean: match opts.prior {
             Prior::Initial => Some(vector(&init.meta)?),
             Prior::Zero => None,
         },
         exploration_scale: vector(&opts.exploration_scale)?,
-        eviction: match opts.eviction {
-            CoreEviction::Oldest => Eviction::Oldest,
-            CoreEviction::WorstCost => Eviction::WorstCost,
-            CoreEviction::LocalWorst { k } => Eviction::LocalWorst { k },
-            CoreEviction::Cell { width } => Eviction::Cell {
-                width: width as f32,
-            },
-        },
+        eviction: convert::eviction_to_wire(opts.eviction),
+        max_age,
     })
 }
 
-/// A report the board applied since the last checkpoint (state, meta-parameters, cost).
-type Report = (Vector, Vector, f32);
+/// An observation the board applied since the last checkpoint.
+#[derive(Clone, Debug)]
+enum Observation {
+    /// A `Report` (state, meta-parameters, cost).
+    Report(Vector, Vector, f32),
+    /// A `Tick`: an observation not offered to the buffer.
+    Tick,
+}
 
 /// The CrKR policy on a board (see the module docs).
 pub struct RemoteCrkr {
@@ -264,21 +257,35 @@ pub struct RemoteCrkr {
     init: InitialExample,
     rng: Rng,
     acceptance: Acceptance,
+    limits: Vec<(f64, f64)>,
     checkpoint: Option<Vec<u8>>,
-    journal: Vec<Report>,
+    journal: Vec<Observation>,
 }
 
 impl RemoteCrkr {
     /// Configures run `run`'s board like [`CrkrLearner::new`](super::crkr::CrkrLearner::new)
     /// with `seed`: handshake, reset, configuration, limits, and the initial example.
+    /// `limits` are the robot's `(lo, hi)` per meta-parameter (finite, lo ≤ hi, one per
+    /// meta dimension): the board clamps every sample and mean to them.
     pub fn new(
         boards: &Arc<Boards>,
         run: u64,
         opts: &CrkrOptions,
         init: &InitialExample,
+        limits: &[(f64, f64)],
         seed: u64,
     ) -> Result<Self, LearnError> {
         let config = learner_config(opts, init)?;
+        if limits.len() != init.meta.len()
+            || !limits
+                .iter()
+                .all(|&(lo, hi)| lo.is_finite() && hi.is_finite() && lo <= hi)
+        {
+            return Err(LearnError::BadConfig(format!(
+                "need {} finite meta-parameter limits with lo <= hi, got {limits:?}",
+                init.meta.len()
+            )));
+        }
         let mut lease = boards.lease(run)?;
         let c = lease
             .client
@@ -307,10 +314,11 @@ impl RemoteCrkr {
             init: init.clone(),
             rng: Rng::new(seed),
             acceptance: opts.acceptance,
+            limits: limits.to_vec(),
             checkpoint: None,
             journal: Vec::new(),
         };
-        me.call(RequestBody::Reset)?;
+        me.request(endpoints::Reset)?;
         me.setup()?;
         let (s, g) = (vector(&me.init.state)?, vector(&me.init.meta)?);
         let cost = me.init.cost as f32;
@@ -320,19 +328,17 @@ impl RemoteCrkr {
 
     /// Configuration and limits (a board forgets its limits on reset; a restore keeps them).
     fn setup(&mut self) -> Result<(), LearnError> {
-        self.call(RequestBody::Configure(self.config.clone()))?;
+        self.request(endpoints::Configure {
+            config: self.config.clone(),
+        })?;
         self.load_limits()
     }
 
     fn load_limits(&mut self) -> Result<(), LearnError> {
-        let dg = self.init.meta.len();
-        let lim: Vec<(f64, f64)> = (0..dg)
-            .map(|d| META_LIMITS_MPS.get(d).copied().unwrap_or((-30.0, 30.0)))
-            .collect();
-        let lo: Vec<f64> = lim.iter().map(|l| l.0).collect();
-        let hi: Vec<f64> = lim.iter().map(|l| l.1).collect();
+        let lo: Vec<f64> = self.limits.iter().map(|l| l.0).collect();
+        let hi: Vec<f64> = self.limits.iter().map(|l| l.1).collect();
         let (lo, hi) = (vector(&lo)?, vector(&hi)?);
-        self.call(RequestBody::LoadLimits { lo, hi })?;
+        self.request(endpoints::LoadLimits { lo, hi })?;
         Ok(())
     }
 
@@ -343,25 +349,31 @@ impl RemoteCrkr {
             .ok_or(LearnError::Link("no board".into()))
     }
 
-    fn call(&mut self, body: RequestBody) -> Result<Response, LearnError> {
-        self.client()?.call(body).map_err(to_learn_error)
+    fn request<E: Endpoint>(&mut self, req: E) -> Result<E::Reply, LearnError> {
+        self.client()?.request(req).map_err(to_learn_error)
     }
 
     /// Reports one sample; a refusal by the buffer's policy is not an error.
     fn report(&mut self, state: Vector, meta: Vector, cost: f32) -> Result<(), LearnError> {
-        let body = RequestBody::Report {
+        let req = endpoints::Report {
             state: state.clone(),
             meta: meta.clone(),
             cost,
         };
-        match self.client()?.call(body) {
-            Ok(Response::Reported { .. }) | Err(ClientError::Board(WireError::Refused)) => {
-                self.journal.push((state, meta, cost));
+        match self.client()?.request(req) {
+            Ok(_) | Err(ClientError::Board(WireError::Refused)) => {
+                self.journal.push(Observation::Report(state, meta, cost));
                 Ok(())
             }
-            Ok(other) => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
             Err(e) => Err(to_learn_error(e)),
         }
+    }
+
+    /// An observation not offered to the buffer (only sent with a forgetting window).
+    fn tick(&mut self) -> Result<(), LearnError> {
+        self.request(endpoints::Tick)?;
+        self.journal.push(Observation::Tick);
+        Ok(())
     }
 
     /// The board's capabilities (from the handshake).
@@ -381,10 +393,7 @@ impl RemoteCrkr {
 
     /// The board's counters.
     pub fn board_stats(&mut self) -> Result<metaprim_core::protocol::Stats, LearnError> {
-        match self.call(RequestBody::Stats)? {
-            Response::Stats(s) => Ok(s),
-            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
-        }
+        self.request(endpoints::Stats)
     }
 
     /// The board's learner as snapshot bytes (with their CRC-32, see
@@ -412,7 +421,7 @@ impl RemoteCrkr {
             .hello()
             .map_err(|e| LearnError::Link(format!("handshake: {e}")))?;
         self.lease.client = Some(client);
-        self.call(RequestBody::Reset)?;
+        self.request(endpoints::Reset)?;
         match self.checkpoint.clone() {
             Some(snap) => {
                 self.client()?.restore(&snap).map_err(to_learn_error)?;
@@ -420,8 +429,11 @@ impl RemoteCrkr {
             }
             None => self.setup()?,
         }
-        for (s, g, c) in std::mem::take(&mut self.journal) {
-            self.report(s, g, c)?;
+        for o in std::mem::take(&mut self.journal) {
+            match o {
+                Observation::Report(s, g, c) => self.report(s, g, c)?,
+                Observation::Tick => self.tick()?,
+            }
         }
         Ok(())
     }
@@ -446,22 +458,15 @@ impl Learner for RemoteCrkr {
     }
 
     fn sample(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
-        let body = RequestBody::Sample {
+        let req = endpoints::Sample {
             state: vector(state)?,
             rng: Some(self.rng.clone()),
         };
-        match self.call(body)? {
-            Response::Sampled {
-                meta,
-                clamped,
-                rng: Some(rng),
-                ..
-            } => {
-                self.rng = rng;
-                self.meta_out(&meta, clamped, meta_out)
-            }
-            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
-        }
+        let r = self.request(req)?;
+        self.rng = r.rng.ok_or(LearnError::Link(
+            "the board did not return the random source".into(),
+        ))?;
+        self.meta_out(&r.meta, r.clamped, meta_out)
     }
 
     fn observe(
@@ -471,18 +476,19 @@ impl Learner for RemoteCrkr {
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
         if self.acceptance == Acceptance::InRange && !outcome.accepted {
-            return Ok(());
+            return match self.config.max_age {
+                Some(_) => self.tick(),
+                None => Ok(()),
+            };
         }
         self.report(vector(state)?, vector(meta)?, outcome.cost as f32)
     }
 
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
-        match self.call(RequestBody::Predict {
+        let r = self.request(endpoints::Predict {
             state: vector(state)?,
-        })? {
-            Response::Prediction { mean, clamped, .. } => self.meta_out(&mean, clamped, meta_out),
-            other => Err(LearnError::Link(format!("unexpected reply {other:?}"))),
-        }
+        })?;
+        self.meta_out(&r.mean, r.clamped, meta_out)
     }
 }
 
@@ -501,7 +507,14 @@ pub fn factory(
             )));
         }
         let seed = derive_seed(seed, stream::LEARNER, run);
-        let l = RemoteCrkr::new(&boards, run, &spec.crkr, info.initial()?, seed)?;
+        let l = RemoteCrkr::new(
+            &boards,
+            run,
+            &spec.crkr,
+            info.initial()?,
+            &info.meta_limits,
+            seed,
+        )?;
         Ok(Box::new(l) as Box<dyn Learner>)
     }
 }
@@ -510,17 +523,19 @@ pub fn factory(
 mod tests {
     use super::*;
 
-    /// The board keeps samples until evicted: a forgetting window is refused, not ignored.
+    /// The forgetting window goes to the board (protocol 3), converted to the wire's u32.
     #[test]
-    fn a_forgetting_window_is_refused_for_the_board() {
+    fn a_forgetting_window_is_passed_to_the_board() {
         let init = InitialExample {
             state: vec![2.0, 0.0],
             meta: vec![5.0, 0.8],
             cost: 1.0,
         };
         let mut opts = CrkrOptions::default();
-        assert!(learner_config(&opts, &init).is_ok());
+        assert_eq!(learner_config(&opts, &init).unwrap().max_age, None);
         opts.max_age = Some(10);
+        assert_eq!(learner_config(&opts, &init).unwrap().max_age, Some(10));
+        opts.max_age = Some(u64::from(u32::MAX) + 1);
         assert!(matches!(
             learner_config(&opts, &init),
             Err(LearnError::BadConfig(_))

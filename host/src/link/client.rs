@@ -10,10 +10,11 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use embedded_io::{Read, Write};
+use metaprim_core::protocol::endpoints::{self, Endpoint};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
-    decode, encode, Capabilities, Chunk, FrameDecoder, FrameError, Reply, Request, RequestBody,
-    Response, WireError, CHUNK_BYTES, MAX_FRAME, SEQ_NONE, VERSION,
+    decode, encode, snapshot_format, Capabilities, Chunk, FrameDecoder, FrameError, Reply, Request,
+    RequestBody, Response, WireError, CHUNK_BYTES, MAX_FRAME, SEQ_NONE, SNAPSHOT_FORMAT, VERSION,
 };
 
 /// Client settings.
@@ -48,10 +49,20 @@ pub enum ClientError {
     },
     /// The board answered with an error.
     Board(WireError),
-    /// The board answered with a response of the wrong kind.
-    Unexpected(Box<Response>),
+    /// The board answered with a response of another kind than the request's
+    /// ([`Endpoint::reply`] refused it).
+    UnexpectedReply(Box<Response>),
     /// A request too large to frame (a bug in the caller).
     Encode(FrameError),
+    /// A snapshot to restore was written in another snapshot format or protocol version
+    /// (the snapshot's numbers; this host writes and reads [`SNAPSHOT_FORMAT`] of [`VERSION`]).
+    /// Nothing was sent.
+    IncompatibleSnapshot {
+        /// The snapshot's format.
+        format: u16,
+        /// The protocol version that wrote it.
+        version: u16,
+    },
 }
 
 impl std::fmt::Display for ClientError {
@@ -62,8 +73,13 @@ impl std::fmt::Display for ClientError {
                 write!(f, "no valid reply from the board after {attempts} attempts")
             }
             ClientError::Board(e) => write!(f, "board error: {e}"),
-            ClientError::Unexpected(r) => write!(f, "unexpected reply from the board: {r:?}"),
+            ClientError::UnexpectedReply(r) => write!(f, "unexpected reply from the board: {r:?}"),
             ClientError::Encode(e) => write!(f, "cannot encode request: {e}"),
+            ClientError::IncompatibleSnapshot { format, version } => write!(
+                f,
+                "the snapshot has format {format} of protocol {version}; this host reads \
+                 format {SNAPSHOT_FORMAT} of protocol {VERSION} (take a new snapshot)"
+            ),
         }
     }
 }
@@ -146,10 +162,15 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
 
     /// The handshake: checks the version and returns the board's capabilities.
     pub fn hello(&mut self) -> Result<Capabilities, ClientError> {
-        match self.call(RequestBody::Hello { version: VERSION })? {
-            Response::Hello(c) => Ok(c),
-            other => Err(ClientError::Unexpected(Box::new(other))),
-        }
+        self.request(endpoints::Hello { version: VERSION })
+    }
+
+    /// Sends a typed request and returns its typed reply (see
+    /// [`metaprim_core::protocol::endpoints`]); a response of another kind is
+    /// [`ClientError::UnexpectedReply`]. Retries as [`Client::call`].
+    pub fn request<E: Endpoint>(&mut self, req: E) -> Result<E::Reply, ClientError> {
+        let r = self.call(req.into_body())?;
+        E::reply(r).map_err(|r| ClientError::UnexpectedReply(Box::new(r)))
     }
 
     /// Sends a request and returns the board's response, resending on timeouts and link errors.
@@ -198,18 +219,18 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
     /// CRC-32. Returns the board's bytes followed by that CRC-32 (LE), so a snapshot damaged
     /// while kept is refused by [`Client::restore`]. Keep it to restore after a board reset.
     pub fn snapshot(&mut self) -> Result<Vec<u8>, ClientError> {
-        let (total, crc) = match self.call(RequestBody::SnapshotBegin)? {
-            Response::SnapshotInfo { total_bytes, crc } => (total_bytes, crc),
-            other => return Err(ClientError::Unexpected(Box::new(other))),
-        };
+        let (total, crc) = self.request(endpoints::SnapshotBegin)?;
         let mut out = Vec::with_capacity(total as usize);
         while (out.len() as u32) < total {
             let offset = out.len() as u32;
-            match self.call(RequestBody::SnapshotChunk { offset })? {
-                Response::Chunk { offset: o, bytes } if o == offset && !bytes.is_empty() => {
-                    out.extend_from_slice(&bytes)
+            match self.request(endpoints::SnapshotChunk { offset })? {
+                (o, bytes) if o == offset && !bytes.is_empty() => out.extend_from_slice(&bytes),
+                (offset, bytes) => {
+                    return Err(ClientError::UnexpectedReply(Box::new(Response::Chunk {
+                        offset,
+                        bytes,
+                    })))
                 }
-                other => return Err(ClientError::Unexpected(Box::new(other))),
             }
         }
         out.truncate(total as usize);
@@ -220,29 +241,34 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
         Ok(out)
     }
 
-    /// Uploads a snapshot taken by [`Client::snapshot`]; returns the samples restored. The
-    /// board checks the CRC-32 it wrote and refuses a damaged snapshot
-    /// (`Board(CrcMismatch)`), keeping no learner.
+    /// Uploads a snapshot taken by [`Client::snapshot`]; returns the samples restored. A
+    /// snapshot of another format or protocol version is refused before anything is sent
+    /// ([`ClientError::IncompatibleSnapshot`]; the board would refuse it too, with
+    /// `WireError::IncompatibleSnapshot`). The board checks the CRC-32 it wrote and refuses a
+    /// damaged snapshot (`Board(CrcMismatch)`), keeping no learner.
     pub fn restore(&mut self, snapshot: &[u8]) -> Result<u16, ClientError> {
         let Some((snapshot, crc)) = snapshot.split_last_chunk::<4>() else {
             return Err(ClientError::Board(WireError::BadRequest));
         };
+        match snapshot_format(snapshot) {
+            Some((SNAPSHOT_FORMAT, VERSION)) | None => {} // None: the board names the damage
+            Some((format, version)) => {
+                return Err(ClientError::IncompatibleSnapshot { format, version })
+            }
+        }
         let crc = u32::from_le_bytes(*crc);
         let total =
             u32::try_from(snapshot.len()).map_err(|_| ClientError::Board(WireError::BadRequest))?;
-        self.call(RequestBody::RestoreBegin { total_bytes: total })?;
+        self.request(endpoints::RestoreBegin { total_bytes: total })?;
         for (k, chunk) in snapshot.chunks(CHUNK_BYTES).enumerate() {
             let bytes =
                 Chunk::from_slice(chunk).map_err(|_| ClientError::Board(WireError::BadRequest))?;
-            self.call(RequestBody::RestoreChunk {
+            self.request(endpoints::RestoreChunk {
                 offset: (k * CHUNK_BYTES) as u32,
                 bytes,
             })?;
         }
-        match self.call(RequestBody::RestoreCommit { crc })? {
-            Response::Restored { len } => Ok(len),
-            other => Err(ClientError::Unexpected(Box::new(other))),
-        }
+        self.request(endpoints::RestoreCommit { crc })
     }
 
     /// Reads until one reply decodes or the deadline passes (`None`).
