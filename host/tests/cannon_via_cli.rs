@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{assert_bad_input, metaprim, tmp};
+use common::{assert_bad_input, assert_same_files, metaprim, tmp};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -29,18 +29,6 @@ fn cannon(dir: &Path, runs: &str, shots: &str, extra: &[&str]) -> String {
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "{args:?}: {err}");
     err
-}
-
-fn assert_same_files(a: &Path, b: &Path) {
-    for f in ["curve.csv", "summary.json"] {
-        assert_eq!(
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-            "{f} of {} and {} differ",
-            a.display(),
-            b.display()
-        );
-    }
 }
 
 /// The `resends` count of the "board link:" line.

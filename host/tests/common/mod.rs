@@ -38,3 +38,16 @@ pub fn assert_bad_input(cases: &[Vec<&str>], message: &str) {
         );
     }
 }
+
+/// `curve.csv` and `summary.json` of two result directories are byte-identical.
+pub fn assert_same_files(a: &std::path::Path, b: &std::path::Path) {
+    for f in ["curve.csv", "summary.json"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} of {} and {} differ",
+            a.display(),
+            b.display()
+        );
+    }
+}
