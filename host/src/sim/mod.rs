@@ -10,6 +10,7 @@
 
 pub mod cannon;
 pub mod darts;
+pub mod table_tennis;
 
 use core::fmt;
 use metaprim_core::Rng;
