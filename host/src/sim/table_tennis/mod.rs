@@ -2,6 +2,8 @@
 //! by a ball gun, with 15 hitting meta-parameters learned over a 6-D ball state.
 
 pub mod ball;
+pub mod ik;
+pub mod robot;
 pub mod serve;
 pub mod table;
 
