@@ -3,6 +3,7 @@
 
 pub mod ball;
 pub mod ik;
+pub mod movement;
 pub mod robot;
 pub mod serve;
 pub mod table;
