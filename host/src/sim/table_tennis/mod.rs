@@ -7,6 +7,7 @@ pub mod movement;
 pub mod robot;
 pub mod serve;
 pub mod table;
+pub mod task;
 
 use core::fmt;
 use metaprim_core::dmp::{DmpError, FitError};
