@@ -2,6 +2,7 @@
 //! by a ball gun, with 15 hitting meta-parameters learned over a 6-D ball state.
 
 pub mod ball;
+pub mod demo;
 pub mod ik;
 pub mod movement;
 pub mod robot;
@@ -35,6 +36,10 @@ pub enum TtError {
     Dmp(DmpError),
     /// Imitation fitting failed.
     Fit(FitError),
+    /// A demonstration replayed through the DMPs missed the ball.
+    DemonstrationMissed,
+    /// `run_current` was called before a serve was drawn.
+    NoServe,
 }
 
 impl fmt::Display for TtError {
@@ -49,6 +54,10 @@ impl fmt::Display for TtError {
             Self::Kinematics => f.write_str("forward kinematics refused the joint angles"),
             Self::Dmp(e) => write!(f, "movement primitive: {e}"),
             Self::Fit(e) => write!(f, "imitation: {e}"),
+            Self::DemonstrationMissed => {
+                f.write_str("a demonstration replayed through the DMPs missed the ball")
+            }
+            Self::NoServe => f.write_str("no serve has been drawn yet"),
         }
     }
 }
