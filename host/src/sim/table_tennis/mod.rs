@@ -364,9 +364,20 @@ mod tests {
         let mean = mean_meta(&tt);
         let mut rng = Rng::new(2024);
         let serves: Vec<Serve> = (0..200).map(|_| tt.draw_serve(&mut rng).unwrap()).collect();
-        let t0 = std::time::Instant::now();
+        // Wall time and this thread's CPU time (the latter robust to other load on the machine).
+        let cpu = || {
+            let mut ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 0,
+            };
+            // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant.
+            unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+            ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+        };
+        let (t0, c0) = (std::time::Instant::now(), cpu());
         let outs: Vec<TtOutcome> = serves.iter().map(|s| tt.run(s, &mean).unwrap()).collect();
         let us = t0.elapsed().as_secs_f64() * 1e6 / serves.len() as f64;
+        let cpu_us = (cpu() - c0) * 1e6 / serves.len() as f64;
         let report = |name: &str, outs: &[TtOutcome]| {
             let n = outs.len() as f64;
             let hits = outs.iter().filter(|o| o.hit).count() as f64;
@@ -380,7 +391,7 @@ mod tests {
             );
         };
         report("mean of the 5 demonstrations", &outs);
-        println!("time per episode: {us:.0} us");
+        println!("time per episode: {us:.0} us wall, {cpu_us:.0} us thread CPU");
         let mut obs_rng = Rng::new(7);
         let nearest: Vec<TtOutcome> = serves
             .iter()

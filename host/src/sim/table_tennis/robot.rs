@@ -17,6 +17,37 @@
 use super::TtError;
 use core::f64::consts::FRAC_PI_2;
 use metaprim_robots::{fk_chain, Pose, BARRETT_WAM};
+use std::sync::OnceLock;
+
+/// The WAM's chain with its fixed transforms evaluated once: the base in the world composed
+/// with J1's origin, each later joint's origin, the tool, and the joint axes. The forward
+/// kinematics of [`flange`] then costs one `sin_cos` and two pose products per joint instead
+/// of the eight trigonometric calls per joint of [`fk_chain`] (which re-evaluates every fixed
+/// `rpy`); a test checks it against [`BARRETT_WAM`]'s `fk_array` to 10⁻¹².
+struct Chain {
+    origins: [Pose<f64>; DOF],
+    axes: [[f64; 3]; DOF],
+    tool: Pose<f64>,
+}
+
+fn chain() -> &'static Chain {
+    static CHAIN: OnceLock<Chain> = OnceLock::new();
+    CHAIN.get_or_init(|| {
+        let mut origins: [Pose<f64>; DOF] =
+            core::array::from_fn(|i| Pose::from_origin(&BARRETT_WAM.joints[i].origin));
+        origins[0] = base().compose(&origins[0]);
+        let axes = core::array::from_fn(|i| {
+            let a = BARRETT_WAM.joints[i].axis;
+            let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            a.map(|v| v / n)
+        });
+        Chain {
+            origins,
+            axes,
+            tool: Pose::from_origin(&BARRETT_WAM.tool),
+        }
+    })
+}
 
 /// Number of joints.
 pub const DOF: usize = 7;
@@ -49,8 +80,31 @@ fn base() -> Pose<f64> {
 
 /// The flange pose in the world for joint angles `q` (rad). Errors: non-finite `q`.
 pub fn flange(q: &[f64; DOF]) -> Result<Pose<f64>, TtError> {
-    let p = BARRETT_WAM.fk_array(q).map_err(|_| TtError::Kinematics)?;
-    Ok(base().compose(&p))
+    if !q.iter().all(|v| v.is_finite()) {
+        return Err(TtError::Kinematics);
+    }
+    let c = chain();
+    let mut pose = turn(&c.origins[0], c.axes[0], q[0]);
+    for i in 1..DOF {
+        pose = turn(&pose.compose(&c.origins[i]), c.axes[i], q[i]);
+    }
+    Ok(pose.compose(&c.tool))
+}
+
+/// `pose · rotation(axis, angle)`; about `z` (every WAM joint) by mixing two columns.
+#[inline]
+fn turn(pose: &Pose<f64>, axis: [f64; 3], angle: f64) -> Pose<f64> {
+    if axis != [0.0, 0.0, 1.0] {
+        return pose.compose(&Pose::rotation_about(axis, angle));
+    }
+    let (s, c) = angle.sin_cos();
+    let mut out = *pose;
+    for r in 0..3 {
+        let (x, y) = (pose.rot[r][0], pose.rot[r][1]);
+        out.rot[r][0] = c * x + s * y;
+        out.rot[r][1] = -s * x + c * y;
+    }
+    out
 }
 
 /// The paddle's centre and normal for joint angles `q` (rad). Errors: non-finite `q`.
@@ -126,11 +180,28 @@ mod tests {
         let n = p.normal;
         assert!((n[0] * n[0] + n[1] * n[1] + n[2] * n[2] - 1.0).abs() < 1e-12);
         let pts = arm_points(&q).unwrap();
-        assert_eq!(pts[DOF + 2], p.centre);
+        for r in 0..3 {
+            assert!((pts[DOF + 2][r] - p.centre[r]).abs() < 1e-12);
+        }
         // J2 positive leans the arm towards the opponent (+y).
         let mut q2 = q;
         q2[1] = 0.5;
         assert!(paddle(&q2).unwrap().centre[1] > BASE_XYZ_M[1] + 0.3);
+    }
+
+    #[test]
+    fn cached_chain_matches_the_robot_crate() {
+        for k in 0..50 {
+            let q: [f64; DOF] = core::array::from_fn(|i| ((k * 7 + i) as f64 * 0.37).sin() * 2.0);
+            let want = base().compose(&BARRETT_WAM.fk_array(&q).unwrap());
+            let got = flange(&q).unwrap();
+            for r in 0..3 {
+                assert!((want.pos[r] - got.pos[r]).abs() < 1e-12);
+                for c in 0..3 {
+                    assert!((want.rot[r][c] - got.rot[r][c]).abs() < 1e-12);
+                }
+            }
+        }
     }
 
     #[test]

@@ -24,7 +24,7 @@
 
 use super::ball::{BallModel, BallState, Flight, FlightEvent};
 use super::movement::{HitMeta, Primitives, Stroke, RETURN_DURATION_S, STEP_S};
-use super::robot::{paddle, PaddlePose, DOF, PADDLE_RADIUS_M};
+use super::robot::{paddle, PaddlePose, BASE_XYZ_M, DOF, PADDLE_RADIUS_M};
 use super::serve::Serve;
 use super::table::Half;
 use super::TtError;
@@ -39,6 +39,16 @@ pub const OBS_SIGMA_VEL_M_S: f64 = 0.05;
 pub const PADDLE_RESTITUTION: f64 = 0.8;
 /// How long after `t_hit` a contact still counts as a hit, s.
 pub const CONTACT_WINDOW_S: f64 = 0.25;
+/// The WAM's shoulder in the world, m (base plus the shoulder height).
+const SHOULDER_M: [f64; 3] = [
+    BASE_XYZ_M[0],
+    BASE_XYZ_M[1],
+    BASE_XYZ_M[2] + metaprim_robots::models::WAM_SHOULDER_HEIGHT_M,
+];
+/// Beyond this distance from the shoulder the ball cannot touch the paddle, m: the arm's
+/// 0.9109 m (with the 4.5 cm elbow offsets below 0.92 m) plus the paddle's 0.16 + 0.075 m,
+/// with margin.
+const CONTACT_REACH_M: f64 = 1.4;
 /// Longest flight of a returned ball before it must have landed, s.
 pub const RETURN_FLIGHT_MAX_S: f64 = 3.0;
 
@@ -181,6 +191,9 @@ pub fn run_episode(
     let mut contact: Option<Contact> = None;
     let mut cost_m = f64::NAN;
     let mut pad = paddle(stroke.q())?;
+    // The time `pad` belongs to (NaN when it is stale) and the joints of the last sample.
+    let mut pad_t = t_l;
+    let mut q_prev = *stroke.q();
     let t_contact_end = t_hit + CONTACT_WINDOW_S;
     let t_stop = if trace.is_some() {
         t_hit + RETURN_DURATION_S
@@ -209,7 +222,19 @@ pub fn run_episode(
         let live0 = !served.ended;
         served.advance(h, |_| {});
         stroke.advance_to(t1)?;
-        let pad1 = paddle(stroke.q())?;
+        // The paddle is needed at t_hit, while the ball could touch it, and for the trace;
+        // elsewhere its kinematics are skipped (the episode's main cost).
+        let near = |b: &[f64]| norm(&sub(b, &SHOULDER_M)) < CONTACT_REACH_M;
+        let need = t1 == t_hit
+            || trace.is_some()
+            || (contact.is_none() && (near(&b0) || near(&served.state)))
+            || returned_ball.is_some() && t1 <= t_contact_end;
+        if need && pad_t != t {
+            pad = paddle(&q_prev)?;
+        }
+        let pad1 = if need { paddle(stroke.q())? } else { pad };
+        pad_t = if need { t1 } else { f64::NAN };
+        q_prev = *stroke.q();
         if t1 == t_hit {
             let d = sub(&served.state, &pad1.centre);
             cost_m = norm(&d);
