@@ -35,7 +35,7 @@
 use super::ball::{BallModel, Flight, FlightEvent};
 use super::ik;
 use super::movement::{
-    clamp_meta, fit_primitive, HitMeta, Primitives, HIT_DURATION_S, META_DIM, Q_REST,
+    clamp_meta, fit_primitive, HitMeta, JointSample, Primitives, HIT_DURATION_S, META_DIM, Q_REST,
     RETURN_DURATION_S, SWING_DURATION_S,
 };
 use super::robot::{position_limits, velocity_limits, DOF};
@@ -84,7 +84,7 @@ pub fn quintic_samples(
     to: &[f64; DOF],
     v1: &[f64; DOF],
     duration: f64,
-) -> Vec<(f64, [f64; DOF], [f64; DOF], [f64; DOF])> {
+) -> Vec<JointSample> {
     let n = (duration / 1e-3).round().max(2.0) as usize;
     (0..=n)
         .map(|k| {

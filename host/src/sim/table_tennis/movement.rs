@@ -55,8 +55,9 @@ pub const T_HIT_RANGE_S: (f64, f64) = (0.15, 0.90);
 /// Number of meta-parameters: `g` (7), `ġ` (7), `t_hit`.
 pub const META_DIM: usize = 2 * DOF + 1;
 
-/// The rest posture, rad (a choice: the paddle in front of the robot's right hip, near the
-/// nominal forehand of [`super::demo::Q_NOMINAL`]).
+/// The rest posture, rad (a choice: within 0.22 rad per joint of the nominal forehand
+/// [`super::demo::Q_NOMINAL`], with the upper arm more upright (J2 −0.21 rad) and the elbow
+/// more bent (J4 +0.21 rad)).
 pub const Q_REST: [f64; DOF] = [-0.40, 0.55, -0.20, 2.20, -1.85, -0.20, -2.00];
 
 /// The 15 hitting meta-parameters of paper sec. 3.3.
@@ -129,6 +130,10 @@ pub fn clamp_meta(meta: &[f64]) -> Result<([f64; META_DIM], bool), TtError> {
     Ok((out, changed))
 }
 
+/// One demonstration sample: time (s), joint positions (rad), velocities (rad/s) and
+/// accelerations (rad/s²).
+pub type JointSample = (f64, [f64; DOF], [f64; DOF], [f64; DOF]);
+
 /// The DMP constants of a phase.
 pub fn config(formulation: Formulation) -> DmpConfig<f64> {
     DmpConfig::new(formulation)
@@ -140,7 +145,7 @@ pub fn config(formulation: Formulation) -> DmpConfig<f64> {
 pub fn fit_primitive(
     formulation: Formulation,
     duration_s: f64,
-    samples: impl IntoIterator<Item = (f64, [f64; DOF], [f64; DOF], [f64; DOF])>,
+    samples: impl IntoIterator<Item = JointSample>,
 ) -> Result<(JointDmp, MetaParams<f64, DOF>), TtError> {
     let mut f = Fitter::<f64, DOF, NB>::new(config(formulation), duration_s)?;
     for (t, q, qd, qdd) in samples {
@@ -346,12 +351,7 @@ mod tests {
         (p, v, ac)
     }
 
-    fn demo(
-        from: [f64; DOF],
-        to: [f64; DOF],
-        v1: [f64; DOF],
-        tt: f64,
-    ) -> Vec<(f64, [f64; DOF], [f64; DOF], [f64; DOF])> {
+    fn demo(from: [f64; DOF], to: [f64; DOF], v1: [f64; DOF], tt: f64) -> Vec<JointSample> {
         let n = (tt / 1e-3).round() as usize;
         (0..=n)
             .map(|k| {

@@ -134,9 +134,12 @@ pub fn arm_points(q: &[f64; DOF]) -> Result<[[f64; 3]; DOF + 3], TtError> {
     Ok(pts)
 }
 
+/// The Jacobians `(d centre/dq, d normal/dq)`, each `[row][joint]`.
+pub type PaddleJacobian = ([[f64; DOF]; 3], [[f64; DOF]; 3]);
+
 /// Numerical Jacobians (central differences, step 10⁻⁶ rad) of the paddle's centre and normal
 /// with respect to the joints: `(d centre/dq, d normal/dq)`, each `[row][joint]`.
-pub fn paddle_jacobian(q: &[f64; DOF]) -> Result<([[f64; DOF]; 3], [[f64; DOF]; 3]), TtError> {
+pub fn paddle_jacobian(q: &[f64; DOF]) -> Result<PaddleJacobian, TtError> {
     const H: f64 = 1e-6;
     let mut jp = [[0.0; DOF]; 3];
     let mut jn = [[0.0; DOF]; 3];
