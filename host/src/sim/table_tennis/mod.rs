@@ -35,7 +35,17 @@
 //! `cargo test --release -p metaprim-host --lib sim::table_tennis::tests::initial_policy_report
 //! -- --ignored --nocapture` runs the mean of the five demonstrations' meta-parameters (and,
 //! per serve, the nearest demonstration's) on 200 serves and prints the miss rate, the mean
-//! cost and the time per episode.
+//! cost and the time per episode. Measured (200 serves from `Rng::new(2024)`):
+//!
+//! | initial policy | miss rate | return rate | mean cost | median | max |
+//! |---|---|---|---|---|---|
+//! | mean of the 5 demonstrations | 0.780 | 0.220 | 0.142 m | 0.139 m | 0.276 m |
+//! | nearest demonstration (noisy state) | 0.645 | 0.355 | 0.114 m | 0.106 m | 0.280 m |
+//!
+//! The paper reports about 95 % misses at the start, by about 50 cm (sec. 3.3, Fig. 15): our
+//! gun's distribution is narrower than the paper's (unstated) one, so a fixed stroke misses
+//! less often and by less. Time per episode (release, no trace): 2.7 ms of CPU (11.8 ms wall
+//! on a 2-core machine at load average ≈ 10); most of it is the DMPs' forcing terms.
 
 pub mod ball;
 pub mod demo;
