@@ -22,6 +22,7 @@
 
 pub mod cannon;
 pub mod darts;
+pub mod table_tennis;
 
 use crate::learn::{LearnError, Learner};
 use crate::study::StudyRecord;
