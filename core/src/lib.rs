@@ -15,6 +15,9 @@
 //! - [`protocol`]: the wire protocol between host and board (messages, COBS+CRC framing).
 //! - [`crkr`]: Cost-regularized Kernel Regression (paper section 2.3, Algorithm 1): a bounded
 //!   sample buffer with explicit eviction and an incrementally updated Cholesky factor.
+//! - [`strategy`]: the strategy level of the ball-throwing game (paper sec. 3.4.2): transition
+//!   probabilities from the behaviour level's CrKR policies (a Gauss–Hermite integral) and exact
+//!   policy iteration on the game's score MDP.
 //!
 //! Nothing here allocates; memory is fixed by const generics or by storage the caller provides.
 #![no_std]
@@ -25,6 +28,7 @@ pub mod dmp;
 pub mod protocol;
 pub mod real;
 pub mod rng;
+pub mod strategy;
 
 pub use real::Real;
 pub use rng::Rng;
