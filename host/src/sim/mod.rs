@@ -10,6 +10,7 @@
 
 pub mod cannon;
 pub mod darts;
+pub mod throw_game;
 
 use core::fmt;
 use metaprim_core::Rng;

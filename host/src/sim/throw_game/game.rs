@@ -1,0 +1,657 @@
+//! The game's driver (paper sec. 3.4.1, 3.4.2): one game is a sequence of throws, each chosen by
+//! the strategy level's policy from the current score; the behaviour level executes them.
+//!
+//! Per decision:
+//! 1. The transition probabilities are **recomputed before every decision** (so after every
+//!    throw) from the behaviour learner's current policies N(γ̄_b, σ²_b I) at the three targets'
+//!    states ([`metaprim_core::strategy::transition`], Gauss–Hermite of order
+//!    [`PlayerConfig::quadrature_order`]), with the empirical miss rate m_b of each behaviour's
+//!    last [`PlayerConfig::miss_window`] throws (Laplace's rule, (misses + 1)/(throws + 2);
+//!    the window lets the rate follow the improving learner).
+//! 2. The policy is re-solved by policy iteration ([`metaprim_core::strategy::mdp`]; ties to the
+//!    higher behaviour) and its behaviour at the current score is taken.
+//! 3. Stand ends the game with the score. Aim at b: the learner draws meta-parameters for b's
+//!    state, they are clamped into the simulation's limits, thrown, and the learner observes the
+//!    throw (state, meta-parameters, cost). A hit of target o adds its points (whichever target
+//!    was aimed at); above 10 the game ends in a bust, worth −10; a miss changes nothing.
+//!
+//! The rules put no limit on the throws; [`PlayerConfig::max_throws`] is a safety cap only (a
+//! capped game ends as if the player stood, and says so in [`GameRecord::capped`]).
+//!
+//! The behaviour level is a [`BehaviourLearner`]; [`CrkrBehaviour`] is CrKR (the core's
+//! [`Crkr`]), [`FnLearner`] wraps closures.
+
+use super::{ThrowError, ThrowGameSim, ThrowOutcome};
+use metaprim_core::crkr::{Config, Crkr, CrkrError, Eviction, VarianceMode};
+use metaprim_core::strategy::mdp::{self, Behaviour, BUST_REWARD, TARGETS};
+use metaprim_core::strategy::quadrature::GaussRule;
+use metaprim_core::strategy::transition::{laplace_miss_rate, transition_matrix, TransitionMatrix};
+use metaprim_core::strategy::StrategyError;
+use metaprim_core::Rng;
+use std::collections::VecDeque;
+use std::fmt;
+
+/// Why a game could not be played.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum GameError {
+    /// The simulation refused a throw.
+    Throw(ThrowError),
+    /// The strategy level refused its input (e.g. a learner's variance ≤ 0).
+    Strategy(StrategyError),
+    /// The CrKR learner failed.
+    Crkr(CrkrError),
+    /// A learner returned a NaN or infinite mean, variance or meta-parameter.
+    LearnerNotFinite,
+    /// A configuration value is out of range (order, window, discount, cap, bandwidth, ...).
+    BadConfig,
+}
+
+impl fmt::Display for GameError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Throw(e) => write!(f, "throw: {e}"),
+            Self::Strategy(e) => write!(f, "strategy level: {e}"),
+            Self::Crkr(e) => write!(f, "CrKR: {e}"),
+            Self::LearnerNotFinite => f.write_str("learner returned a non-finite value"),
+            Self::BadConfig => f.write_str("configuration out of range"),
+        }
+    }
+}
+
+impl std::error::Error for GameError {}
+
+impl From<ThrowError> for GameError {
+    fn from(e: ThrowError) -> Self {
+        Self::Throw(e)
+    }
+}
+impl From<StrategyError> for GameError {
+    fn from(e: StrategyError) -> Self {
+        Self::Strategy(e)
+    }
+}
+impl From<CrkrError> for GameError {
+    fn from(e: CrkrError) -> Self {
+        Self::Crkr(e)
+    }
+}
+
+/// The behaviour level: one continuous policy per target, at the target's state s_x.
+pub trait BehaviourLearner {
+    /// The policy of aiming at `target` (state `state` = its centre in m): mean meta-parameters
+    /// and the isotropic variance σ² of the draws (in (m/s)², the variance of each component),
+    /// the p^b of the transition integral.
+    fn policy(&mut self, target: usize, state: f64) -> Result<([f64; 2], f64), GameError>;
+    /// Draws meta-parameters for a throw at `target`.
+    fn sample(&mut self, target: usize, state: f64) -> Result<[f64; 2], GameError>;
+    /// Learns from a throw at `target` with meta-parameters `meta` (as thrown, after clamping).
+    fn observe(
+        &mut self,
+        target: usize,
+        state: f64,
+        meta: [f64; 2],
+        outcome: &ThrowOutcome,
+    ) -> Result<(), GameError>;
+}
+
+/// A [`BehaviourLearner`] from three closures (policy, sample, observe), for plugging in any
+/// learner without a type.
+pub struct FnLearner<P, S, O> {
+    /// (target, state) → (mean, variance).
+    pub policy: P,
+    /// (target, state) → meta-parameters.
+    pub sample: S,
+    /// (target, state, meta, outcome) → ().
+    pub observe: O,
+}
+
+impl<P, S, O> BehaviourLearner for FnLearner<P, S, O>
+where
+    P: FnMut(usize, f64) -> Result<([f64; 2], f64), GameError>,
+    S: FnMut(usize, f64) -> Result<[f64; 2], GameError>,
+    O: FnMut(usize, f64, [f64; 2], &ThrowOutcome) -> Result<(), GameError>,
+{
+    fn policy(&mut self, target: usize, state: f64) -> Result<([f64; 2], f64), GameError> {
+        (self.policy)(target, state)
+    }
+    fn sample(&mut self, target: usize, state: f64) -> Result<[f64; 2], GameError> {
+        (self.sample)(target, state)
+    }
+    fn observe(
+        &mut self,
+        target: usize,
+        state: f64,
+        meta: [f64; 2],
+        outcome: &ThrowOutcome,
+    ) -> Result<(), GameError> {
+        (self.observe)(target, state, meta, outcome)
+    }
+}
+
+/// Options of [`CrkrBehaviour`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CrkrBehaviourOptions {
+    /// Kernel bandwidth on the state (target centre), in m.
+    pub bandwidth_m: f64,
+    /// Ridge λ (paper default 0.5).
+    pub lambda: f64,
+    /// Buffer capacity.
+    pub capacity: usize,
+    /// What to do when the buffer is full.
+    pub eviction: Eviction<f64>,
+    /// Variance formula.
+    pub variance: VarianceMode,
+    /// Multiplier of σ on both meta-parameters (m/s per unit of σ); the same on both so the
+    /// draws stay isotropic, N(γ̄, σ² scale² I), as the transition integral assumes.
+    pub exploration_scale: f64,
+}
+
+impl Default for CrkrBehaviourOptions {
+    /// Bandwidth 0.5 m, λ = 0.5, capacity 24 with `LocalWorst { k: 8 }` eviction, the box
+    /// variance of Algorithm 1, exploration scale 2 m/s.
+    ///
+    /// - The small buffer with local eviction keeps about the 8 best throws per target (a new
+    ///   throw replaces the worst of its 8 nearest samples if it is better, else it is rejected),
+    ///   so the cost-weighted mean follows the best throws instead of averaging every
+    ///   exploratory one. At capacity 256 (little evicted within 10 games) the player hardly
+    ///   improved in the sweep below (P(intended) 0.31 / 0.39 / 0.42, score 5.7 / 5.1 / 5.1).
+    /// - The box variance falls with the cost of the nearby samples (instead of keeping the floor
+    ///   λ of the text variance), so accuracy, and with it P^b_bb, can approach 1.
+    ///
+    /// Measured by the sweep `cargo test -p metaprim-host --lib sim::throw_game::game::sweep --
+    /// --ignored --nocapture` (10 seeds 11..=20, 10 games each; velocity weight 0.001; mean P(intended) over
+    /// the three behaviours after games 1 / 5 / 10, mean final score of game 1 / 5 / 8-10, throws of
+    /// game 1 / 5 / 10): these defaults 0.33 / 0.55 / 0.65, 7.1 / 8.0 / 10.0, 58 / 10 / 7 throws;
+    /// λ = 0.1: 0.19 / 0.40 / 0.52, 0.0 / 10.0 / 10.0, 100 / 27 / 16; capacity 12, λ 0.1:
+    /// 0.21 / 0.46 / 0.52; velocity weight 0.01: 0.26 / 0.46 / 0.51, 5.9 / 9.7 / 9.9, 63 / 16 / 16.
+    fn default() -> Self {
+        Self {
+            bandwidth_m: 0.5,
+            lambda: 0.5,
+            capacity: 24,
+            eviction: Eviction::LocalWorst { k: 8 },
+            variance: VarianceMode::Box,
+            exploration_scale: 2.0,
+        }
+    }
+}
+
+/// CrKR as the behaviour level: the core's [`Crkr`] at f64 over the 1-D state s_x, with the
+/// prior mean and initial example γ⁰ of the simulation (Algorithm 1's preparation: the sample
+/// (s_x of target 1, γ⁰, c(γ⁰))). Every throw is offered to the buffer (cost-regularization
+/// weighs the bad ones down).
+pub struct CrkrBehaviour {
+    crkr: Crkr<f64, Vec<f64>>,
+    rng: Rng,
+    scale: f64,
+}
+
+impl CrkrBehaviour {
+    /// A learner for `sim` with its own generator seeded by `seed`.
+    pub fn new(
+        sim: &ThrowGameSim,
+        opts: &CrkrBehaviourOptions,
+        seed: u64,
+    ) -> Result<Self, GameError> {
+        if !(opts.exploration_scale.is_finite() && opts.exploration_scale > 0.0) {
+            return Err(GameError::BadConfig);
+        }
+        let mut cfg = Config::new(&[opts.bandwidth_m], opts.lambda)?;
+        cfg.variance = opts.variance;
+        cfg.eviction = opts.eviction;
+        let g0 = sim.initial_meta();
+        let mut prior = [0.0; metaprim_core::crkr::MAX_META_DIM];
+        prior[..2].copy_from_slice(&g0);
+        cfg.prior_mean = Some(prior);
+        cfg.exploration_scale[0] = opts.exploration_scale;
+        cfg.exploration_scale[1] = opts.exploration_scale;
+        if opts.capacity == 0 || opts.capacity > 1 << 16 {
+            return Err(GameError::BadConfig);
+        }
+        let storage = vec![0.0; Crkr::<f64, Vec<f64>>::storage_len(opts.capacity, 1, 2)];
+        let mut crkr = Crkr::new(storage, opts.capacity, 1, 2, cfg)?;
+        let s0 = sim.state(0)?;
+        let c0 = sim.run(0, &g0)?.cost;
+        crkr.push(&[s0], &g0, c0)?;
+        Ok(Self {
+            crkr,
+            rng: Rng::new(seed),
+            scale: opts.exploration_scale,
+        })
+    }
+
+    /// The core learner.
+    pub fn inner(&self) -> &Crkr<f64, Vec<f64>> {
+        &self.crkr
+    }
+}
+
+impl BehaviourLearner for CrkrBehaviour {
+    fn policy(&mut self, _target: usize, state: f64) -> Result<([f64; 2], f64), GameError> {
+        let mut m = [0.0; 2];
+        let var = self.crkr.predict(&[state], &mut m)?;
+        Ok((m, var * self.scale * self.scale))
+    }
+    fn sample(&mut self, _target: usize, state: f64) -> Result<[f64; 2], GameError> {
+        let mut m = [0.0; 2];
+        self.crkr.sample(&[state], &mut self.rng, &mut m)?;
+        Ok(m)
+    }
+    fn observe(
+        &mut self,
+        _target: usize,
+        state: f64,
+        meta: [f64; 2],
+        outcome: &ThrowOutcome,
+    ) -> Result<(), GameError> {
+        self.crkr.insert(&[state], &meta, outcome.cost)?;
+        Ok(())
+    }
+}
+
+/// Options of the strategy level's player.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlayerConfig {
+    /// Gauss–Hermite order per axis of the transition integral (1 to 32; default 16, error
+    /// ~1e-4, see the core's transition docs).
+    pub quadrature_order: usize,
+    /// Number of a behaviour's most recent throws its miss rate is estimated from (≥ 1; default
+    /// 10).
+    pub miss_window: usize,
+    /// Discount of the MDP, (0, 1]; default 1 (the paper's undiscounted game).
+    pub discount: f64,
+    /// Safety cap on the throws of one game (≥ 1; default 200).
+    pub max_throws: usize,
+}
+
+impl Default for PlayerConfig {
+    fn default() -> Self {
+        Self {
+            quadrature_order: 16,
+            miss_window: 10,
+            discount: 1.0,
+            max_throws: 100,
+        }
+    }
+}
+
+/// One throw: a row of issue 12's `curve.csv` (`run,game,throw,score_before,behaviour,outcome,
+/// cost`) and of `probs.csv` (the matrix the decision used).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThrowRecord {
+    /// Index of the throw within its game, from 0.
+    pub throw: usize,
+    /// Index of the throw over all games of this player, from 0.
+    pub total_throw: u64,
+    /// Score before the throw, 0..=10.
+    pub score_before: u8,
+    /// The behaviour chosen (never [`Behaviour::Stand`]: standing is no throw).
+    pub behaviour: Behaviour,
+    /// The meta-parameters thrown (after clamping).
+    pub meta: [f64; 2],
+    /// What the simulation said (cost, target hit, landing).
+    pub outcome: ThrowOutcome,
+    /// Score after the throw; `None` = bust.
+    pub score_after: Option<u8>,
+    /// The transition probabilities the decision was made with.
+    pub probs: TransitionMatrix<f64>,
+}
+
+/// One game: a row of `games.csv` (`run,game,final_score,throws,busted`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GameRecord {
+    /// The reward: the score when standing, −10 after a bust.
+    pub final_score: i32,
+    /// Throws made.
+    pub throws: usize,
+    /// Whether the game ended in a bust.
+    pub busted: bool,
+    /// Whether the safety cap ended the game (module docs).
+    pub capped: bool,
+}
+
+/// The strategy level across games: the quadrature rule and each behaviour's recent hits and
+/// misses.
+pub struct Player {
+    cfg: PlayerConfig,
+    rule: GaussRule<f64>,
+    recent: [VecDeque<bool>; TARGETS],
+    total_throws: u64,
+}
+
+impl Player {
+    /// A player with no throws yet.
+    pub fn new(cfg: PlayerConfig) -> Result<Self, GameError> {
+        if cfg.miss_window == 0
+            || cfg.max_throws == 0
+            || !(cfg.discount > 0.0 && cfg.discount <= 1.0)
+        {
+            return Err(GameError::BadConfig);
+        }
+        let rule = GaussRule::hermite(cfg.quadrature_order).map_err(|_| GameError::BadConfig)?;
+        Ok(Self {
+            cfg,
+            rule,
+            recent: Default::default(),
+            total_throws: 0,
+        })
+    }
+
+    /// Throws made over all games so far.
+    pub fn total_throws(&self) -> u64 {
+        self.total_throws
+    }
+
+    /// The miss rate of behaviour `b` (Laplace over its last `miss_window` throws).
+    pub fn miss_rate(&self, b: usize) -> f64 {
+        let r = &self.recent[b];
+        let misses = r.iter().filter(|&&m| m).count() as u32;
+        laplace_miss_rate(misses, r.len() as u32)
+    }
+
+    /// The transition probabilities from the learner's current policies and the miss rates.
+    pub fn transitions(
+        &self,
+        sim: &ThrowGameSim,
+        learner: &mut dyn BehaviourLearner,
+    ) -> Result<TransitionMatrix<f64>, GameError> {
+        let mut means = [0.0; 2 * TARGETS];
+        let mut vars = [0.0; TARGETS];
+        let mut miss = [0.0; TARGETS];
+        for b in 0..TARGETS {
+            let (m, v) = learner.policy(b, sim.state(b)?)?;
+            if !m.iter().all(|x| x.is_finite()) || !v.is_finite() {
+                return Err(GameError::LearnerNotFinite);
+            }
+            means[2 * b..2 * b + 2].copy_from_slice(&m);
+            vars[b] = v;
+            miss[b] = self.miss_rate(b);
+        }
+        Ok(transition_matrix(&means, &vars, &miss, 2, &self.rule)?)
+    }
+
+    /// Plays one game from score 0 (module docs). Returns the game and its throws.
+    pub fn play_game(
+        &mut self,
+        sim: &ThrowGameSim,
+        learner: &mut dyn BehaviourLearner,
+    ) -> Result<(GameRecord, Vec<ThrowRecord>), GameError> {
+        let mut score = 0u8;
+        let mut throws = Vec::new();
+        loop {
+            if throws.len() >= self.cfg.max_throws {
+                let game = GameRecord {
+                    final_score: i32::from(score),
+                    throws: throws.len(),
+                    busted: false,
+                    capped: true,
+                };
+                return Ok((game, throws));
+            }
+            let probs = self.transitions(sim, learner)?;
+            let policy = mdp::policy_iteration(&probs, self.cfg.discount)?;
+            let behaviour = policy
+                .behaviour(score)
+                .ok_or(GameError::Strategy(StrategyError::DimensionMismatch))?;
+            let Some(b) = behaviour.target() else {
+                let game = GameRecord {
+                    final_score: i32::from(score),
+                    throws: throws.len(),
+                    busted: false,
+                    capped: false,
+                };
+                return Ok((game, throws));
+            };
+            let state = sim.state(b)?;
+            let drawn = learner.sample(b, state)?;
+            if !drawn.iter().all(|x| x.is_finite()) {
+                return Err(GameError::LearnerNotFinite);
+            }
+            let meta = sim.clamp_meta(drawn);
+            let outcome = sim.run(b, &meta)?;
+            learner.observe(b, state, meta, &outcome)?;
+            let w = &mut self.recent[b];
+            if w.len() == self.cfg.miss_window {
+                w.pop_front();
+            }
+            w.push_back(outcome.hit.is_none());
+            let score_after = match outcome.hit {
+                Some(o) => mdp::score_after_hit(score, o)?,
+                None => Some(score),
+            };
+            throws.push(ThrowRecord {
+                throw: throws.len(),
+                total_throw: self.total_throws,
+                score_before: score,
+                behaviour,
+                meta,
+                outcome,
+                score_after,
+                probs,
+            });
+            self.total_throws += 1;
+            match score_after {
+                Some(s) => score = s,
+                None => {
+                    let game = GameRecord {
+                        final_score: i32::from(BUST_REWARD),
+                        throws: throws.len(),
+                        busted: true,
+                        capped: false,
+                    };
+                    return Ok((game, throws));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests_access {
+    pub(crate) use super::tests::crkr_runs_with as runs;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A learner that always throws the hand-computed centre velocities (ḃ_z = 0) with a tiny
+    /// variance: the perfect player.
+    fn perfect() -> impl BehaviourLearner {
+        let v = [4.4294, 6.6441, 8.8589];
+        FnLearner {
+            policy: move |b: usize, _s: f64| Ok(([v[b], 0.0], 1e-4)),
+            sample: move |b: usize, _s: f64| Ok([v[b], 0.0]),
+            observe: |_: usize, _: f64, _: [f64; 2], _: &ThrowOutcome| Ok(()),
+        }
+    }
+
+    #[test]
+    fn a_perfect_player_reaches_ten_in_four_throws_once_its_miss_rates_are_known() {
+        let sim = ThrowGameSim::new();
+        let mut player = Player::new(PlayerConfig::default()).unwrap();
+        let mut learner = perfect();
+        let mut last = None;
+        for _ in 0..6 {
+            let (game, throws) = player.play_game(&sim, &mut learner).unwrap();
+            assert!(!game.busted && !game.capped);
+            for t in &throws {
+                assert_eq!(t.outcome.hit, t.behaviour.target(), "a perfect throw hits");
+                assert_eq!(
+                    t.score_after.unwrap(),
+                    t.score_before + sim.targets()[t.outcome.hit.unwrap()].points
+                );
+            }
+            last = Some((game, throws));
+        }
+        let (game, throws) = last.unwrap();
+        assert_eq!(game.final_score, 10);
+        assert_eq!(game.throws, 4);
+        let seq: Vec<_> = throws.iter().map(|t| t.behaviour).collect();
+        assert_eq!(
+            seq,
+            [
+                Behaviour::Aim3,
+                Behaviour::Aim3,
+                Behaviour::Aim3,
+                Behaviour::Aim1
+            ]
+        );
+    }
+
+    #[test]
+    fn bad_config_and_learner_output_are_errors() {
+        let bad = |c: PlayerConfig| Player::new(c).err();
+        let d = PlayerConfig::default();
+        assert_eq!(
+            bad(PlayerConfig {
+                quadrature_order: 0,
+                ..d
+            }),
+            Some(GameError::BadConfig)
+        );
+        assert_eq!(
+            bad(PlayerConfig {
+                miss_window: 0,
+                ..d
+            }),
+            Some(GameError::BadConfig)
+        );
+        assert_eq!(
+            bad(PlayerConfig {
+                discount: f64::NAN,
+                ..d
+            }),
+            Some(GameError::BadConfig)
+        );
+        let sim = ThrowGameSim::new();
+        let mut player = Player::new(d).unwrap();
+        let mut nan = FnLearner {
+            policy: |_: usize, _: f64| Ok(([f64::NAN, 0.0], 1.0)),
+            sample: |_: usize, _: f64| Ok([1.0, 0.0]),
+            observe: |_: usize, _: f64, _: [f64; 2], _: &ThrowOutcome| Ok(()),
+        };
+        assert_eq!(
+            player.play_game(&sim, &mut nan).err(),
+            Some(GameError::LearnerNotFinite)
+        );
+        let mut zero_var = FnLearner {
+            policy: |_: usize, _: f64| Ok(([1.0, 0.0], 0.0)),
+            sample: |_: usize, _: f64| Ok([1.0, 0.0]),
+            observe: |_: usize, _: f64, _: [f64; 2], _: &ThrowOutcome| Ok(()),
+        };
+        assert_eq!(
+            player.play_game(&sim, &mut zero_var).err(),
+            Some(GameError::Strategy(StrategyError::NonPositiveVariance))
+        );
+        let o = CrkrBehaviourOptions {
+            exploration_scale: 0.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            CrkrBehaviour::new(&sim, &o, 1).err(),
+            Some(GameError::BadConfig)
+        );
+    }
+
+    /// Plays `games` games with CrKR for each seed; per game: mean P(intended | b) over the
+    /// three behaviours at the game's throws, and the final score.
+    fn crkr_runs(seeds: &[u64], games: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        crkr_runs_with(seeds, games, &ThrowGameSim::new(), &Default::default())
+    }
+
+    pub(crate) fn crkr_runs_with(
+        seeds: &[u64],
+        games: usize,
+        sim: &ThrowGameSim,
+        opts: &CrkrBehaviourOptions,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let sim = *sim;
+        let mut p_int = vec![0.0; games];
+        let mut score = vec![0.0; games];
+        let mut nthrows = vec![0.0; games];
+        for &seed in seeds {
+            let mut learner = CrkrBehaviour::new(&sim, opts, seed).unwrap();
+            let mut player = Player::new(PlayerConfig::default()).unwrap();
+            for g in 0..games {
+                let (game, throws) = player.play_game(&sim, &mut learner).unwrap();
+                // The probabilities after the game (what the next decision will use).
+                let p = player.transitions(&sim, &mut learner).unwrap();
+                p_int[g] += (0..3).map(|b| p.intended(b)).sum::<f64>() / 3.0;
+                score[g] += f64::from(game.final_score);
+                nthrows[g] += throws.len() as f64;
+            }
+        }
+        let n = seeds.len() as f64;
+        for v in p_int
+            .iter_mut()
+            .chain(score.iter_mut())
+            .chain(nthrows.iter_mut())
+        {
+            *v /= n;
+        }
+        (p_int, score, nthrows)
+    }
+
+    #[test]
+    fn crkr_player_improves_over_ten_games() {
+        let (p, s, n) = crkr_runs(&[1, 2, 3, 4, 5], 10);
+        println!("mean P(intended) after each game: {p:.3?}");
+        println!("mean final score per game: {s:.2?}");
+        println!("mean throws per game: {n:.1?}");
+        // Measured (seeds 1..=5): mean P(intended) after games 1..10 0.314, 0.397, 0.469, 0.504,
+        // 0.518, 0.537, 0.548, 0.548, 0.544, 0.560; mean final score 6.0, 9.8, then 10.0 in every
+        // game; throws 68.4, 41.8, 10.6, 14.4, 16.0, 16.2, 12.6, 15.4, 11.8, 12.0. (P(intended)
+        // stays below 1: Laplace's miss rate over a window of 10 is at least 1/12, and the
+        // behaviour the policy rarely uses keeps a wide policy.)
+        let last = |v: &[f64]| v[7..].iter().sum::<f64>() / 3.0;
+        assert!(last(&p) > p[0] + 0.15, "P(intended) {p:?}");
+        assert!(last(&s) > s[0] + 2.5, "score {s:?}");
+        assert!(last(&n) < 0.5 * n[0], "throws {n:?}");
+    }
+}
+
+/// The tuning sweep behind [`CrkrBehaviourOptions::default`] (ignored: 70 runs of 10 games).
+#[cfg(test)]
+mod sweep {
+    use super::*;
+
+    #[test]
+    #[ignore]
+    fn sweep() {
+        let d = CrkrBehaviourOptions::default();
+        let mut default_score = 0.0;
+        for &(w, cap, sc, lam) in &[
+            (0.001, d.capacity, d.exploration_scale, d.lambda),
+            (0.01, 24usize, 2.0, 0.5),
+            (0.01, 24, 2.0, 0.1),
+            (0.001, 24, 2.0, 0.1),
+            (0.001, 12, 2.0, 0.1),
+            (0.001, 24, 3.0, 0.1),
+            (0.001, 256, 2.0, 0.5),
+        ] {
+            let sim = ThrowGameSim::new().with_velocity_weight(w).unwrap();
+            let o = CrkrBehaviourOptions {
+                capacity: cap,
+                exploration_scale: sc,
+                lambda: lam,
+                ..d
+            };
+            let seeds: Vec<u64> = (11..21).collect();
+            let (p, s, n) = super::tests_access::runs(&seeds, 10, &sim, &o);
+            let late = (s[7] + s[8] + s[9]) / 3.0;
+            if default_score == 0.0 {
+                default_score = late;
+            }
+            println!(
+                "w {w} cap {cap} scale {sc} lam {lam}: P {:.2} {:.2} {:.2} | score {:.1} {:.1} {late:.1} | throws {:.0} {:.0} {:.0}",
+                p[0], p[4], p[9], s[0], s[4], n[0], n[4], n[9]
+            );
+        }
+        assert!(
+            default_score >= 9.5,
+            "defaults: late mean score {default_score}"
+        );
+    }
+}
