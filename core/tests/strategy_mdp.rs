@@ -120,7 +120,27 @@ fn values_satisfy_bellman_and_beat_every_policy() {
         let pol = policy_iteration(&p, g).unwrap();
         let res = bellman_residual(&p, &pol, g).unwrap();
         assert!(res < 1e-9, "case {case}: residual {res}");
-        assert!(pol.improvements() <= 2 * SCORES + 2);
+        // The triangular structure: the policy at score s is final once the scores above are,
+        // so at most one improvement per score plus the one that changes nothing.
+        assert!(pol.improvements() <= SCORES + 1, "{}", pol.improvements());
+        // f32 finds the same policy (no near-ties in these random matrices) and values within
+        // f32 rounding.
+        let mut rows32 = [[0.0f32; MAX_OUTCOMES]; 3];
+        for b in 0..3 {
+            for (o, v) in p.row(b).iter().enumerate() {
+                rows32[b][o] = *v as f32;
+            }
+        }
+        let p32 = TransitionMatrix::from_rows(&rows32, 1e-5).unwrap();
+        let pol32 = policy_iteration(&p32, g as f32).unwrap();
+        for s in 0..=MAX_SCORE {
+            assert_eq!(
+                pol32.behaviour(s),
+                pol.behaviour(s),
+                "case {case} score {s}"
+            );
+            assert!((f64::from(pol32.value(s).unwrap()) - pol.value(s).unwrap()).abs() < 1e-4);
+        }
         // Greedy: the chosen behaviour attains the Bellman maximum.
         for s in 0..=MAX_SCORE {
             let chosen = q_value(&p, pol.values(), s, pol.behaviour(s).unwrap(), g).unwrap();

@@ -25,6 +25,7 @@ impl Diag {
         gaussian_check();
         crkr_episode();
         dmp_steps();
+        strategy_cost();
         hprintln!(
             "diag boot_benchmarks_done stack_peak={}",
             stack::peak_bytes()
@@ -269,6 +270,48 @@ fn dmp_steps() {
             st.position()[0]
         );
     }
+}
+
+/// The throw game's strategy level at f32 (paper sec. 3.4.2): building the order-16
+/// Gauss–Hermite rule (f64 inside, once), one transition matrix (3 behaviours x 4 outcomes,
+/// meta dimension 2, 16² points per behaviour) and one policy iteration on the score MDP:
+/// `diag strategy order=16 rule_ticks=R transition_ticks=T policy_ticks=P p00=.. first=B ok=B`.
+fn strategy_cost() {
+    use metaprim_core::strategy::{mdp, quadrature::GaussRule, transition};
+    let t0 = cycles::now();
+    let rule = GaussRule::<f32>::hermite(16);
+    let rule_ticks = cycles::elapsed(t0, cycles::now());
+    let Ok(rule) = rule else {
+        hprintln!("diag strategy error=rule");
+        return;
+    };
+    // Policies like the game's mid-learning ones: (vx, vz) means in m/s, variances in (m/s)².
+    let means = core::hint::black_box([3.6f32, 2.2, 4.4, 2.7, 5.0, 3.2]);
+    let vars = core::hint::black_box([0.09f32, 0.12, 0.2]);
+    let miss = core::hint::black_box([0.2f32, 0.3, 0.4]);
+    let t0 = cycles::now();
+    let p = transition::transition_matrix(&means, &vars, &miss, 2, &rule);
+    let transition_ticks = cycles::elapsed(t0, cycles::now());
+    let Ok(p) = p else {
+        hprintln!("diag strategy error=transition");
+        return;
+    };
+    let t0 = cycles::now();
+    let pol = mdp::policy_iteration(&p, 1.0f32);
+    let policy_ticks = cycles::elapsed(t0, cycles::now());
+    let first = pol
+        .ok()
+        .and_then(|pl| pl.behaviour(0))
+        .map_or(9, |b| b.index());
+    hprintln!(
+        "diag strategy order=16 rule_ticks={} transition_ticks={} policy_ticks={} p00={} first={} ok={}",
+        rule_ticks,
+        transition_ticks,
+        policy_ticks,
+        p.hit(0, 0),
+        first,
+        first < 4
+    );
 }
 
 fn unreachable() -> ! {

@@ -62,7 +62,13 @@
 //!
 //! # Cost
 //! Per behaviour n^r (×n if t is integrated) points, each K exponentials and K·r multiply-adds;
-//! for the game at n = 16: 3 × 256 × 3 = 2 304 `exp`.
+//! for the game at n = 16: 3 × 256 × 3 = 2 304 `exp`. Measured on the board (QEMU 7.2
+//! `mps2-an386`, Cortex-M4F, `-icount shift=0`, 1 SysTick tick = 40 instructions; the `diag`
+//! image's `diag strategy` line: `cargo build --release -p metaprim-firmware --target
+//! thumbv7em-none-eabihf --features diag`, then boot it under QEMU with `-icount shift=0`): one
+//! f32 transition matrix (3 behaviours × 4 outcomes, dim 2, n = 16) 6 121 ticks ≈ **245 k
+//! instructions**; one policy iteration on the score MDP 126 ticks ≈ 5.0 k; building the order-16
+//! rule (f64 in software, once) 43 893 ticks ≈ 1.76 M.
 
 use super::quadrature::GaussRule;
 use super::StrategyError;
