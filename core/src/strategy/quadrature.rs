@@ -1,5 +1,5 @@
-//! Gauss quadrature rules for expectations: Gauss–Hermite for E[f(z)], z ~ N(0, 1), and
-//! generalized Gauss–Laguerre for E[f(y)], y ~ Gamma(a, 1).
+//! Gauss quadrature rules for expectations: Gauss–Hermite for E\[f(z)\], z ~ N(0, 1), and
+//! generalized Gauss–Laguerre for E\[f(y)\], y ~ Gamma(a, 1).
 //!
 //! Both come from the Golub–Welsch method: the n nodes are the eigenvalues of the symmetric
 //! tridiagonal Jacobi matrix of the measure's orthogonal polynomials, and the weight of a node is
@@ -21,7 +21,7 @@ use crate::Real;
 /// Largest supported order (number of nodes) of a rule.
 pub const MAX_ORDER: usize = 32;
 
-/// An n-point quadrature rule for an expectation, E[f] ≈ Σᵢ wᵢ f(xᵢ), nodes ascending.
+/// An n-point quadrature rule for an expectation, E\[f\] ≈ Σᵢ wᵢ f(xᵢ), nodes ascending.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GaussRule<T> {
     nodes: [T; MAX_ORDER],

@@ -26,7 +26,7 @@
 //! follows an improving learner) is the caller's choice.
 //!
 //! # Numerics
-//! With γ = γ̄_b + σ_b z, z ~ N(0, I_d), the integral is E_z[f(z)], and
+//! With γ = γ̄_b + σ_b z, z ~ N(0, I_d), the integral is E_z\[f(z)\], and
 //! |γ − γ̄_k|² = |δ_k + σ_b z|², δ_k = γ̄_b − γ̄_k. Write z = Σⱼ uⱼ qⱼ + z⊥ with q₁..q_r an
 //! orthonormal basis of span{δ_k} (Gram–Schmidt; r ≤ min(d, K − 1)); then
 //! |γ − γ̄_k|² = |c_k + σ_b u|² + σ²_b t with c_k the coordinates of δ_k and t = |z⊥|² ~ χ²_{d−r}.
