@@ -19,10 +19,16 @@
 //! - [`cannon`]: the toy cannon of paper sec. 3.1 (Stokes-drag ballistic flight, closed form).
 //! - [`darts`]: robot dart throwing of paper sec. 3.2 (rapier2d arm, release, flight, board;
 //!   [`darts::study`]: its evaluation game, result files and tuned learner defaults).
+//! - [`table_tennis`]: robot table tennis of paper sec. 3.3 (ball flight with bounce events, the
+//!   7-DoF WAM with a paddle, three DMPs, 15 meta-parameters over a 6-D ball state); not yet a
+//!   [`Task`] (issue 11).
+//! - [`throw_game`]: the ball-throwing game of paper sec. 3.4 (ballistic point mass, three ground
+//!   targets, and the game driver over the core's strategy level); not yet a [`Task`] (issue 12).
 
 pub mod cannon;
 pub mod darts;
 pub mod table_tennis;
+pub mod throw_game;
 
 use crate::learn::{LearnError, Learner};
 use crate::study::StudyRecord;
