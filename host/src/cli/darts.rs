@@ -130,7 +130,8 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
     }
     let (seed, every) = (spec.seed, a.eval_every);
     let make_task = move |r: u64| -> Result<DartTask, LearnError> {
-        study_task(setup.clone(), seed, r, every).map_err(|e| LearnError::BadConfig(e.to_string()))
+        study_task(setup.clone(), seed, r, every)
+            .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
     };
     let (st, s, secs) = run_and_write(
         &spec,

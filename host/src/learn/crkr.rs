@@ -30,7 +30,7 @@
 //! - Sampling uses the core's σ²(s) (text or box variance) and the learner's own generator.
 
 use super::gp::kernel;
-use super::{LearnError, Learner};
+use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
 use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
 use metaprim_core::protocol::convert;
@@ -128,9 +128,17 @@ impl<T: Real> CrkrLearner<T> {
         let ds = init.state.len();
         let dg = init.meta.len();
         if opts.bandwidths.len() != ds || opts.exploration_scale.len() != dg {
-            return Err(LearnError::BadConfig(
-                "bandwidths / exploration scale do not match the task's dimensions".into(),
-            ));
+            let (option, expected, got) = if opts.bandwidths.len() != ds {
+                ("bandwidths", ds, opts.bandwidths.len())
+            } else {
+                ("exploration scale", dg, opts.exploration_scale.len())
+            };
+            return Err(ConfigError::WrongLength {
+                option,
+                expected,
+                got,
+            }
+            .into());
         }
         let bw: Vec<T> = opts.bandwidths.iter().map(|&h| T::from_f64(h)).collect();
         let mut cfg = Config::new(&bw, T::from_f64(opts.lambda))?;
@@ -139,11 +147,14 @@ impl<T: Real> CrkrLearner<T> {
         for (d, &e) in opts.exploration_scale.iter().enumerate() {
             cfg.exploration_scale[d] = T::from_f64(e);
         }
-        cfg.max_age = opts
-            .max_age
-            .map(u32::try_from)
-            .transpose()
-            .map_err(|_| LearnError::BadConfig("max_age above 4294967295".into()))?;
+        cfg.max_age =
+            opts.max_age
+                .map(u32::try_from)
+                .transpose()
+                .map_err(|_| ConfigError::OutOfRange {
+                    learner: "crkr",
+                    option: "max_age at most 4294967295",
+                })?;
         if opts.prior == Prior::Initial {
             let mut p = [T::from_f64(0.0); metaprim_core::crkr::MAX_META_DIM];
             for (d, &v) in init.meta.iter().enumerate() {

@@ -10,7 +10,7 @@
 //! Shots run the perturbed policy's mean without extra noise; `predict` is the unperturbed mean.
 
 use super::rbf::{RbfFeatures, RbfPolicy};
-use super::{LearnError, Learner};
+use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
 use metaprim_core::Rng;
 use nalgebra::{DMatrix, DVector};
@@ -69,10 +69,11 @@ impl Fd {
         if !(cfg.alpha > 0.0 && cfg.epsilon > 0.0 && cfg.batch > 0 && cfg.max_step > 0.0)
             || cfg.perturbations < np + 1
         {
-            return Err(LearnError::BadConfig(format!(
-                "FD needs alpha, epsilon, batch, max_step > 0 and at least {} perturbations: {cfg:?}",
-                np + 1
-            )));
+            return Err(ConfigError::OutOfRange {
+                learner: "fd",
+                option: "alpha, epsilon, batch, max_step > 0 and more perturbations than weights",
+            }
+            .into());
         }
         let mut s = Self {
             cfg,

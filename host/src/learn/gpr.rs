@@ -9,7 +9,7 @@
 //! The GP does not look at the costs: it reproduces its teacher, it cannot improve on it.
 
 use super::gp::DenseFit;
-use super::{LearnError, Learner};
+use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
 
 /// GP regression on a teacher's demonstrations.
@@ -36,9 +36,11 @@ impl Gpr {
     ) -> Result<Self, LearnError> {
         if !(noise > 0.0 && noise.is_finite()) || bandwidths.iter().any(|h| h.is_nan() || *h <= 0.0)
         {
-            return Err(LearnError::BadConfig(
-                "GPR needs noise > 0 and bandwidths > 0".into(),
-            ));
+            return Err(ConfigError::OutOfRange {
+                learner: "gpr",
+                option: "noise > 0 and bandwidths > 0",
+            }
+            .into());
         }
         Ok(Self {
             name: name.into(),

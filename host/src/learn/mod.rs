@@ -169,10 +169,9 @@ impl TaskInfo {
     pub fn initial(&self) -> Result<&Sample, LearnError> {
         self.demonstrations
             .first()
-            .ok_or(LearnError::BadConfig(format!(
-                "{} has no demonstration",
-                self.name
-            )))
+            .ok_or(LearnError::Config(ConfigError::NoDemonstration {
+                task: self.name,
+            }))
     }
 }
 
@@ -232,7 +231,7 @@ pub fn make_learner(
 }
 
 /// Why a learner or a run failed.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug)]
 #[non_exhaustive]
 pub enum LearnError {
     /// The CrKR learner refused an operation.
@@ -241,10 +240,111 @@ pub enum LearnError {
     Task(TaskError),
     /// A linear solve failed (matrix not positive definite) or produced non-finite numbers.
     Numeric(&'static str),
-    /// A learner was configured with bad options (the message says which).
-    BadConfig(String),
-    /// The link to the board holding the policy failed (the message says how).
-    Link(String),
+    /// A learner or a study was configured with options it cannot use.
+    Config(ConfigError),
+    /// The link to the board holding the policy failed.
+    Link(LinkError),
+}
+
+/// Why a learner's or a study's configuration is unusable.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// An option of `learner` is outside its range (`option` names it and the range).
+    OutOfRange {
+        /// The learner (`"crkr"`, `"rwr"`, ...).
+        learner: &'static str,
+        /// The option and its allowed range, as the docs spell it.
+        option: &'static str,
+    },
+    /// A per-dimension option does not match the task's dimension.
+    WrongLength {
+        /// The option.
+        option: &'static str,
+        /// The task's dimension.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// The task has no demonstration to start from.
+    NoDemonstration {
+        /// The task.
+        task: &'static str,
+    },
+    /// Cross-validating bandwidths needs the task's per-state optimum, which it does not know.
+    NoOptimum {
+        /// The task.
+        task: &'static str,
+    },
+    /// A study needs at least one run and one episode.
+    EmptyStudy,
+    /// Only CrKR runs on a board.
+    NotOnBoard {
+        /// The learner asked for.
+        algo: &'static str,
+    },
+    /// The board is smaller than the study needs.
+    BoardTooSmall {
+        /// What does not fit (`"capacity"`, `"state dimension"`, ...).
+        what: &'static str,
+        /// What the study asks for.
+        asked: usize,
+        /// What the board has.
+        board: usize,
+    },
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::OutOfRange { learner, option } => {
+                write!(f, "{learner}: {option}")
+            }
+            Self::WrongLength {
+                option,
+                expected,
+                got,
+            } => write!(f, "{option} has {got} values, the task needs {expected}"),
+            Self::NoDemonstration { task } => write!(f, "{task} has no demonstration"),
+            Self::NoOptimum { task } => write!(
+                f,
+                "{task} has no per-state optimum to cross-validate bandwidths against: give --bandwidths"
+            ),
+            Self::EmptyStudy => f.write_str("runs and episodes must be at least 1"),
+            Self::NotOnBoard { algo } => write!(f, "only CrKR runs on a board, not {algo}"),
+            Self::BoardTooSmall { what, asked, board } => {
+                write!(f, "the study's {what} {asked} exceeds the board's {board}")
+            }
+        }
+    }
+}
+
+/// Why the link to a board failed.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum LinkError {
+    /// The link could not be opened (the transport's message: a path, an address, QEMU).
+    Open(String),
+    /// A request failed: the board refused it, or the link lost it past its retries.
+    Client(crate::link::ClientError),
+    /// The handshake failed.
+    Handshake(crate::link::ClientError),
+    /// The one shared board is in use by another run.
+    Busy,
+    /// The board answered a sample without the host's random source.
+    NoRng,
+}
+
+impl fmt::Display for LinkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Open(m) => f.write_str(m),
+            Self::Client(e) => write!(f, "{e}"),
+            Self::Handshake(e) => write!(f, "handshake: {e}"),
+            Self::Busy => f.write_str("the board is busy with another run"),
+            Self::NoRng => f.write_str("the board's sample reply lacks the random source"),
+        }
+    }
 }
 
 impl fmt::Display for LearnError {
@@ -253,9 +353,15 @@ impl fmt::Display for LearnError {
             Self::Crkr(e) => write!(f, "CrKR: {e}"),
             Self::Task(e) => write!(f, "task: {e}"),
             Self::Numeric(m) => write!(f, "numerical failure: {m}"),
-            Self::BadConfig(m) => write!(f, "bad learner configuration: {m}"),
-            Self::Link(m) => write!(f, "board link: {m}"),
+            Self::Config(e) => write!(f, "bad configuration: {e}"),
+            Self::Link(e) => write!(f, "board link: {e}"),
         }
+    }
+}
+
+impl From<ConfigError> for LearnError {
+    fn from(e: ConfigError) -> Self {
+        Self::Config(e)
     }
 }
 

@@ -36,7 +36,9 @@ use metaprim_core::protocol::{convert, Capabilities, LearnerConfig, Vector, Wire
 use metaprim_core::Rng;
 
 use super::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
-use super::{derive_seed, stream, Algo, LearnError, Learner, LearnerSpec, TaskInfo};
+use super::{
+    derive_seed, stream, Algo, ConfigError, LearnError, Learner, LearnerSpec, LinkError, TaskInfo,
+};
 use crate::link::{self, Client, ClientError, Faulty, Transport, Via};
 use crate::sim::Outcome;
 
@@ -133,7 +135,10 @@ impl Boards {
     fn lease(self: &Arc<Self>, run: u64) -> Result<Lease, LearnError> {
         if !self.shared() {
             return Ok(Lease {
-                client: Some(self.open(run).map_err(LearnError::Link)?),
+                client: Some(
+                    self.open(run)
+                        .map_err(|e| LearnError::Link(LinkError::Open(e)))?,
+                ),
                 home: None,
                 boards: self.clone(),
                 start: link::LinkStats::default(),
@@ -143,9 +148,9 @@ impl Boards {
         let client = self
             .shared
             .lock()
-            .map_err(|_| LearnError::Link("board link poisoned".into()))?
+            .map_err(|_| LearnError::Link(LinkError::Busy))?
             .take()
-            .ok_or_else(|| LearnError::Link("the board is busy with another run".into()))?;
+            .ok_or(LearnError::Link(LinkError::Busy))?;
         Ok(Lease {
             start: client.stats(),
             client: Some(client),
@@ -200,9 +205,9 @@ fn to_learn_error(e: ClientError) -> LearnError {
             WireError::WrongDims => LearnError::Crkr(CrkrError::DimensionMismatch),
             WireError::NotFinite => LearnError::Crkr(CrkrError::NotFinite),
             WireError::NonPositiveCost => LearnError::Crkr(CrkrError::NonPositiveCost),
-            other => LearnError::Link(format!("board error: {other}")),
+            other => LearnError::Link(LinkError::Client(ClientError::Board(other))),
         },
-        other => LearnError::Link(other.to_string()),
+        other => LearnError::Link(LinkError::Client(other)),
     }
 }
 
@@ -211,20 +216,34 @@ pub fn learner_config(
     opts: &CrkrOptions,
     init: &InitialExample,
 ) -> Result<LearnerConfig, LearnError> {
-    let bad = |m: &str| LearnError::BadConfig(m.into());
+    let bad = |option: &'static str| ConfigError::OutOfRange {
+        learner: "crkr",
+        option,
+    };
     let ds = init.state.len();
     let dg = init.meta.len();
-    if opts.bandwidths.len() != ds || opts.exploration_scale.len() != dg {
-        return Err(bad(
-            "bandwidths / exploration scale do not match the task's dimensions",
-        ));
+    if opts.bandwidths.len() != ds {
+        return Err(ConfigError::WrongLength {
+            option: "bandwidths",
+            expected: ds,
+            got: opts.bandwidths.len(),
+        }
+        .into());
+    }
+    if opts.exploration_scale.len() != dg {
+        return Err(ConfigError::WrongLength {
+            option: "exploration scale",
+            expected: dg,
+            got: opts.exploration_scale.len(),
+        }
+        .into());
     }
     let max_age = opts
         .max_age
         .map(u32::try_from)
         .transpose()
-        .map_err(|_| bad("max_age above 4294967295"))?;
-    let capacity = u16::try_from(opts.capacity).map_err(|_| bad("capacity above 65535"))?;
+        .map_err(|_| bad("max_age at most 4294967295"))?;
+    let capacity = u16::try_from(opts.capacity).map_err(|_| bad("capacity at most 65535"))?;
     Ok(LearnerConfig {
         capacity,
         bandwidths: vector(&opts.bandwidths)?,
@@ -281,31 +300,36 @@ impl RemoteCrkr {
                 .iter()
                 .all(|&(lo, hi)| lo.is_finite() && hi.is_finite() && lo <= hi)
         {
-            return Err(LearnError::BadConfig(format!(
-                "need {} finite meta-parameter limits with lo <= hi, got {limits:?}",
-                init.meta.len()
-            )));
+            return Err(ConfigError::OutOfRange {
+                learner: "crkr",
+                option: "meta-parameter limits: one finite (lo <= hi) per meta-parameter",
+            }
+            .into());
         }
         let mut lease = boards.lease(run)?;
         let c = lease
             .client
             .as_mut()
-            .ok_or(LearnError::Link("no board".into()))?;
+            .ok_or(LearnError::Link(LinkError::Busy))?;
         let caps = c
             .hello()
-            .map_err(|e| LearnError::Link(format!("handshake: {e}")))?;
-        if usize::from(caps.capacity) < opts.capacity {
-            return Err(LearnError::BadConfig(format!(
-                "--capacity {} exceeds the board's {} samples",
-                opts.capacity, caps.capacity
-            )));
-        }
-        if usize::from(caps.max_state_dim) < init.state.len()
-            || usize::from(caps.max_meta_dim) < init.meta.len()
-        {
-            return Err(LearnError::BadConfig(
-                "the task's dimensions exceed the board's".into(),
-            ));
+            .map_err(|e| LearnError::Link(LinkError::Handshake(e)))?;
+        for (what, asked, board) in [
+            ("capacity", opts.capacity, caps.capacity.into()),
+            (
+                "state dimension",
+                init.state.len(),
+                caps.max_state_dim.into(),
+            ),
+            (
+                "meta-parameter dimension",
+                init.meta.len(),
+                caps.max_meta_dim.into(),
+            ),
+        ] {
+            if asked > board {
+                return Err(ConfigError::BoardTooSmall { what, asked, board }.into());
+            }
         }
         let mut me = Self {
             lease,
@@ -346,7 +370,7 @@ impl RemoteCrkr {
         self.lease
             .client
             .as_mut()
-            .ok_or(LearnError::Link("no board".into()))
+            .ok_or(LearnError::Link(LinkError::Busy))
     }
 
     fn request<E: Endpoint>(&mut self, req: E) -> Result<E::Reply, LearnError> {
@@ -419,7 +443,7 @@ impl RemoteCrkr {
         let mut client = Client::new(transport, link::client_config(via, timeout));
         client
             .hello()
-            .map_err(|e| LearnError::Link(format!("handshake: {e}")))?;
+            .map_err(|e| LearnError::Link(LinkError::Handshake(e)))?;
         self.lease.client = Some(client);
         self.request(endpoints::Reset)?;
         match self.checkpoint.clone() {
@@ -463,9 +487,7 @@ impl Learner for RemoteCrkr {
             rng: Some(self.rng.clone()),
         };
         let r = self.request(req)?;
-        self.rng = r.rng.ok_or(LearnError::Link(
-            "the board did not return the random source".into(),
-        ))?;
+        self.rng = r.rng.ok_or(LearnError::Link(LinkError::NoRng))?;
         self.meta_out(&r.meta, r.clamped, meta_out)
     }
 
@@ -501,10 +523,10 @@ pub fn factory(
 ) -> impl Fn(&LearnerSpec, &TaskInfo, u64) -> Result<Box<dyn Learner>, LearnError> + Sync {
     move |spec: &LearnerSpec, info: &TaskInfo, run: u64| {
         if spec.algo != Algo::Crkr {
-            return Err(LearnError::BadConfig(format!(
-                "only CrKR runs on a board, not {}",
-                spec.algo.as_str()
-            )));
+            return Err(ConfigError::NotOnBoard {
+                algo: spec.algo.as_str(),
+            }
+            .into());
         }
         let seed = derive_seed(seed, stream::LEARNER, run);
         let l = RemoteCrkr::new(
@@ -538,7 +560,7 @@ mod tests {
         opts.max_age = Some(u64::from(u32::MAX) + 1);
         assert!(matches!(
             learner_config(&opts, &init),
-            Err(LearnError::BadConfig(_))
+            Err(LearnError::Config(_))
         ));
     }
 }

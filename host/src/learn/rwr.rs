@@ -14,7 +14,7 @@
 //!   the CrKR learner: only shots that landed in range are offered to it).
 
 use super::rbf::{RbfFeatures, RbfPolicy, NODES};
-use super::{LearnError, Learner};
+use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
 use metaprim_core::Rng;
 use nalgebra::DMatrix;
@@ -138,9 +138,14 @@ impl Rwr {
                 }
             };
         if !ok {
-            return Err(LearnError::BadConfig(format!(
-                "invalid RWR options {cfg:?}"
-            )));
+            return Err(ConfigError::OutOfRange {
+                learner: "rwr",
+                option:
+                    "sigma0, sigma_min, ridge, rbf_width > 0; sigma_decay in (0, 1]; beta >= 0; \
+                         update_every, window, capacity, k >= 1; 2 state dimensions; \
+                         one sigma scale per meta-parameter; 2..=MAX_NODES grid nodes",
+            }
+            .into());
         }
         let policy = RbfPolicy::constant(
             RbfFeatures::grid(bounds, cfg.rbf_width, cfg.grid_nodes),

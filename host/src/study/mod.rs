@@ -18,7 +18,9 @@
 //! Runs are independent, so executing them in parallel (rayon) cannot change a number.
 
 use crate::learn::crkr::cross_validate_bandwidths;
-use crate::learn::{self, derive_seed, stream, LearnError, Learner, LearnerSpec, TaskInfo};
+use crate::learn::{
+    self, derive_seed, stream, ConfigError, LearnError, Learner, LearnerSpec, TaskInfo,
+};
 use crate::sim::{Evaluation, Task};
 use metaprim_core::Rng;
 use rayon::prelude::*;
@@ -188,9 +190,7 @@ pub fn run_study<T: Task>(
 ) -> Result<StudyRecord<T::Eval>, LearnError> {
     let mut spec = spec.clone();
     if spec.runs == 0 || spec.episodes == 0 {
-        return Err(LearnError::BadConfig(
-            "runs and episodes must be at least 1".into(),
-        ));
+        return Err(ConfigError::EmptyStudy.into());
     }
     let cv = if spec.learner.cv {
         let mut task = make_task(0)?;
@@ -333,10 +333,9 @@ pub fn cross_validate<T: Task>(
     let mut targets = Vec::with_capacity(states.len());
     let mut costs = Vec::with_capacity(states.len());
     for s in &states {
-        let o = task.optimum(s).ok_or(LearnError::BadConfig(format!(
-            "{} has no per-state optimum to cross-validate bandwidths against: give --bandwidths",
-            task.name()
-        )))?;
+        let o = task
+            .optimum(s)
+            .ok_or(ConfigError::NoOptimum { task: task.name() })?;
         targets.push(o.meta);
         costs.push(o.cost);
     }

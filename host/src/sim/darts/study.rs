@@ -319,7 +319,8 @@ mod tests {
     fn game_costs(robot: DartRobot, spec: LearnerSpec, rollouts: u64, seed: u64) -> Vec<f64> {
         let setup = DartSetup::new(robot).unwrap();
         let make_task = move |r: u64| -> Result<DartTask, LearnError> {
-            study_task(setup.clone(), seed, r, 50).map_err(|e| LearnError::BadConfig(e.to_string()))
+            study_task(setup.clone(), seed, r, 50)
+                .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
         };
         let study = StudySpec {
             runs: 1,
