@@ -40,7 +40,7 @@ fn learn_in_process(seed: u64) -> (Vec<f32>, Vec<f32>, u64) {
     (l.raw_storage().to_vec(), costs, l.evictions())
 }
 
-/// The learner's words inside a host snapshot (see `firmware/src/handler.rs` for the format).
+/// The learner's words inside a host snapshot (see `firmware/src/handler/snapshot.rs` for the format).
 fn words(snapshot: &[u8]) -> Vec<u32> {
     let hl = u16::from_le_bytes([snapshot[0], snapshot[1]]) as usize;
     snapshot[2 + hl..snapshot.len() - 4]

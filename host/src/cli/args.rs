@@ -85,7 +85,7 @@ pub struct LearnerArgs {
     /// the task's].
     #[arg(long)]
     pub capacity: Option<usize>,
-    /// CrKR eviction when full: oldest | worst-cost | local[:K] | cell:WIDTH [default: the
+    /// CrKR eviction when full: `oldest`, `worst-cost`, `local[:K]` or `cell:WIDTH` [default: the
     /// task's].
     #[arg(long)]
     pub eviction: Option<String>,
@@ -386,7 +386,7 @@ impl LearnerArgs {
 /// The board link: where the CrKR policy lives.
 #[derive(Args, Debug, Clone)]
 pub struct BoardArgs {
-    /// Run the CrKR policy on a board: loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu.
+    /// Run the CrKR policy on a board: `loopback`, `serial:PATH[@BAUD]`, `tcp:HOST:PORT` or `qemu`.
     #[arg(long)]
     pub via: Option<Via>,
     /// With --via: fraction of frames the link drops, duplicates, truncates or corrupts, in each
