@@ -43,7 +43,7 @@ pub enum Command {
     /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
     Cannon(Box<cannon::CannonArgs>),
     /// Robot dart throwing, Around the Clock (paper sec. 3.2, Fig. 9).
-    Darts(darts::DartsArgs),
+    Darts(Box<darts::DartsArgs>),
     /// Plot learning curves of `cannon` or `darts` result directories.
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).
