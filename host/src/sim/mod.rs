@@ -23,7 +23,8 @@
 //!   7-DoF WAM with a paddle, three DMPs, 15 meta-parameters over a 6-D ball state); not yet a
 //!   [`Task`] (issue 11).
 //! - [`throw_game`]: the ball-throwing game of paper sec. 3.4 (ballistic point mass, three ground
-//!   targets, and the game driver over the core's strategy level); not yet a [`Task`] (issue 12).
+//!   targets, and the game driver over the core's strategy level); its behaviour level is the
+//!   [`Task`] [`throw_game::task::ThrowGameTask`].
 
 pub mod cannon;
 pub mod darts;

@@ -34,6 +34,7 @@
 //! another weight (1 = the literal formula).
 
 pub mod game;
+pub mod task;
 
 use core::fmt;
 
@@ -212,13 +213,19 @@ impl ThrowGameSim {
         Ok([vx, vz])
     }
 
+    /// The cost c = w Σ ḃ_i² + (b_x − s_x)² (module docs) of velocities `meta` (the first two
+    /// entries; missing ones count as 0) landing at `b_x` against the desired landing `s_x`.
+    pub fn cost(&self, meta: &[f64], b_x: f64, s_x: f64) -> f64 {
+        let v2: f64 = meta.iter().take(2).map(|v| v * v).sum();
+        self.velocity_weight * v2 + (b_x - s_x) * (b_x - s_x)
+    }
+
     /// One throw aimed at `target` (0..3) with meta-parameters `meta` = (ḃ_x, ḃ_z) in m/s: the
     /// cost against the aimed target's centre, the target actually hit, the landing position.
     pub fn run(&self, target: usize, meta: &[f64]) -> Result<ThrowOutcome, ThrowError> {
         let s_x = self.state(target)?;
         let b_x = self.landing_x(meta)?;
-        let v2 = meta[0] * meta[0] + meta[1] * meta[1];
-        let cost = self.velocity_weight * v2 + (b_x - s_x) * (b_x - s_x);
+        let cost = self.cost(meta, b_x, s_x);
         let hit = self.targets.iter().position(|t| t.contains(b_x));
         Ok(ThrowOutcome {
             cost,
