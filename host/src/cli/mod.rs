@@ -15,6 +15,7 @@ pub mod crkr;
 pub mod link;
 pub mod qemu;
 pub mod study;
+pub mod throw_game;
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
 /// Regression (Kober et al. 2012).
@@ -44,6 +45,8 @@ pub enum Command {
     Cannon(Box<cannon::CannonArgs>),
     /// Robot dart throwing, Around the Clock (paper sec. 3.2, Fig. 9).
     Darts(darts::DartsArgs),
+    /// The ball-throwing game: strategy by policy iteration over CrKR (paper sec. 3.4, Fig. 17-20).
+    ThrowGame(Box<throw_game::ThrowGameArgs>),
     /// Plot learning curves of `cannon` or `darts` result directories.
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
 
         Command::Cannon(a) => cannon::run(&a),
         Command::Darts(a) => darts::run(&a),
+        Command::ThrowGame(a) => throw_game::run(&a),
         Command::Plot(a) => plot::run(&a),
         Command::Demo(a) => demo::run(&a),
     }

@@ -1,0 +1,322 @@
+//! `metaprim throw-game`: the ball-throwing game of paper sec. 3.4 (Fig. 17-20): a strategy level
+//! (policy iteration on the score MDP over CrKR's uncertainty) over a behaviour level (CrKR on
+//! the initial velocities), R independent runs of G games each.
+//!
+//! Run r's behaviour learner is seeded with `derive_seed(seed, LEARNER, r)`; the simulation is
+//! deterministic, so a run depends on the seed and r only, and running the runs in parallel (any
+//! `--threads`) writes the same bytes.
+//!
+//! Files in `--out DIR` (written atomically; nothing time-dependent):
+//! - `curve.csv`, one row per throw: `run,game,throw,score_before,behaviour,outcome,cost`
+//!   (`behaviour` 1..3 = the target aimed at, `outcome` 1..3 = the target hit or 0 = a miss;
+//!   `throw` counts within the game, from 0);
+//! - `games.csv`, one row per game: `run,game,final_score,throws,busted` (`busted` 0/1; a bust
+//!   scores −10);
+//! - `probs.csv`, the transition matrix each decision used: `run,throw,behaviour,outcome,p` with
+//!   `throw` counted over the run's games, from 0, and `outcome` 1..3 or 0 = miss;
+//! - `summary.json` ([`summary`]).
+
+use super::args::{with_threads, StudyArgs};
+use crate::learn::{derive_seed, stream};
+use crate::report;
+use crate::sim::throw_game::game::{
+    CrkrBehaviour, CrkrBehaviourOptions, GameRecord, Player, PlayerConfig, ThrowRecord,
+};
+use crate::sim::throw_game::ThrowGameSim;
+use clap::{Args, ValueEnum};
+use core::fmt::Write as _;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// Largest `--games` per run.
+pub const MAX_GAMES: usize = 1000;
+/// Largest `--miss-window`.
+pub const MAX_MISS_WINDOW: usize = 10_000;
+
+/// The behaviour level's robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ThrowRobot {
+    /// The point-mass simulation of sec. 3.4.3.
+    Sim,
+    /// The BioRob arm of sec. 3.4.4 (not implemented yet).
+    Biorob,
+}
+
+/// Options of `metaprim throw-game`.
+#[derive(Args, Debug, Clone)]
+pub struct ThrowGameArgs {
+    /// The behaviour level.
+    #[arg(long, value_enum, default_value = "sim")]
+    pub robot: ThrowRobot,
+    /// Runs, seed, threads.
+    #[command(flatten)]
+    pub study: StudyArgs,
+    /// Games per run.
+    #[arg(long, default_value_t = 10)]
+    pub games: usize,
+    /// A behaviour's most recent throws its miss rate is estimated from [default: the player's].
+    #[arg(long)]
+    pub miss_window: Option<usize>,
+    /// Output directory.
+    #[arg(long, default_value = "throw-game-out")]
+    pub out: PathBuf,
+}
+
+/// One run: its games with their throws, and the transition matrix after the last game.
+struct RunResult {
+    games: Vec<(GameRecord, Vec<ThrowRecord>)>,
+    final_intended: [f64; 3],
+}
+
+/// Validates the options; returns the player's configuration.
+pub fn check(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
+    a.study.check()?;
+    if a.robot == ThrowRobot::Biorob {
+        return Err(
+            "--robot biorob: the BioRob arm (paper sec. 3.4.4) is not implemented yet; use --robot sim"
+                .into(),
+        );
+    }
+    if !(1..=MAX_GAMES).contains(&a.games) {
+        return Err(format!(
+            "--games must be between 1 and {MAX_GAMES}, got {}",
+            a.games
+        ));
+    }
+    let mut cfg = PlayerConfig::default();
+    if let Some(w) = a.miss_window {
+        if !(1..=MAX_MISS_WINDOW).contains(&w) {
+            return Err(format!(
+                "--miss-window must be between 1 and {MAX_MISS_WINDOW}, got {w}"
+            ));
+        }
+        cfg.miss_window = w;
+    }
+    Ok(cfg)
+}
+
+fn play_run(
+    sim: &ThrowGameSim,
+    cfg: PlayerConfig,
+    seed: u64,
+    r: u64,
+    games: usize,
+    progress: &(dyn Fn() + Sync),
+) -> Result<RunResult, String> {
+    let opts = CrkrBehaviourOptions::default();
+    let mut learner = CrkrBehaviour::new(sim, &opts, derive_seed(seed, stream::LEARNER, r))
+        .map_err(|e| e.to_string())?;
+    let mut player = Player::new(cfg).map_err(|e| e.to_string())?;
+    let mut out = Vec::with_capacity(games);
+    for _ in 0..games {
+        out.push(
+            player
+                .play_game(sim, &mut learner)
+                .map_err(|e| format!("run {r}: {e}"))?,
+        );
+        progress();
+    }
+    let p = player
+        .transitions(sim, &mut learner)
+        .map_err(|e| e.to_string())?;
+    Ok(RunResult {
+        games: out,
+        final_intended: [p.intended(0), p.intended(1), p.intended(2)],
+    })
+}
+
+fn outcome_code(hit: Option<usize>) -> usize {
+    hit.map_or(0, |o| o + 1)
+}
+
+fn csvs(runs: &[RunResult]) -> (String, String, String) {
+    let mut curve = String::from("run,game,throw,score_before,behaviour,outcome,cost\n");
+    let mut games = String::from("run,game,final_score,throws,busted\n");
+    let mut probs = String::from("run,throw,behaviour,outcome,p\n");
+    for (r, run) in runs.iter().enumerate() {
+        for (g, (game, throws)) in run.games.iter().enumerate() {
+            let _ = writeln!(
+                games,
+                "{r},{g},{},{},{}",
+                game.final_score,
+                game.throws,
+                u8::from(game.busted)
+            );
+            for t in throws {
+                let b = t.behaviour.index() + 1;
+                let _ = writeln!(
+                    curve,
+                    "{r},{g},{},{},{b},{},{:e}",
+                    t.throw,
+                    t.score_before,
+                    outcome_code(t.outcome.hit),
+                    t.outcome.cost
+                );
+                for bb in 0..3 {
+                    for o in 0..4 {
+                        let p = if o == 0 {
+                            t.probs.miss(bb)
+                        } else {
+                            t.probs.hit(bb, o - 1)
+                        };
+                        let _ = writeln!(probs, "{r},{},{},{o},{p:.6}", t.total_throw, bb + 1);
+                    }
+                }
+            }
+        }
+    }
+    (curve, games, probs)
+}
+
+fn mean(v: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+/// P(intended | b) the decision of run `run`'s throw number `k` (over its games) used.
+fn intended_at(run: &RunResult, k: u64) -> Option<[f64; 3]> {
+    run.games
+        .iter()
+        .flat_map(|(_, t)| t.iter())
+        .find(|t| t.total_throw == k)
+        .map(|t| [0, 1, 2].map(|b| t.probs.intended(b)))
+}
+
+/// `summary.json`: `task`, `robot`, `seed`, `parameters` (`runs`, `games`, `player`:
+/// quadrature order, miss window, discount, throw cap; `behaviour`: the CrKR options), `runs`
+/// (per run: `final_score` and `throws` per game, `busts`, `final_p_intended` per behaviour 1..3
+/// after the last game), `mean` over runs (`final_score_per_game`, `throws_per_game`,
+/// `final_p_intended`, `p_intended_at_throw_50` per behaviour, over the runs that reached 50
+/// throws), and `paper_vs_measured`: the paper's sec. 3.4.3 claims beside the measured numbers.
+fn summary(a: &ThrowGameArgs, cfg: &PlayerConfig, runs: &[RunResult]) -> Value {
+    let g = a.games;
+    let per_run: Vec<Value> = runs
+        .iter()
+        .enumerate()
+        .map(|(r, run)| {
+            json!({
+                "run": r,
+                "final_score": run.games.iter().map(|(x, _)| x.final_score).collect::<Vec<_>>(),
+                "throws": run.games.iter().map(|(x, _)| x.throws).collect::<Vec<_>>(),
+                "busts": run.games.iter().filter(|(x, _)| x.busted).count(),
+                "final_p_intended": run.final_intended.to_vec(),
+            })
+        })
+        .collect();
+    let score_per_game: Vec<f64> = (0..g)
+        .map(|k| mean(runs.iter().map(|r| f64::from(r.games[k].0.final_score))).unwrap_or(0.0))
+        .collect();
+    let throws_per_game: Vec<f64> = (0..g)
+        .map(|k| mean(runs.iter().map(|r| r.games[k].0.throws as f64)).unwrap_or(0.0))
+        .collect();
+    let final_p: Vec<f64> = (0..3)
+        .map(|b| mean(runs.iter().map(|r| r.final_intended[b])).unwrap_or(0.0))
+        .collect();
+    let at50: Vec<[f64; 3]> = runs.iter().filter_map(|r| intended_at(r, 50)).collect();
+    let p50: Vec<Option<f64>> = (0..3).map(|b| mean(at50.iter().map(|p| p[b]))).collect();
+    let games_from = |first: usize, f: &dyn Fn(&GameRecord) -> f64| {
+        mean(
+            runs.iter()
+                .flat_map(|r| r.games.iter().skip(first).map(|(x, _)| f(x))),
+        )
+    };
+    let busts = games_from(0, &|x| f64::from(u8::from(x.busted)));
+    json!({
+        "task": "throw-game",
+        "robot": "sim",
+        "seed": a.study.seed,
+        "parameters": {
+            "runs": a.study.runs,
+            "games": g,
+            "player": {
+                "quadrature_order": cfg.quadrature_order,
+                "miss_window": cfg.miss_window,
+                "discount": cfg.discount,
+                "max_throws": cfg.max_throws,
+            },
+            "behaviour": format!("{:?}", CrkrBehaviourOptions::default()),
+        },
+        "runs": per_run,
+        "mean": {
+            "final_score_per_game": score_per_game,
+            "throws_per_game": throws_per_game,
+            "final_p_intended": final_p,
+            "p_intended_at_throw_50": p50,
+            "runs_reaching_throw_50": at50.len(),
+        },
+        "paper_vs_measured": {
+            "p_intended_after_50_throws": {"paper": 1.0, "measured_mean_over_behaviours":
+                mean(p50.iter().flatten().copied())},
+            "fraction_of_games_scoring_10_from_game_6": {"paper": 1.0, "measured":
+                games_from(5, &|x| f64::from(u8::from(x.final_score == 10)))},
+            "throws_per_game_from_game_8": {"paper": 4.0, "measured":
+                games_from(7, &|x| x.throws as f64)},
+            "fraction_of_games_busted": {"paper": 0.0, "measured": busts},
+        },
+    })
+}
+
+/// Runs `metaprim throw-game`.
+pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
+    let cfg = check(a)?;
+    let sim = ThrowGameSim::new();
+    let (runs, seed, games) = (a.study.runs, a.study.seed, a.games);
+    let pb = report::progress_bar((runs * games) as u64, "games", "throw-game".into())?;
+    let tick = || pb.inc(1);
+    let results: Vec<RunResult> = with_threads(a.study.threads, || {
+        (0..runs as u64)
+            .into_par_iter()
+            .map(|r| play_run(&sim, cfg, seed, r, games, &tick))
+            .collect::<Result<Vec<_>, String>>()
+    })??;
+    pb.finish_and_clear();
+    write_all(&a.out, a, &cfg, &results)
+}
+
+fn write_all(
+    dir: &Path,
+    a: &ThrowGameArgs,
+    cfg: &PlayerConfig,
+    runs: &[RunResult],
+) -> Result<(), String> {
+    let at = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    std::fs::create_dir_all(dir).map_err(|e| at(dir, e))?;
+    let (curve, games, probs) = csvs(runs);
+    for (name, text) in [
+        ("curve.csv", curve),
+        ("games.csv", games),
+        ("probs.csv", probs),
+    ] {
+        let p = dir.join(name);
+        report::write_atomic(&p, &text).map_err(|e| at(&p, e))?;
+    }
+    let s = summary(a, cfg, runs);
+    let p = dir.join("summary.json");
+    report::write_json(&p, &s).map_err(|e| at(&p, e))?;
+    let m = &s["mean"];
+    let fmt = |v: &Value| {
+        v.as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|x| format!("{:.2}", x.as_f64().unwrap_or(f64::NAN)))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+            .unwrap_or_default()
+    };
+    println!(
+        "mean final score per game: {}",
+        fmt(&m["final_score_per_game"])
+    );
+    println!("mean throws per game: {}", fmt(&m["throws_per_game"]));
+    println!(
+        "mean P(intended) per behaviour after the last game: {}; at throw 50: {}",
+        fmt(&m["final_p_intended"]),
+        fmt(&m["p_intended_at_throw_50"])
+    );
+    println!("wrote {}", dir.display());
+    Ok(())
+}
