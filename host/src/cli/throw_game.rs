@@ -58,6 +58,18 @@ pub struct ThrowGameArgs {
     /// A behaviour's most recent throws its miss rate is estimated from [default: the player's].
     #[arg(long)]
     pub miss_window: Option<usize>,
+    /// CrKR kernel bandwidth on the target centre, in m [default: the behaviour level's].
+    #[arg(long)]
+    pub bandwidth: Option<f64>,
+    /// CrKR buffer capacity, 2 to 4096 [default: the behaviour level's].
+    #[arg(long)]
+    pub capacity: Option<usize>,
+    /// CrKR exploration scale (m/s per unit of σ) [default: the behaviour level's].
+    #[arg(long)]
+    pub exploration_scale: Option<f64>,
+    /// CrKR λ [default: the behaviour level's].
+    #[arg(long)]
+    pub lambda: Option<f64>,
     /// Output directory.
     #[arg(long, default_value = "throw-game-out")]
     pub out: PathBuf,
@@ -67,6 +79,37 @@ pub struct ThrowGameArgs {
 struct RunResult {
     games: Vec<(GameRecord, Vec<ThrowRecord>)>,
     final_intended: [f64; 3],
+}
+
+/// The behaviour level's options: its defaults, overridden by the flags given.
+pub fn behaviour_options(a: &ThrowGameArgs) -> Result<CrkrBehaviourOptions, String> {
+    let mut o = CrkrBehaviourOptions::default();
+    let pos = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(format!("{name} must be a positive finite number, got {v}"))
+        }
+    };
+    if let Some(h) = a.bandwidth {
+        o.bandwidth_m = pos("--bandwidth", h)?;
+    }
+    if let Some(x) = a.exploration_scale {
+        o.exploration_scale = pos("--exploration-scale", x)?;
+    }
+    if let Some(l) = a.lambda {
+        o.lambda = pos("--lambda", l)?;
+    }
+    if let Some(c) = a.capacity {
+        if !(2..=super::args::MAX_CAPACITY).contains(&c) {
+            return Err(format!(
+                "--capacity must be between 2 and {}, got {c}",
+                super::args::MAX_CAPACITY
+            ));
+        }
+        o.capacity = c;
+    }
+    Ok(o)
 }
 
 /// Validates the options; returns the player's configuration.
@@ -99,13 +142,13 @@ pub fn check(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
 fn play_run(
     sim: &ThrowGameSim,
     cfg: PlayerConfig,
+    opts: &CrkrBehaviourOptions,
     seed: u64,
     r: u64,
     games: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<RunResult, String> {
-    let opts = CrkrBehaviourOptions::default();
-    let mut learner = CrkrBehaviour::new(sim, &opts, derive_seed(seed, stream::LEARNER, r))
+    let mut learner = CrkrBehaviour::new(sim, opts, derive_seed(seed, stream::LEARNER, r))
         .map_err(|e| e.to_string())?;
     let mut player = Player::new(cfg).map_err(|e| e.to_string())?;
     let mut out = Vec::with_capacity(games);
@@ -191,7 +234,12 @@ fn intended_at(run: &RunResult, k: u64) -> Option<[f64; 3]> {
 /// after the last game), `mean` over runs (`final_score_per_game`, `throws_per_game`,
 /// `final_p_intended`, `p_intended_at_throw_50` per behaviour, over the runs that reached 50
 /// throws), and `paper_vs_measured`: the paper's sec. 3.4.3 claims beside the measured numbers.
-fn summary(a: &ThrowGameArgs, cfg: &PlayerConfig, runs: &[RunResult]) -> Value {
+fn summary(
+    a: &ThrowGameArgs,
+    cfg: &PlayerConfig,
+    opts: &CrkrBehaviourOptions,
+    runs: &[RunResult],
+) -> Value {
     let g = a.games;
     let per_run: Vec<Value> = runs
         .iter()
@@ -237,7 +285,7 @@ fn summary(a: &ThrowGameArgs, cfg: &PlayerConfig, runs: &[RunResult]) -> Value {
                 "discount": cfg.discount,
                 "max_throws": cfg.max_throws,
             },
-            "behaviour": format!("{:?}", CrkrBehaviourOptions::default()),
+            "behaviour": format!("{opts:?}"),
         },
         "runs": per_run,
         "mean": {
@@ -262,6 +310,7 @@ fn summary(a: &ThrowGameArgs, cfg: &PlayerConfig, runs: &[RunResult]) -> Value {
 /// Runs `metaprim throw-game`.
 pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
     let cfg = check(a)?;
+    let opts = behaviour_options(a)?;
     let sim = ThrowGameSim::new();
     let (runs, seed, games) = (a.study.runs, a.study.seed, a.games);
     let pb = report::progress_bar((runs * games) as u64, "games", "throw-game".into())?;
@@ -269,17 +318,18 @@ pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
     let results: Vec<RunResult> = with_threads(a.study.threads, || {
         (0..runs as u64)
             .into_par_iter()
-            .map(|r| play_run(&sim, cfg, seed, r, games, &tick))
+            .map(|r| play_run(&sim, cfg, &opts, seed, r, games, &tick))
             .collect::<Result<Vec<_>, String>>()
     })??;
     pb.finish_and_clear();
-    write_all(&a.out, a, &cfg, &results)
+    write_all(&a.out, a, &cfg, &opts, &results)
 }
 
 fn write_all(
     dir: &Path,
     a: &ThrowGameArgs,
     cfg: &PlayerConfig,
+    opts: &CrkrBehaviourOptions,
     runs: &[RunResult],
 ) -> Result<(), String> {
     let at = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
@@ -293,7 +343,7 @@ fn write_all(
         let p = dir.join(name);
         report::write_atomic(&p, &text).map_err(|e| at(&p, e))?;
     }
-    let s = summary(a, cfg, runs);
+    let s = summary(a, cfg, opts, runs);
     let p = dir.join("summary.json");
     report::write_json(&p, &s).map_err(|e| at(&p, e))?;
     let m = &s["mean"];
@@ -319,4 +369,38 @@ fn write_all(
     );
     println!("wrote {}", dir.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reduced study (4 runs x 6 games, about a second): the mean final score and the mean
+    /// P(intended) over the three behaviours rise from the first game to the last.
+    #[test]
+    fn reduced_study_learns() {
+        let sim = ThrowGameSim::new();
+        let opts = CrkrBehaviourOptions::default();
+        let runs: Vec<RunResult> = (0..4)
+            .map(|r| play_run(&sim, PlayerConfig::default(), &opts, 3, r, 6, &|| {}).unwrap())
+            .collect();
+        let first_p = mean(runs.iter().flat_map(|r| {
+            let t = &r.games[0].1[0];
+            (0..3).map(|b| t.probs.intended(b)).collect::<Vec<_>>()
+        }))
+        .unwrap();
+        let last_p = mean(runs.iter().flat_map(|r| r.final_intended)).unwrap();
+        let score = |g: usize| mean(runs.iter().map(|r| f64::from(r.games[g].0.final_score)));
+        let throws = |g: usize| mean(runs.iter().map(|r| r.games[g].0.throws as f64));
+        println!(
+            "P(intended) {first_p:.3} -> {last_p:.3}; score {:?} -> {:?}; throws {:?} -> {:?}",
+            score(0),
+            score(5),
+            throws(0),
+            throws(5)
+        );
+        assert!(last_p > first_p + 0.2, "{first_p} -> {last_p}");
+        assert!(score(5).unwrap() >= 9.0, "{:?}", score(5));
+        assert!(throws(5).unwrap() < 0.5 * throws(0).unwrap());
+    }
 }

@@ -1,0 +1,85 @@
+//! The `metaprim throw-game` command as a user runs it: bad input, determinism whatever the
+//! threads, and the files' headers.
+
+mod common;
+
+use common::{assert_bad_input, metaprim, tmp};
+use std::path::Path;
+
+const FILES: [&str; 4] = ["curve.csv", "games.csv", "probs.csv", "summary.json"];
+
+#[test]
+fn bad_input_exits_2_with_a_message() {
+    let cases = [
+        vec!["throw-game", "--robot", "r2d2"],
+        vec!["throw-game", "--games", "0"],
+        vec!["throw-game", "--games", "1001"],
+        vec!["throw-game", "--runs", "0"],
+        vec![
+            "throw-game",
+            "--threads",
+            "0",
+            "--runs",
+            "1",
+            "--games",
+            "1",
+        ],
+        vec!["throw-game", "--miss-window", "0"],
+        vec!["throw-game", "--bandwidth", "NaN"],
+        vec!["throw-game", "--lambda", "-1"],
+        vec!["throw-game", "--exploration-scale", "0"],
+        vec!["throw-game", "--capacity", "1"],
+        vec!["throw-game", "--seed", "x"],
+    ];
+    assert_bad_input(&cases, "");
+    let o = metaprim(&["throw-game", "--robot", "biorob"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not implemented yet"));
+}
+
+fn run_to(dir: &Path, extra: &[&str]) {
+    let d = dir.to_str().unwrap();
+    let mut args = vec!["throw-game", "--runs", "3", "--games", "2", "--out", d];
+    args.extend_from_slice(extra);
+    let o = metaprim(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn same_seed_same_files_whatever_the_threads() {
+    let (a, b, c) = (tmp("tg-a"), tmp("tg-b"), tmp("tg-c"));
+    run_to(&a, &["--seed", "5"]);
+    run_to(&b, &["--seed", "5", "--threads", "1"]);
+    run_to(&c, &["--seed", "6"]);
+    for f in FILES {
+        let x = std::fs::read(a.join(f)).unwrap();
+        assert_eq!(x, std::fs::read(b.join(f)).unwrap(), "{f}");
+        if f != "summary.json" {
+            assert_ne!(x, std::fs::read(c.join(f)).unwrap(), "{f}: seed ignored");
+        }
+    }
+    let head = |f: &str| {
+        std::fs::read_to_string(a.join(f))
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(
+        head("curve.csv"),
+        "run,game,throw,score_before,behaviour,outcome,cost"
+    );
+    assert_eq!(head("games.csv"), "run,game,final_score,throws,busted");
+    assert_eq!(head("probs.csv"), "run,throw,behaviour,outcome,p");
+    let games = std::fs::read_to_string(a.join("games.csv")).unwrap();
+    assert_eq!(games.lines().count(), 1 + 3 * 2);
+    let curve = std::fs::read_to_string(a.join("curve.csv")).unwrap();
+    let probs = std::fs::read_to_string(a.join("probs.csv")).unwrap();
+    // 12 probabilities (3 behaviours x 3 targets + miss) per throw.
+    assert_eq!(probs.lines().count() - 1, 12 * (curve.lines().count() - 1));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["runs"].as_array().unwrap().len(), 3);
+    assert!(s["paper_vs_measured"]["throws_per_game_from_game_8"]["paper"].is_number());
+}
