@@ -148,7 +148,7 @@ pub struct CrkrBehaviourOptions {
 }
 
 impl Default for CrkrBehaviourOptions {
-    /// Bandwidth 0.5 m, λ = 0.5, capacity 24 with `LocalWorst { k: 8 }` eviction, the box
+    /// Bandwidth 0.5 m, λ = 1 (not the paper's 0.5: see the last point), capacity 24 with `LocalWorst { k: 8 }` eviction, the box
     /// variance of Algorithm 1, exploration scale 2 m/s.
     ///
     /// - The small buffer with local eviction keeps about the 8 best throws per target (a new
@@ -165,10 +165,18 @@ impl Default for CrkrBehaviourOptions {
     /// game 1 / 5 / 10): these defaults 0.33 / 0.55 / 0.65, 7.1 / 8.0 / 10.0, 58 / 10 / 7 throws;
     /// λ = 0.1: 0.19 / 0.40 / 0.52, 0.0 / 10.0 / 10.0, 100 / 27 / 16; capacity 12, λ 0.1:
     /// 0.21 / 0.46 / 0.52; velocity weight 0.01: 0.26 / 0.46 / 0.51, 5.9 / 9.7 / 9.9, 63 / 16 / 16.
+    /// (That sweep ran at λ = 0.5.)
+    /// - λ = 1 instead of 0.5: the mean follows the cheap throws more strongly (the cost
+    ///   regularizer λC weighs against the kernel) and the box variance explores more, so target 3
+    ///   (the 3-point throw the safe strategy uses most) is learned sooner. Measured with
+    ///   `metaprim throw-game --runs 10 --games 10 --seed S [--lambda 0.5]`, seeds 1 / 2 / 3: mean
+    ///   throws per game over games 8-10 4.97 / 4.70 / 6.17 at λ = 1 against 7.93 / 10.13 / 6.63
+    ///   at λ = 0.5; mean P(intended) over the behaviours at throw 50 0.44 / 0.50 / 0.50 against
+    ///   0.47 / 0.36 / 0.45; no busts at λ = 1 (one in 100 games at 0.5, seeds 1, 2).
     fn default() -> Self {
         Self {
             bandwidth_m: 0.5,
-            lambda: 0.5,
+            lambda: 1.0,
             capacity: 24,
             eviction: Eviction::LocalWorst { k: 8 },
             variance: VarianceMode::Box,
@@ -600,14 +608,15 @@ mod tests {
         println!("mean P(intended) after each game: {p:.3?}");
         println!("mean final score per game: {s:.2?}");
         println!("mean throws per game: {n:.1?}");
-        // Measured (seeds 1..=5): mean P(intended) after games 1..10 0.314, 0.397, 0.469, 0.504,
-        // 0.518, 0.537, 0.548, 0.548, 0.544, 0.560; mean final score 6.0, 9.8, then 10.0 in every
-        // game; throws 68.4, 41.8, 10.6, 14.4, 16.0, 16.2, 12.6, 15.4, 11.8, 12.0. (P(intended)
-        // stays below 1: Laplace's miss rate over a window of 10 is at least 1/12, and the
-        // behaviour the policy rarely uses keeps a wide policy.)
+        // Measured (seeds 1..=5, λ = 1): mean P(intended) after games 1..10 0.317, 0.434, 0.501,
+        // 0.550, 0.566, 0.599, 0.592, 0.574, 0.610, 0.610; mean final score 8.0, 9.6, 9.8, then
+        // 10.0 in every game; throws 59.0, 13.8, 6.2, 7.6, 9.0, 8.0, 7.6, 12.0, 7.0, 6.2.
+        // (At λ = 0.5: P 0.314 .. 0.560, score 6.0, 9.8, then 10.0; throws 68.4 .. 12.0.)
+        // P(intended) stays below 1: Laplace's miss rate over a window of 10 is at least 1/12,
+        // and the behaviour the policy rarely uses (aim at 2) keeps a wide policy.
         let last = |v: &[f64]| v[7..].iter().sum::<f64>() / 3.0;
         assert!(last(&p) > p[0] + 0.15, "P(intended) {p:?}");
-        assert!(last(&s) > s[0] + 2.5, "score {s:?}");
+        assert!(last(&s) >= 9.5 && last(&s) > s[0], "score {s:?}");
         assert!(last(&n) < 0.5 * n[0], "throws {n:?}");
     }
 }
