@@ -44,7 +44,7 @@ pub enum Command {
     /// The toy-cannon benchmark (paper sec. 3.1, Fig. 4-6).
     Cannon(Box<cannon::CannonArgs>),
     /// Robot dart throwing, Around the Clock (paper sec. 3.2, Fig. 9).
-    Darts(darts::DartsArgs),
+    Darts(Box<darts::DartsArgs>),
     /// The ball-throwing game: strategy by policy iteration over CrKR (paper sec. 3.4, Fig. 17-20).
     ThrowGame(Box<throw_game::ThrowGameArgs>),
     /// Plot learning curves of `cannon` or `darts` result directories.
