@@ -1,10 +1,13 @@
 //! Cost-regularized Kernel Regression (paper sec. 2.3, Algorithm 1) as a [`Learner`]: an adapter
 //! over the core's [`Crkr`] at f64 (host default) or f32 (the board's scalar).
 //!
-//! - Preparation (Algorithm 1): the buffer starts with the initial example (s⁰, γ⁰, C⁰) of the
-//!   task (for the cannon, [`crate::sim::cannon::initial_example`]).
-//! - Prior mean ([`Prior`]): by default the regression is on Γ − γ⁰ with γ⁰ added back, so far from
-//!   the data the policy falls back to the initial example's meta-parameters (the paper's "initial
+//! - Preparation (Algorithm 1): the buffer starts with the task's demonstrations, in order, each
+//!   one observation (for the cannon and darts the one initial example (s⁰, γ⁰, C⁰), e.g.
+//!   [`crate::sim::cannon::initial_example`]; for table tennis the paper's "five successful
+//!   strokes observed from another player", sec. 3.3).
+//! - Prior mean ([`Prior`]): by default the regression is on Γ − γ⁰ with γ⁰ added back, γ⁰ the
+//!   *first* demonstration's meta-parameters, so far from the data the policy falls back to the
+//!   initial example's meta-parameters (the paper's "initial
 //!   costs are identical for all approaches"); [`Prior::Zero`] is the literal formula
 //!   k(s)ᵀ(K + λC)⁻¹Γ, which falls back to γ = 0 far from the data.
 //! - Acceptance ([`Acceptance`]): by default a shot is offered to the buffer only if it landed in
@@ -123,10 +126,26 @@ fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
 }
 
 impl<T: Real> CrkrLearner<T> {
-    /// A CrKR learner holding the initial example, with its own generator seeded by `seed`.
-    pub fn new(opts: &CrkrOptions, init: &InitialExample, seed: u64) -> Result<Self, LearnError> {
+    /// A CrKR learner holding the demonstrations `demos` (the first is the initial example and
+    /// gives the prior mean γ⁰), with its own generator seeded by `seed`. Each demonstration is
+    /// one observation, in order (clocks 1, 2, ...), as on a board, where each is a `Report`:
+    /// both learners then hold the same words. A demonstration the buffer's eviction policy rejects
+    /// (possible only when there are more than `capacity`) counts as observed. Errors: no
+    /// demonstration, demonstrations of unequal dimensions, options that do not match them.
+    pub fn new(opts: &CrkrOptions, demos: &[InitialExample], seed: u64) -> Result<Self, LearnError> {
+        let init = demos
+            .first()
+            .ok_or(LearnError::BadConfig("CrKR needs at least one demonstration".into()))?;
         let ds = init.state.len();
         let dg = init.meta.len();
+        if demos
+            .iter()
+            .any(|d| d.state.len() != ds || d.meta.len() != dg)
+        {
+            return Err(LearnError::BadConfig(
+                "the demonstrations have different dimensions".into(),
+            ));
+        }
         if opts.bandwidths.len() != ds || opts.exploration_scale.len() != dg {
             return Err(LearnError::BadConfig(
                 "bandwidths / exploration scale do not match the task's dimensions".into(),
@@ -154,11 +173,11 @@ impl<T: Real> CrkrLearner<T> {
         let storage = vec![T::from_f64(0.0); Crkr::<T, Vec<T>>::storage_len(opts.capacity, ds, dg)];
         let mut crkr = Crkr::new(storage, opts.capacity, ds, dg, cfg)?;
         let (mut s, mut g) = (Vec::new(), Vec::new());
-        to_t(&init.state, &mut s);
-        to_t(&init.meta, &mut g);
-        // The initial example is the first observation (clock 1), as on a board, where it is
-        // the first `Report`: both learners then hold the same words.
-        crkr.observe(Some((&s, &g, T::from_f64(init.cost))))?;
+        for d in demos {
+            to_t(&d.state, &mut s);
+            to_t(&d.meta, &mut g);
+            crkr.observe(Some((&s, &g, T::from_f64(d.cost))))?;
+        }
         let label = if core::mem::size_of::<T>() == 4 {
             "crkr-f32"
         } else {
@@ -287,7 +306,7 @@ mod tests {
             meta: vec![1.0, 1.0],
             cost: 1.0,
         };
-        let mut l = CrkrLearner::<f64>::new(&opts, &init, 1).unwrap();
+        let mut l = CrkrLearner::<f64>::new(&opts, core::slice::from_ref(&init), 1).unwrap();
         let mut rng = Rng::new(2);
         let mut seen = Vec::new();
         for _ in 0..n {

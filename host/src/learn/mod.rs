@@ -182,16 +182,18 @@ pub type Teach<'a> = dyn FnMut(&mut dyn Learner, u64) -> Result<(), LearnError> 
 fn make_crkr(
     opts: &crkr::CrkrOptions,
     scalar: Scalar,
-    init: &Sample,
+    demos: &[Sample],
     seed: u64,
 ) -> Result<Box<dyn Learner>, LearnError> {
     Ok(match scalar {
-        Scalar::F64 => Box::new(crkr::CrkrLearner::<f64>::new(opts, init, seed)?),
-        Scalar::F32 => Box::new(crkr::CrkrLearner::<f32>::new(opts, init, seed)?),
+        Scalar::F64 => Box::new(crkr::CrkrLearner::<f64>::new(opts, demos, seed)?),
+        Scalar::F32 => Box::new(crkr::CrkrLearner::<f32>::new(opts, demos, seed)?),
     })
 }
 
-/// Builds the learner `spec` for `task`, with its generator seeded by `seed`. The GPR learners'
+/// Builds the learner `spec` for `task`, with its generator seeded by `seed`. CrKR (and the GPR
+/// learners' CrKR teacher) starts from all the task's demonstrations; RWR and FD start from the
+/// first one's meta-parameters. The GPR learners'
 /// CrKR teacher is seeded by `teacher_seed`; `gpr-final`'s teacher first learns through `teach`.
 pub fn make_learner(
     spec: &LearnerSpec,
@@ -202,7 +204,7 @@ pub fn make_learner(
 ) -> Result<Box<dyn Learner>, LearnError> {
     let init = task.initial()?;
     Ok(match spec.algo {
-        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, init, seed)?,
+        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, seed)?,
         Algo::Rwr => Box::new(rwr::Rwr::new(
             spec.rwr.clone(),
             &task.state_bounds,
@@ -216,7 +218,8 @@ pub fn make_learner(
             seed,
         )?),
         Algo::GprPrior | Algo::GprFinal => {
-            let mut teacher = make_crkr(&spec.crkr, spec.scalar, init, teacher_seed)?;
+            let mut teacher =
+                make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, teacher_seed)?;
             if spec.algo == Algo::GprFinal {
                 teach(teacher.as_mut(), spec.gpr.teacher_shots)?;
             }

@@ -5,7 +5,7 @@
 //! The board computes exactly what the in-process [`CrkrLearner<f32>`](super::crkr::CrkrLearner)
 //! computes, so with the same seed a run through a link writes the same files as `--scalar f32`:
 //! - the configuration is the same (bandwidths, λ, variance, prior mean γ⁰, exploration scale,
-//!   eviction, all as f32), and the initial example is the first report;
+//!   eviction, all as f32), and the demonstrations are the first reports, in order;
 //! - the random stream is the host's: the learner keeps the [`Rng`] an in-process learner would
 //!   own and passes it with every `Sample`, the board draws from it and hands it back advanced
 //!   (so the board's own source plays no part, and a host that replays reports after a board
@@ -254,7 +254,6 @@ pub struct RemoteCrkr {
     lease: Lease,
     caps: Capabilities,
     config: LearnerConfig,
-    init: InitialExample,
     rng: Rng,
     acceptance: Acceptance,
     limits: Vec<(f64, f64)>,
@@ -264,17 +263,29 @@ pub struct RemoteCrkr {
 
 impl RemoteCrkr {
     /// Configures run `run`'s board like [`CrkrLearner::new`](super::crkr::CrkrLearner::new)
-    /// with `seed`: handshake, reset, configuration, limits, and the initial example.
+    /// with `seed`: handshake, reset, configuration, limits, and the demonstrations `demos`
+    /// (one report each, in order; the first gives the prior mean γ⁰).
     /// `limits` are the robot's `(lo, hi)` per meta-parameter (finite, lo ≤ hi, one per
     /// meta dimension): the board clamps every sample and mean to them.
     pub fn new(
         boards: &Arc<Boards>,
         run: u64,
         opts: &CrkrOptions,
-        init: &InitialExample,
+        demos: &[InitialExample],
         limits: &[(f64, f64)],
         seed: u64,
     ) -> Result<Self, LearnError> {
+        let init = demos
+            .first()
+            .ok_or(LearnError::BadConfig("CrKR needs at least one demonstration".into()))?;
+        if demos
+            .iter()
+            .any(|d| d.state.len() != init.state.len() || d.meta.len() != init.meta.len())
+        {
+            return Err(LearnError::BadConfig(
+                "the demonstrations have different dimensions".into(),
+            ));
+        }
         let config = learner_config(opts, init)?;
         if limits.len() != init.meta.len()
             || !limits
@@ -311,7 +322,6 @@ impl RemoteCrkr {
             lease,
             caps,
             config,
-            init: init.clone(),
             rng: Rng::new(seed),
             acceptance: opts.acceptance,
             limits: limits.to_vec(),
@@ -320,9 +330,10 @@ impl RemoteCrkr {
         };
         me.request(endpoints::Reset)?;
         me.setup()?;
-        let (s, g) = (vector(&me.init.state)?, vector(&me.init.meta)?);
-        let cost = me.init.cost as f32;
-        me.report(s, g, cost)?;
+        for d in demos {
+            let (s, g) = (vector(&d.state)?, vector(&d.meta)?);
+            me.report(s, g, d.cost as f32)?;
+        }
         Ok(me)
     }
 
@@ -494,7 +505,7 @@ impl Learner for RemoteCrkr {
 
 /// A learner factory for [`run_study`](crate::study::run_study) with study seed `seed`: run
 /// `r`'s CrKR policy on a board from `boards`, seeded exactly as the in-process learner of run
-/// `r` (`(seed, LEARNER, r)`), configured from the task's dimensions and initial example.
+/// `r` (`(seed, LEARNER, r)`), configured from the task's dimensions and demonstrations.
 pub fn factory(
     boards: Arc<Boards>,
     seed: u64,
@@ -511,7 +522,7 @@ pub fn factory(
             &boards,
             run,
             &spec.crkr,
-            info.initial()?,
+            &info.demonstrations,
             &info.meta_limits,
             seed,
         )?;
