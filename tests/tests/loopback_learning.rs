@@ -147,7 +147,15 @@ fn a_board_with_a_forgetting_window_equals_the_in_process_learner() {
     let mut task = Cannon::new();
     let init = task.demonstrations()[0].clone();
     let boards = Boards::new(Via::Loopback, 0.0, 24, seed, Duration::ZERO).unwrap();
-    let mut board = RemoteCrkr::new(&boards, 0, &opts, core::slice::from_ref(&init), task.meta_limits(), seed).unwrap();
+    let mut board = RemoteCrkr::new(
+        &boards,
+        0,
+        &opts,
+        core::slice::from_ref(&init),
+        task.meta_limits(),
+        seed,
+    )
+    .unwrap();
     let mut local = CrkrLearner::<f32>::new(&opts, core::slice::from_ref(&init), seed).unwrap();
     let mut states = Rng::new(8);
     let mut missed = 0;

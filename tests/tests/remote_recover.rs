@@ -25,7 +25,15 @@ fn learner(seed: u64) -> RemoteCrkr {
     let boards = Boards::new(Via::Loopback, 0.0, 24, seed, Duration::ZERO).unwrap();
     let task = Cannon::new();
     let init = task.demonstrations()[0].clone();
-    RemoteCrkr::new(&boards, 0, &opts(), core::slice::from_ref(&init), task.meta_limits(), seed).unwrap()
+    RemoteCrkr::new(
+        &boards,
+        0,
+        &opts(),
+        core::slice::from_ref(&init),
+        task.meta_limits(),
+        seed,
+    )
+    .unwrap()
 }
 
 /// `n` episodes of Algorithm 1 on the cannon; returns their costs.

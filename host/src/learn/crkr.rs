@@ -132,10 +132,14 @@ impl<T: Real> CrkrLearner<T> {
     /// both learners then hold the same words. A demonstration the buffer's eviction policy rejects
     /// (possible only when there are more than `capacity`) counts as observed. Errors: no
     /// demonstration, demonstrations of unequal dimensions, options that do not match them.
-    pub fn new(opts: &CrkrOptions, demos: &[InitialExample], seed: u64) -> Result<Self, LearnError> {
-        let init = demos
-            .first()
-            .ok_or(LearnError::BadConfig("CrKR needs at least one demonstration".into()))?;
+    pub fn new(
+        opts: &CrkrOptions,
+        demos: &[InitialExample],
+        seed: u64,
+    ) -> Result<Self, LearnError> {
+        let init = demos.first().ok_or(LearnError::BadConfig(
+            "CrKR needs at least one demonstration".into(),
+        ))?;
         let ds = init.state.len();
         let dg = init.meta.len();
         if demos

@@ -275,9 +275,9 @@ impl RemoteCrkr {
         limits: &[(f64, f64)],
         seed: u64,
     ) -> Result<Self, LearnError> {
-        let init = demos
-            .first()
-            .ok_or(LearnError::BadConfig("CrKR needs at least one demonstration".into()))?;
+        let init = demos.first().ok_or(LearnError::BadConfig(
+            "CrKR needs at least one demonstration".into(),
+        ))?;
         if demos
             .iter()
             .any(|d| d.state.len() != init.state.len() || d.meta.len() != init.meta.len())

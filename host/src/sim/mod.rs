@@ -20,8 +20,8 @@
 //! - [`darts`]: robot dart throwing of paper sec. 3.2 (rapier2d arm, release, flight, board;
 //!   [`darts::study`]: its evaluation game, result files and tuned learner defaults).
 //! - [`table_tennis`]: robot table tennis of paper sec. 3.3 (ball flight with bounce events, the
-//!   7-DoF WAM with a paddle, three DMPs, 15 meta-parameters over a 6-D ball state); not yet a
-//!   [`Task`] (issue 11).
+//!   7-DoF WAM with a paddle, three DMPs, 15 meta-parameters over a 6-D ball state;
+//!   [`table_tennis::study`]: its [`Task`], evaluation, result files and learner defaults).
 //! - [`throw_game`]: the ball-throwing game of paper sec. 3.4 (ballistic point mass, three ground
 //!   targets, and the game driver over the core's strategy level); not yet a [`Task`] (issue 12).
 

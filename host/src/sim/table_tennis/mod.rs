@@ -11,6 +11,8 @@
 //! - [`task`]: one episode: noisy state, cost, hit, return, trace.
 //! - [`demo`]: the five demonstrations and the fitted primitives.
 //! - this file: [`TableTennis`], the API a study's task wraps.
+//! - [`study`]: [`study::TtTask`], the [`crate::sim::Task`] of a study: kept serves, the
+//!   evaluation every 50 episodes on 25 fixed serves, the result files, the learner defaults.
 //!
 //! # Using it
 //! ```no_run
@@ -53,6 +55,7 @@ pub mod ik;
 pub mod movement;
 pub mod robot;
 pub mod serve;
+pub mod study;
 pub mod table;
 pub mod task;
 

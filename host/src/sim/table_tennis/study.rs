@@ -1,0 +1,566 @@
+//! The study side of robot table tennis (paper sec. 3.3, Fig. 15): [`TtTask`], the [`Task`]
+//! the study runner drives, its evaluation, result files and the learners' defaults.
+//!
+//! **Episodes.** [`Task::draw_state`] draws a serve from the gun ([`super::serve`]), keeps it,
+//! and returns its noisy observed state ([`super::task::observe`]); [`Task::run`] at exactly
+//! (bit for bit) that state plays the kept, *true* serve: the learner sees only the noisy
+//! state, the ball flies as served. At any other state (a caller's arbitrary state) `run`
+//! plays a serve *reconstructed from the state without noise*: the state is taken as the true
+//! ball above the net, flown backwards (RK4, 1 ms steps) to the gun's plane
+//! [`super::serve::GUN_Y_M`] and served from there ([`reconstruct_serve`]); a state that gives
+//! no playable serve is refused ([`TaskError::NoOutcome`]).
+//!
+//! **Feedback.** The cost is the paper's c = ‖b(t_hit) − p(t_hit)‖ (at least [`MIN_COST_M`], as
+//! CrKR needs c > 0); `accepted` is the hit, so CrKR with `Acceptance::InRange` updates only on
+//! hits, as in the paper: misses are counted (they are episodes), not stored.
+//!
+//! **Evaluation.** At episode 0 (the demonstrations only) and every [`EVAL_EVERY`] episodes,
+//! the mean policy plays [`TEST_SERVES`] serves drawn once per study, with their observed
+//! (noisy) states, from the `(seed, TEST, 0)` stream that no run learns from.
+//!
+//! Files:
+//! - `curve.csv`: `algo,run,episode,hit_rate,return_rate,mean_cost_m`, one row per evaluation.
+//! - `summary.json`: `algo`, `task`, `seed`, `parameters` (`runs`, `episodes`, `eval_every`,
+//!   `test_serves`, `learner`: [`LearnerSpec::to_json`]), `demonstrations` (state, meta, cost),
+//!   `runs` (per run `run`, `first_hit_rate`, `final_hit_rate`, `first_mean_cost_m`,
+//!   `final_mean_cost_m`, `first_return_rate`, `final_return_rate`, `episodes_to_90pct_hits`:
+//!   the first evaluation with a hit rate ≥ 0.9, null if none), `median` (of each of these over
+//!   the runs; the episode count null when the median run never got there).
+
+use super::movement::{HitMeta, META_DIM};
+use super::serve::{Serve, GUN_Y_M};
+use super::task::{OBS_SIGMA_POS_M, OBS_SIGMA_VEL_M_S};
+use super::{TableTennis, TtConfig, TtError, TtOutcome, STATE_DIM};
+use crate::learn::crkr::{Acceptance, CrkrOptions};
+use crate::learn::{derive_seed, stream, Algo, LearnError, Learner, LearnerSpec, Scalar};
+use crate::report::{median, median_shots};
+use crate::sim::{Evaluation, Outcome, Sample, Task, TaskError};
+use crate::study::{every_points, StudyRecord};
+use metaprim_core::crkr::Eviction;
+use metaprim_core::Rng;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+
+/// Episodes between two evaluations (the issue's 50).
+pub const EVAL_EVERY: u64 = 50;
+/// Serves of the evaluation set (the issue's 25).
+pub const TEST_SERVES: usize = 25;
+/// Smallest cost an episode reports, m (CrKR needs c > 0; a ball exactly at the centre).
+pub const MIN_COST_M: f64 = 1e-6;
+
+/// The spread of the learning states: per state dimension `[x, y, z, vx, vy, vz]` the standard
+/// deviation of the true ball above the net over the gun's distribution, measured on 2000 serves
+/// (`serve_spread_report` in this file's tests), with the observation noise added in
+/// quadrature (σ 1 cm, 5 cm/s). `y` is 0 for every serve (the net's plane): its spread is the
+/// noise alone.
+pub const STATE_SPREAD: [f64; STATE_DIM] = [0.0661, 0.0100, 0.0499, 0.1033, 0.1930, 0.1594];
+
+/// CrKR's kernel bandwidths per state dimension, "according to typical values for the input"
+/// (paper sec. 3.3): twice the [`STATE_SPREAD`] of each, so the five demonstrations and the
+/// later hits are kernel neighbours across the serve distribution while serves several σ apart
+/// are told apart. Except `y`: every serve is at the net's plane (y = 0), so its 1 cm spread is
+/// pure observation noise and carries no information; a width of 1 m makes the kernel ignore
+/// it. Probes (2 runs x 600 episodes, seed 5, evaluations every 100; the `tuning` test of this
+/// file): at one spread the five demonstrations alone hit 28 % of the test serves and the runs
+/// reached 36 % / 48 % (exploration 0.03, 0.3, 0.01) or 68 % / 76 % (0.1, 0.3, 0.03); at two
+/// spreads the demonstrations alone hit 76 % and the runs reached 100 % / 88 % with
+/// [`EXPLORATION`]; at 1.5 spreads 64 % → 88 % / 80 %. The wider kernel lets the five strokes
+/// and every stored hit generalise over the serve distribution instead of falling back to the
+/// first demonstration's stroke (the prior mean) a little off each one.
+pub const BANDWIDTHS: [f64; STATE_DIM] = [
+    2.0 * STATE_SPREAD[0],
+    1.0,
+    2.0 * STATE_SPREAD[2],
+    2.0 * STATE_SPREAD[3],
+    2.0 * STATE_SPREAD[4],
+    2.0 * STATE_SPREAD[5],
+];
+
+/// Exploration scale per meta-parameter `[g (7, rad), ġ (7, rad/s), t_hit (s)]`, "according to
+/// typical values for the output" (paper sec. 3.3): it multiplies CrKR's σ(s) (between √λ ≈ 0.7
+/// and √(1 + λ) ≈ 1.2). 0.06 rad on each joint goal moves the paddle 2-4 cm (the WAM's links are
+/// 0.3-0.55 m long), about half the paddle's 7.5 cm radius; 0.3 rad/s on each goal velocity is
+/// about 5-10 % of the WAM's velocity limits (about 2-6 rad/s) and moves the paddle's path near
+/// the hitting instant by a few mm; 0.02 s on t_hit shifts the meeting point by 6-8 cm along
+/// the ball's path (the ball moves at 3-4 m/s there). Probes (see [`BANDWIDTHS`]): half of it
+/// learnt more slowly at one spread; 0.1 rad, 0.03 s reached about the same as this at two.
+pub const EXPLORATION: [f64; META_DIM] = [
+    0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.02,
+];
+
+/// The learner defaults of the table-tennis study: CrKR with λ 0.5 (the paper's), the
+/// [`BANDWIDTHS`] and [`EXPLORATION`] above, capacity 128 (the board's) with `LocalWorst { k:
+/// 8 }` eviction (a new hit replaces the worst of its 8 nearest stored samples if it is
+/// better), and `Acceptance::InRange`: only hits are stored.
+/// (RWR, FD and GPR keep the darts study's options, with RWR's σ scale set to [`EXPLORATION`];
+/// `metaprim table-tennis` runs CrKR only.)
+pub fn learner_defaults() -> LearnerSpec {
+    let base = crate::sim::darts::study::learner_defaults(crate::sim::darts::DartRobot::Wam);
+    let mut spec = LearnerSpec {
+        algo: Algo::Crkr,
+        scalar: Scalar::F64,
+        cv: false,
+        crkr: CrkrOptions {
+            bandwidths: BANDWIDTHS.to_vec(),
+            lambda: 0.5,
+            capacity: crate::link::BOARD_CAPACITY,
+            eviction: Eviction::LocalWorst { k: 8 },
+            acceptance: Acceptance::InRange,
+            exploration_scale: EXPLORATION.to_vec(),
+            ..CrkrOptions::default()
+        },
+        ..base
+    };
+    spec.rwr.sigma_scale = EXPLORATION.to_vec();
+    spec
+}
+
+/// Flies the ball backwards from `state` (its position and velocity above the net) to the
+/// gun's plane and returns the serve launched from there (module docs). Errors: a state whose
+/// ball does not move towards the robot or is not above the net ([`TtError::BadServe`]),
+/// non-finite values ([`TtError::NotFinite`]), and whatever [`Serve::from_launch`] refuses.
+pub fn reconstruct_serve(tt: &TableTennis, state: &[f64; STATE_DIM]) -> Result<Serve, TtError> {
+    if !state.iter().all(|v| v.is_finite()) {
+        return Err(TtError::NotFinite);
+    }
+    if state[4] >= 0.0 {
+        return Err(TtError::BadServe);
+    }
+    let model = tt.config().ball;
+    let mut b = *state;
+    // At 1 m/s or faster towards the robot the gun's plane is at most 1.6 s back.
+    for _ in 0..1600 {
+        if b[1] >= GUN_Y_M {
+            return Serve::from_launch(&model, &b);
+        }
+        b = model.rk4(&b, -1e-3);
+        if !b.iter().all(|v| v.is_finite()) {
+            return Err(TtError::NotFinite);
+        }
+    }
+    Err(TtError::BadServe)
+}
+
+/// One evaluation of the mean policy on the test serves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TtEval {
+    /// Learning episodes done before it.
+    pub episode: u64,
+    /// Share of the test serves hit.
+    pub hit_rate: f64,
+    /// Share of the test serves returned onto the opponent's half.
+    pub return_rate: f64,
+    /// Mean cost over the test serves, m.
+    pub mean_cost_m: f64,
+}
+
+impl Evaluation for TtEval {
+    const CURVE_HEADER: &'static str = "algo,run,episode,hit_rate,return_rate,mean_cost_m";
+    fn curve_rows(&self, algo: &str, run: usize, out: &mut String) {
+        let _ = writeln!(
+            out,
+            "{algo},{run},{},{},{},{:e}",
+            self.episode, self.hit_rate, self.return_rate, self.mean_cost_m
+        );
+    }
+}
+
+/// The table-tennis task of one study run (module docs).
+#[derive(Clone, Debug)]
+pub struct TtTask {
+    tt: TableTennis,
+    demos: Vec<Sample>,
+    limits: Vec<(f64, f64)>,
+    bounds: Vec<(f64, f64)>,
+    last: Option<([f64; STATE_DIM], Serve)>,
+    test: Vec<(Serve, [f64; STATE_DIM])>,
+    eval_every: u64,
+}
+
+fn tt_err(e: TtError) -> TaskError {
+    match e {
+        TtError::NotFinite => TaskError::NotFinite,
+        TtError::WrongLength { .. } => TaskError::DimensionMismatch,
+        _ => TaskError::NoOutcome,
+    }
+}
+
+impl TtTask {
+    /// The task of a study with seed `seed` on `tt` (built once, cloned per run): its test
+    /// serves and their observed states come from `(seed, TEST, 0)`; evaluations every
+    /// `eval_every` episodes (≥ 1). Errors: a serve the gun cannot make ([`TtError::BadServe`]).
+    pub fn new(tt: TableTennis, seed: u64, eval_every: u64) -> Result<Self, TtError> {
+        let mut rng = Rng::new(derive_seed(seed, stream::TEST, 0));
+        let mut test = Vec::with_capacity(TEST_SERVES);
+        for _ in 0..TEST_SERVES {
+            let s = tt.draw_serve(&mut rng)?;
+            let st = tt.state_of(&s, &mut rng);
+            test.push((s, st));
+        }
+        let demos = tt
+            .demonstrations()
+            .iter()
+            .map(|(s, m, c)| Sample {
+                state: s.to_vec(),
+                meta: m.to_vec(),
+                cost: c.max(MIN_COST_M),
+            })
+            .collect();
+        // The learning states' range: ±3 spreads around the demonstrations' mean.
+        let n = tt.demonstrations().len() as f64;
+        let bounds = (0..STATE_DIM)
+            .map(|i| {
+                let m = tt.demonstrations().iter().map(|d| d.0[i]).sum::<f64>() / n;
+                (m - 3.0 * STATE_SPREAD[i], m + 3.0 * STATE_SPREAD[i])
+            })
+            .collect();
+        Ok(Self {
+            limits: tt.meta_limits().to_vec(),
+            tt,
+            demos,
+            bounds,
+            last: None,
+            test,
+            eval_every: eval_every.max(1),
+        })
+    }
+
+    /// The simulation.
+    pub fn table_tennis(&self) -> &TableTennis {
+        &self.tt
+    }
+
+    /// The evaluation serves and their observed states.
+    pub fn test_serves(&self) -> &[(Serve, [f64; STATE_DIM])] {
+        &self.test
+    }
+
+    /// Runs `meta` on `serve` as an episode's outcome.
+    fn outcome(&self, serve: &Serve, meta: &[f64]) -> Result<Outcome<TtOutcome>, TaskError> {
+        let o = self.tt.run(serve, meta).map_err(tt_err)?;
+        if !o.cost_m.is_finite() {
+            return Err(TaskError::NoOutcome);
+        }
+        Ok(Outcome {
+            cost: o.cost_m.max(MIN_COST_M),
+            accepted: o.hit,
+            info: o,
+        })
+    }
+}
+
+impl Task for TtTask {
+    type Info = TtOutcome;
+    type Eval = TtEval;
+
+    fn name(&self) -> &'static str {
+        "table-tennis"
+    }
+    fn state_dim(&self) -> usize {
+        STATE_DIM
+    }
+    fn meta_dim(&self) -> usize {
+        META_DIM
+    }
+    fn state_bounds(&self) -> &[(f64, f64)] {
+        &self.bounds
+    }
+    /// Draws a serve, keeps it, and writes its observed state (module docs). A draw the gun
+    /// cannot serve (none in 2000 test serves) is drawn again, up to 100 times; after that the
+    /// first demonstration's serve is kept.
+    fn draw_state(&mut self, rng: &mut Rng, out: &mut [f64]) {
+        let mut serve = None;
+        for _ in 0..100 {
+            if let Ok(s) = self.tt.draw_serve(rng) {
+                serve = Some(s);
+                break;
+            }
+        }
+        let s = serve.unwrap_or(self.tt.demonstration_details().demos[0].serve);
+        let st = self.tt.state_of(&s, rng);
+        for (o, v) in out.iter_mut().zip(st) {
+            *o = v;
+        }
+        self.last = Some((st, s));
+    }
+    fn demonstrations(&self) -> &[Sample] {
+        &self.demos
+    }
+    fn meta_limits(&self) -> &[(f64, f64)] {
+        &self.limits
+    }
+    fn run(&mut self, state: &[f64], meta: &[f64]) -> Result<Outcome<TtOutcome>, TaskError> {
+        let st: [f64; STATE_DIM] = state.try_into().map_err(|_| TaskError::DimensionMismatch)?;
+        if !st.iter().all(|v| v.is_finite()) {
+            return Err(TaskError::NotFinite);
+        }
+        HitMeta::from_slice(meta).map_err(tt_err)?;
+        let serve = match &self.last {
+            Some((s, serve)) if s.iter().zip(&st).all(|(a, b)| a.to_bits() == b.to_bits()) => {
+                *serve
+            }
+            _ => reconstruct_serve(&self.tt, &st).map_err(tt_err)?,
+        };
+        self.outcome(&serve, meta)
+    }
+    fn eval_points(&self, episodes: u64) -> Vec<u64> {
+        every_points(episodes, self.eval_every)
+    }
+    fn evaluate(&mut self, policy: &mut dyn Learner, episode: u64) -> Result<TtEval, LearnError> {
+        let mut meta = [0.0; META_DIM];
+        let (mut hits, mut returns, mut cost) = (0usize, 0usize, 0.0);
+        for (serve, st) in &self.test {
+            policy.predict(st, &mut meta)?;
+            let o = self.outcome(serve, &meta)?;
+            hits += usize::from(o.info.hit);
+            returns += usize::from(o.info.returned);
+            cost += o.cost;
+        }
+        let n = self.test.len().max(1) as f64;
+        Ok(TtEval {
+            episode,
+            hit_rate: hits as f64 / n,
+            return_rate: returns as f64 / n,
+            mean_cost_m: cost / n,
+        })
+    }
+    fn summary(&self, st: &StudyRecord<TtEval>) -> Value {
+        summary_json(self, st)
+    }
+}
+
+/// The first evaluation's episode with a hit rate of at least `rate` (`None` if none).
+pub fn episodes_to_hit_rate(evals: &[(u64, TtEval)], rate: f64) -> Option<u64> {
+    evals
+        .iter()
+        .find(|(_, e)| e.hit_rate >= rate)
+        .map(|(j, _)| *j)
+}
+
+/// The summary as JSON (fields: see the module docs).
+pub fn summary_json(task: &TtTask, st: &StudyRecord<TtEval>) -> Value {
+    let sp = &st.spec;
+    let ends: Vec<(TtEval, TtEval)> = st
+        .runs
+        .iter()
+        .filter_map(|r| Some((r.evals.first()?.1, r.evals.last()?.1)))
+        .collect();
+    let to90: Vec<Option<u64>> = st
+        .runs
+        .iter()
+        .map(|r| episodes_to_hit_rate(&r.evals, 0.9))
+        .collect();
+    let runs: Vec<Value> = ends
+        .iter()
+        .zip(&to90)
+        .enumerate()
+        .map(|(i, ((a, b), n))| {
+            json!({
+                "run": i,
+                "first_hit_rate": a.hit_rate,
+                "final_hit_rate": b.hit_rate,
+                "first_mean_cost_m": a.mean_cost_m,
+                "final_mean_cost_m": b.mean_cost_m,
+                "first_return_rate": a.return_rate,
+                "final_return_rate": b.return_rate,
+                "episodes_to_90pct_hits": n,
+            })
+        })
+        .collect();
+    let med =
+        |f: &dyn Fn(&(TtEval, TtEval)) -> f64| median(&ends.iter().map(f).collect::<Vec<_>>());
+    json!({
+        "algo": st.label,
+        "task": "table-tennis",
+        "seed": sp.seed,
+        "parameters": {
+            "runs": sp.runs,
+            "episodes": sp.episodes,
+            "eval_every": task.eval_every,
+            "test_serves": task.test.len(),
+            "observation_sigma": [OBS_SIGMA_POS_M, OBS_SIGMA_VEL_M_S],
+            "learner": sp.learner.to_json(),
+        },
+        "demonstrations": task.demos,
+        "runs": runs,
+        "median": {
+            "first_hit_rate": med(&|e| e.0.hit_rate),
+            "final_hit_rate": med(&|e| e.1.hit_rate),
+            "first_mean_cost_m": med(&|e| e.0.mean_cost_m),
+            "final_mean_cost_m": med(&|e| e.1.mean_cost_m),
+            "first_return_rate": med(&|e| e.0.return_rate),
+            "final_return_rate": med(&|e| e.1.return_rate),
+            "episodes_to_90pct_hits": median_shots(&to90),
+        },
+    })
+}
+
+/// The task of a study with seed `seed` on the default simulation ([`TtConfig::default`]).
+pub fn default_task(seed: u64) -> Result<TtTask, TtError> {
+    TtTask::new(TableTennis::new(TtConfig::default())?, seed, EVAL_EVERY)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::{in_process, run_study, StudySpec};
+
+    /// The spread behind [`STATE_SPREAD`]: per dimension the standard deviation of the true
+    /// state over 2000 serves (`cargo test -p metaprim-host --lib
+    /// sim::table_tennis::study::tests::serve_spread_report -- --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn serve_spread_report() {
+        let tt = TableTennis::new(TtConfig::default()).unwrap();
+        let mut rng = Rng::new(99);
+        let v: Vec<[f64; 6]> = (0..2000)
+            .map(|_| *tt.draw_serve(&mut rng).unwrap().at_net())
+            .collect();
+        for i in 0..6 {
+            let m = v.iter().map(|s| s[i]).sum::<f64>() / v.len() as f64;
+            let sd = (v.iter().map(|s| (s[i] - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
+            let noise = if i < 3 {
+                OBS_SIGMA_POS_M
+            } else {
+                OBS_SIGMA_VEL_M_S
+            };
+            println!(
+                "dim {i}: mean {m:.4} sd {sd:.4} with noise {:.4}",
+                sd.hypot(noise)
+            );
+        }
+    }
+
+    #[test]
+    fn kept_serve_reconstruction_and_errors() {
+        let mut task = default_task(1).unwrap();
+        assert_eq!(task.demonstrations().len(), 5);
+        assert_eq!((task.state_dim(), task.meta_dim()), (6, 15));
+        let mut rng = Rng::new(4);
+        let mut st = [0.0; 6];
+        task.draw_state(&mut rng, &mut st);
+        let kept = task.last.unwrap().1;
+        let m = task.demonstrations()[0].meta.clone();
+        let a = task.run(&st, &m).unwrap();
+        assert_eq!(a.info, task.tt.run(&kept, &m).unwrap());
+        // The true state reconstructs (nearly) the kept serve.
+        let r = reconstruct_serve(&task.tt, kept.at_net()).unwrap();
+        for i in 0..6 {
+            assert!(
+                (r.at_net()[i] - kept.at_net()[i]).abs() < 1e-6,
+                "{r:?} vs {kept:?}"
+            );
+        }
+        let o = task.run(kept.at_net(), &m).unwrap();
+        assert!((o.cost - task.tt.run(&kept, &m).unwrap().cost_m).abs() < 1e-4);
+        assert_eq!(task.run(&st[..5], &m), Err(TaskError::DimensionMismatch));
+        assert_eq!(task.run(&st, &m[..14]), Err(TaskError::DimensionMismatch));
+        let mut bad = st;
+        bad[0] = f64::NAN;
+        assert_eq!(task.run(&bad, &m), Err(TaskError::NotFinite));
+        let mut away = st;
+        away[4] = 3.0;
+        assert_eq!(task.run(&away, &m), Err(TaskError::NoOutcome));
+        let mut nan_meta = m.clone();
+        nan_meta[3] = f64::INFINITY;
+        assert_eq!(task.run(&st, &nan_meta), Err(TaskError::NotFinite));
+        // The evaluation points.
+        assert_eq!(task.eval_points(120), vec![0, 50, 100, 120]);
+    }
+
+    /// A reduced Fig. 15: CrKR with the defaults, 2 runs x 300 episodes (8 s in a debug
+    /// build); the mean hit rate on the test serves rises and their mean cost falls. Measured
+    /// (mean of the 2 runs at episodes 0, 50, ..., 300): hit rates 0.76, 0.86, 0.94, 0.94,
+    /// 0.94, 0.94, 0.94; mean costs 0.077, 0.082, 0.079, 0.079, 0.073, 0.065, 0.058 m.
+    #[test]
+    fn crkr_learns_to_hit() {
+        let tt = TableTennis::new(TtConfig::default()).unwrap();
+        let seed = 5;
+        let make_task = move |_r: u64| -> Result<TtTask, LearnError> {
+            TtTask::new(tt.clone(), seed, EVAL_EVERY)
+                .map_err(|e| LearnError::BadConfig(e.to_string()))
+        };
+        let spec = StudySpec {
+            runs: 2,
+            episodes: 300,
+            seed,
+            learner: learner_defaults(),
+            label: None,
+        };
+        let learners = in_process(seed, &make_task);
+        let st = run_study(&spec, &make_task, &learners, &|_| {}).unwrap();
+        let curve = |k: usize| {
+            st.runs.iter().map(|r| r.evals[k].1.hit_rate).sum::<f64>() / st.runs.len() as f64
+        };
+        let n = st.runs[0].evals.len();
+        let cost = |k: usize| {
+            st.runs
+                .iter()
+                .map(|r| r.evals[k].1.mean_cost_m)
+                .sum::<f64>()
+                / st.runs.len() as f64
+        };
+        let (first, last) = (curve(0), 0.5 * (curve(n - 1) + curve(n - 2)));
+        let all: Vec<(f64, f64)> = (0..n).map(|k| (curve(k), cost(k))).collect();
+        println!("hit rate, mean cost: {all:?}");
+        assert!(last >= first + 0.08, "{all:?}");
+        assert!(cost(n - 1) <= 0.85 * cost(0), "{all:?}");
+    }
+}
+/// The probes behind [`BANDWIDTHS`] and [`EXPLORATION`]: `GE=0.06 VE=0.3 TE=0.02 BW=2 EP=600
+/// cargo test -p metaprim-host --lib sim::table_tennis::study::tuning -- --ignored
+/// --nocapture` (joint-goal, goal-velocity and t_hit exploration, bandwidths in state spreads,
+/// episodes) prints each run's hit rate / mean cost every 100 episodes.
+#[cfg(test)]
+mod tuning {
+    use super::*;
+    use crate::study::{in_process, run_study, StudySpec};
+    #[test]
+    #[ignore]
+    fn tune() {
+        let f = |k: &str, d: f64| {
+            std::env::var(k)
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(d)
+        };
+        let (ge, ve, te, bw) = (f("GE", 0.06), f("VE", 0.3), f("TE", 0.02), f("BW", 2.0));
+        let tt = TableTennis::new(TtConfig::default()).unwrap();
+        let seed = 5;
+        let make_task = move |_r: u64| -> Result<TtTask, LearnError> {
+            TtTask::new(tt.clone(), seed, 100).map_err(|e| LearnError::BadConfig(e.to_string()))
+        };
+        let mut l = learner_defaults();
+        for (i, e) in l.crkr.exploration_scale.iter_mut().enumerate() {
+            *e = if i < 7 {
+                ge
+            } else if i < 14 {
+                ve
+            } else {
+                te
+            };
+        }
+        for (i, b) in l.crkr.bandwidths.iter_mut().enumerate() {
+            if i != 1 {
+                *b = bw * STATE_SPREAD[i];
+            }
+        }
+        let spec = StudySpec {
+            runs: 2,
+            episodes: f("EP", 600.0) as u64,
+            seed,
+            learner: l,
+            label: None,
+        };
+        let learners = in_process(seed, &make_task);
+        let st = run_study(&spec, &make_task, &learners, &|_| {}).unwrap();
+        for r in &st.runs {
+            let v: Vec<String> = r
+                .evals
+                .iter()
+                .map(|e| format!("{:.2}/{:.3}", e.1.hit_rate, e.1.mean_cost_m))
+                .collect();
+            println!("GE {ge} VE {ve} TE {te} BW {bw}: {}", v.join(" "));
+        }
+    }
+}
