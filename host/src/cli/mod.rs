@@ -5,6 +5,7 @@ pub mod cannon;
 pub mod darts;
 pub mod demo;
 pub mod plot;
+pub mod table_tennis;
 
 use clap::{Parser, Subcommand};
 
@@ -44,6 +45,9 @@ pub enum Command {
     Cannon(Box<cannon::CannonArgs>),
     /// Robot dart throwing, Around the Clock (paper sec. 3.2, Fig. 9).
     Darts(darts::DartsArgs),
+    /// Robot table tennis: 15 hitting meta-parameters over the 6-D ball state (paper sec. 3.3,
+    /// Fig. 15).
+    TableTennis(Box<table_tennis::TableTennisArgs>),
     /// Plot learning curves of `cannon` or `darts` result directories.
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).
@@ -64,6 +68,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
 
         Command::Cannon(a) => cannon::run(&a),
         Command::Darts(a) => darts::run(&a),
+        Command::TableTennis(a) => table_tennis::run(&a),
         Command::Plot(a) => plot::run(&a),
         Command::Demo(a) => demo::run(&a),
     }

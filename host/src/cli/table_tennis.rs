@@ -1,0 +1,99 @@
+//! `metaprim table-tennis`: robot table tennis, paper sec. 3.3 (Fig. 15), on a simulated
+//! Barrett WAM: CrKR learns the 15 hitting meta-parameters over the 6-D ball state from the
+//! five demonstrations, updating on hits only.
+//!
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::sim::table_tennis::study`]).
+//! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the
+//! firmware's largest configuration); the files are those of `--scalar f32`.
+
+use super::args::{BoardArgs, LearnerArgs, StudyArgs};
+use super::study::run_and_write;
+use crate::learn::{Algo, LearnError};
+use crate::sim::table_tennis::study::{learner_defaults, TtTask, EVAL_EVERY};
+use crate::sim::table_tennis::{TableTennis, TtConfig, META_DIM, STATE_DIM};
+use crate::study::StudySpec;
+use clap::Args;
+use std::path::PathBuf;
+
+/// Largest `--episodes` (about 3 ms of simulation each in a release build).
+pub const MAX_EPISODES: u64 = 10_000_000;
+
+/// Options of `metaprim table-tennis`.
+#[derive(Args, Debug, Clone)]
+pub struct TableTennisArgs {
+    /// Runs, seed, threads.
+    #[command(flatten)]
+    pub study: StudyArgs,
+    /// Learning episodes (strokes) per run.
+    #[arg(long, default_value_t = 1000)]
+    pub episodes: u64,
+    /// The learner and its options (defaults: the table-tennis study's, see
+    /// `sim::table_tennis::study`); only CrKR.
+    #[command(flatten)]
+    pub learner: LearnerArgs,
+    /// The board link.
+    #[command(flatten)]
+    pub board: BoardArgs,
+    /// Output directory.
+    #[arg(long, default_value = "table-tennis-out")]
+    pub out: PathBuf,
+}
+
+/// Validates the options and builds the study spec.
+pub fn spec_from_args(a: &TableTennisArgs) -> Result<StudySpec, String> {
+    a.study.check()?;
+    if !(1..=MAX_EPISODES).contains(&a.episodes) {
+        return Err(format!(
+            "--episodes must be between 1 and {MAX_EPISODES}, got {}",
+            a.episodes
+        ));
+    }
+    let mut learner = a.learner.resolve(learner_defaults(), STATE_DIM, META_DIM)?;
+    if learner.algo != Algo::Crkr {
+        return Err(format!(
+            "table-tennis runs --algo crkr, not {}",
+            learner.algo.as_str()
+        ));
+    }
+    a.board.check(&mut learner, a.learner.scalar.is_some())?;
+    Ok(StudySpec {
+        runs: a.study.runs,
+        episodes: a.episodes,
+        seed: a.study.seed,
+        learner,
+        label: None,
+    })
+}
+
+/// Runs `metaprim table-tennis`.
+pub fn run(a: &TableTennisArgs) -> Result<(), String> {
+    let spec = spec_from_args(a)?;
+    let tt = TableTennis::new(TtConfig::default()).map_err(|e| e.to_string())?;
+    let seed = spec.seed;
+    let make_task = move |_r: u64| -> Result<TtTask, LearnError> {
+        TtTask::new(tt.clone(), seed, EVAL_EVERY).map_err(|e| LearnError::BadConfig(e.to_string()))
+    };
+    let (st, s, secs) = run_and_write(
+        &spec,
+        &a.board,
+        a.study.threads,
+        &make_task,
+        "episodes",
+        &a.out,
+    )?;
+    let m = &s["median"];
+    println!(
+        "{}: median hit rate first {:.2}, final {:.2}; median mean cost first {:.3} m, final {:.3} m; median episodes to 90 % hits {}",
+        st.label,
+        m["first_hit_rate"].as_f64().unwrap_or(f64::NAN),
+        m["final_hit_rate"].as_f64().unwrap_or(f64::NAN),
+        m["first_mean_cost_m"].as_f64().unwrap_or(f64::NAN),
+        m["final_mean_cost_m"].as_f64().unwrap_or(f64::NAN),
+        m["episodes_to_90pct_hits"],
+    );
+    eprintln!(
+        "{} runs x {} episodes in {:.1} s wall",
+        spec.runs, spec.episodes, secs
+    );
+    Ok(())
+}
