@@ -177,6 +177,30 @@ pub struct TtTask {
     eval_every: u64,
 }
 
+/// The widest interval of f32 values inside `(lo, hi)`: the robot's limits as a board (f32)
+/// holds them, so that a board's clamp and the task's give the same numbers and a run through
+/// a link writes the files of `--scalar f32` (the WAM's limits are not f32 numbers; the
+/// difference is below 1e-7 rad).
+fn f32_inside((lo, hi): (f64, f64)) -> (f64, f64) {
+    let up = |x: f64| {
+        let f = x as f32;
+        if f64::from(f) < x {
+            f64::from(f.next_up())
+        } else {
+            f64::from(f)
+        }
+    };
+    let down = |x: f64| {
+        let f = x as f32;
+        if f64::from(f) > x {
+            f64::from(f.next_down())
+        } else {
+            f64::from(f)
+        }
+    };
+    (up(lo), down(hi))
+}
+
 fn tt_err(e: TtError) -> TaskError {
     match e {
         TtError::NotFinite => TaskError::NotFinite,
@@ -215,7 +239,7 @@ impl TtTask {
             })
             .collect();
         Ok(Self {
-            limits: tt.meta_limits().to_vec(),
+            limits: tt.meta_limits().iter().map(|&l| f32_inside(l)).collect(),
             tt,
             demos,
             bounds,
@@ -235,9 +259,22 @@ impl TtTask {
         &self.test
     }
 
-    /// Runs `meta` on `serve` as an episode's outcome.
+    /// Runs `meta` on `serve` as an episode's outcome, clamped first to [`Task::meta_limits`].
     fn outcome(&self, serve: &Serve, meta: &[f64]) -> Result<Outcome<TtOutcome>, TaskError> {
-        let o = self.tt.run(serve, meta).map_err(tt_err)?;
+        if meta.len() != META_DIM {
+            return Err(TaskError::DimensionMismatch);
+        }
+        let mut m = [0.0; META_DIM];
+        let mut clamped = false;
+        for ((o, &v), &(lo, hi)) in m.iter_mut().zip(meta).zip(&self.limits) {
+            if !v.is_finite() {
+                return Err(TaskError::NotFinite);
+            }
+            *o = v.clamp(lo, hi);
+            clamped |= *o != v;
+        }
+        let mut o = self.tt.run(serve, &m).map_err(tt_err)?;
+        o.clamped |= clamped;
         if !o.cost_m.is_finite() {
             return Err(TaskError::NoOutcome);
         }
