@@ -47,7 +47,7 @@ pub enum Command {
     Darts(darts::DartsArgs),
     /// Robot table tennis: 15 hitting meta-parameters over the 6-D ball state (paper sec. 3.3,
     /// Fig. 15).
-    TableTennis(Box<table_tennis::TableTennisArgs>),
+    TableTennis(table_tennis::TableTennisArgs),
     /// Plot learning curves of `cannon` or `darts` result directories.
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).

@@ -182,10 +182,20 @@ pub struct TtTask {
 /// a link writes the files of `--scalar f32` (the WAM's limits are not f32 numbers; the
 /// difference is below 1e-7 rad).
 fn f32_inside((lo, hi): (f64, f64)) -> (f64, f64) {
+    // `f32::next_up` is newer than the workspace's rust-version (1.85); finite values only.
+    fn next_up(f: f32) -> f32 {
+        if f == 0.0 {
+            f32::from_bits(1)
+        } else if f > 0.0 {
+            f32::from_bits(f.to_bits() + 1)
+        } else {
+            f32::from_bits(f.to_bits() - 1)
+        }
+    }
     let up = |x: f64| {
         let f = x as f32;
         if f64::from(f) < x {
-            f64::from(f.next_up())
+            f64::from(next_up(f))
         } else {
             f64::from(f)
         }
@@ -193,7 +203,7 @@ fn f32_inside((lo, hi): (f64, f64)) -> (f64, f64) {
     let down = |x: f64| {
         let f = x as f32;
         if f64::from(f) > x {
-            f64::from(f.next_down())
+            f64::from(-next_up(-f))
         } else {
             f64::from(f)
         }
