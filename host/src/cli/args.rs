@@ -30,9 +30,31 @@ pub struct StudyArgs {
     /// Seed of everything random.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores), at most 4 x the cores.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Replace the results (curve.csv, summary.json) already in --out; without it such an
+    /// --out is refused before anything runs.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Largest `--threads`: 4 x the cores `std::thread::available_parallelism` reports (1 if it
+/// cannot tell); more threads than that only add scheduling and stack memory.
+pub fn max_threads() -> usize {
+    4 * std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// Checks a `--threads` value: 1 ..= [`max_threads`].
+pub fn check_threads(threads: Option<usize>) -> Result<(), String> {
+    match threads {
+        Some(n) if !(1..=max_threads()).contains(&n) => Err(format!(
+            "--threads must be between 1 and {} (4 x the {} cores), got {n}",
+            max_threads(),
+            max_threads() / 4
+        )),
+        _ => Ok(()),
+    }
 }
 
 impl StudyArgs {
@@ -44,10 +66,7 @@ impl StudyArgs {
                 self.runs
             ));
         }
-        if self.threads == Some(0) {
-            return Err("--threads must be at least 1".into());
-        }
-        Ok(())
+        check_threads(self.threads)
     }
 }
 
@@ -452,8 +471,8 @@ pub fn with_threads<R: Send>(
     threads: Option<usize>,
     go: impl FnOnce() -> R + Send,
 ) -> Result<R, String> {
+    check_threads(threads)?;
     match threads {
-        Some(0) => Err("--threads must be at least 1".into()),
         Some(n) => Ok(rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()

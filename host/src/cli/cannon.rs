@@ -168,7 +168,7 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
         let (st, s, secs) = run_and_write(
             &spec,
             &a.board,
-            a.study.threads,
+            &a.study,
             &make_task,
             "shots",
             &a.out,
@@ -186,6 +186,11 @@ fn lambda_sweep(
     spec: &StudySpec,
     make_task: &(dyn Fn(u64) -> Result<Cannon, LearnError> + Sync),
 ) -> Result<(), String> {
+    // Checked before anything runs; built under a temporary name and renamed as a whole, so
+    // an interrupted sweep never leaves a mix of λ directories from two runs at --out.
+    report::check_out(&a.out, a.study.force, false)?;
+    let staged = report::StagedDir::new(&a.out)?;
+    let dir = staged.path().to_path_buf();
     let learners = Learners::new(spec, &a.board, make_task)?;
     let task = make_task(0).map_err(|e| e.to_string())?;
     let studies = super::args::with_threads(learners.threads(a.study.threads), || {
@@ -195,15 +200,14 @@ fn lambda_sweep(
             s.learner.crkr.lambda = lambda;
             s.label = Some(format!("crkr-lambda-{lambda}"));
             let (st, secs) = learners.run(&s, make_task, "shots")?;
-            report::write_study(&a.out.join(format!("lambda-{lambda}")), &task, &st)?;
+            report::write_study(&dir.join(format!("lambda-{lambda}")), &task, &st)?;
             report_line(&st, &task.summary(&st), secs);
             studies.push(st);
         }
         Ok::<_, String>(studies)
     })??;
     let refs: Vec<_> = studies.iter().collect();
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
-    report::write_curves(&a.out.join("curve.csv"), &refs)?;
+    report::write_curves(&dir.join("curve.csv"), &refs)?;
     let all: Vec<_> = studies.iter().map(|st| task.summary(st)).collect();
     let first = &all[0];
     // The contract's fields at the top level too: `runs` of every λ (each row names its `algo`
@@ -230,8 +234,9 @@ fn lambda_sweep(
         "median": median,
         "lambda_sweep": all,
     });
-    let p = a.out.join("summary.json");
+    let p = dir.join("summary.json");
     report::write_json(&p, &v).map_err(|e| format!("{}: {e}", p.display()))?;
+    staged.commit()?;
     learners.report_link(spec.episodes);
     Ok(())
 }

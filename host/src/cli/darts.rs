@@ -135,7 +135,7 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
     let (st, s, secs) = run_and_write(
         &spec,
         &a.board,
-        a.study.threads,
+        &a.study,
         &make_task,
         "rollouts",
         &a.out,

@@ -1,7 +1,7 @@
 //! What every task command does around the study runner: the learners in process or on a board
 //! behind a link, the thread pool, the progress bar, the result files and the closing lines.
 
-use super::args::{with_threads, BoardArgs};
+use super::args::{with_threads, BoardArgs, StudyArgs};
 use crate::learn::remote::{self, Boards};
 use crate::link::Via;
 use crate::report;
@@ -90,16 +90,51 @@ impl<'a> Learners<'a> {
     }
 }
 
+/// How [`run_and_write`] runs a study and treats `--out`: the worker threads, and whether
+/// results already in `--out` may be replaced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunOpts {
+    /// Worker threads (`None`: all cores).
+    pub threads: Option<usize>,
+    /// Replace results already in `--out` (`--force`).
+    pub force: bool,
+}
+
+impl From<&StudyArgs> for RunOpts {
+    fn from(a: &StudyArgs) -> Self {
+        Self {
+            threads: a.threads,
+            force: a.force,
+        }
+    }
+}
+
+/// A bare thread count (the older call form): results already in `--out` are never replaced.
+impl From<Option<usize>> for RunOpts {
+    fn from(threads: Option<usize>) -> Self {
+        Self {
+            threads,
+            force: false,
+        }
+    }
+}
+
 /// Runs one study of `spec` and writes its files into `out`; returns it, its task's summary
 /// and the wall time in seconds. The whole command for tasks with one study per invocation.
+///
+/// Before anything runs (no board is contacted), `out` is checked and created
+/// ([`report::check_out`]): a file, a path that cannot be created, or results already there
+/// without `--force` are an error naming the path. Pass `&args.study` as `opts`.
 pub fn run_and_write<T: Task>(
     spec: &StudySpec,
     board: &BoardArgs,
-    threads: Option<usize>,
+    opts: impl Into<RunOpts>,
     make_task: &TaskFactory<'_, T>,
     unit: &str,
     out: &Path,
 ) -> Result<(StudyRecord<T::Eval>, serde_json::Value, f64), String> {
+    let RunOpts { threads, force } = opts.into();
+    report::check_out(out, force, true)?;
     let learners = Learners::new(spec, board, make_task)?;
     let (st, secs) = with_threads(learners.threads(threads), || {
         learners.run(spec, make_task, unit)

@@ -48,6 +48,113 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
     write_atomic(path, &(text + "\n"))
 }
 
+/// The files of a study's results: a directory holding one of them holds results.
+pub const RESULT_FILES: [&str; 2] = ["curve.csv", "summary.json"];
+
+/// Checks, before a study runs, that its results may go to `dir`: it must not be a file, and
+/// unless `force` it must not hold results already ([`RESULT_FILES`]). With `create`, the
+/// directory (and its parents) is created now, so a path that cannot be created fails before
+/// the study rather than after it. Every message names the path.
+pub fn check_out(dir: &Path, force: bool, create: bool) -> Result<(), String> {
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => {
+            return Err(format!(
+                "--out {}: exists and is not a directory",
+                dir.display()
+            ))
+        }
+        Ok(_) => {
+            for f in RESULT_FILES {
+                let p = dir.join(f);
+                if !force && std::fs::symlink_metadata(&p).is_ok() {
+                    return Err(format!(
+                        "--out {}: already holds results ({}); pass --force to replace them, or choose another --out",
+                        dir.display(),
+                        p.display()
+                    ));
+                }
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(format!("--out {}: {e}", dir.display())),
+    }
+    if create {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("--out {}: cannot create the directory: {e}", dir.display()))?;
+    }
+    Ok(())
+}
+
+/// A directory of results built under a temporary name beside its final path and renamed as a
+/// whole by [`StagedDir::commit`], so an interrupted build never leaves a mix of old and new
+/// files at the final path. Dropped without a commit, it removes the temporary directory.
+pub struct StagedDir {
+    tmp: std::path::PathBuf,
+    dest: std::path::PathBuf,
+    done: bool,
+}
+
+impl StagedDir {
+    /// Creates the temporary directory `.NAME.partial-PID` beside `dest` (and `dest`'s parents).
+    pub fn new(dest: &Path) -> Result<Self, String> {
+        let name = dest
+            .file_name()
+            .ok_or_else(|| format!("--out {}: not a directory name", dest.display()))?;
+        let parent = dest
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        std::fs::create_dir_all(parent)
+            .map_err(|e| format!("--out {}: cannot create the directory: {e}", parent.display()))?;
+        let mut t = std::ffi::OsString::from(".");
+        t.push(name);
+        t.push(format!(".partial-{}", std::process::id()));
+        let tmp = parent.join(t);
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        }
+        std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        Ok(Self {
+            tmp,
+            dest: dest.to_path_buf(),
+            done: false,
+        })
+    }
+
+    /// The temporary directory to build in.
+    pub fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// Renames the temporary directory to the final path; results already there (allowed by
+    /// `--force`, [`check_out`]) are moved aside first and removed after the rename.
+    pub fn commit(mut self) -> Result<(), String> {
+        let at = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+        let mut old = None;
+        if self.dest.exists() {
+            let mut o = self.tmp.clone().into_os_string();
+            o.push(".old");
+            let o = std::path::PathBuf::from(o);
+            std::fs::rename(&self.dest, &o).map_err(|e| at(&self.dest, e))?;
+            old = Some(o);
+        }
+        std::fs::rename(&self.tmp, &self.dest).map_err(|e| at(&self.dest, e))?;
+        self.done = true;
+        if let Some(o) = old {
+            std::fs::remove_dir_all(&o).map_err(|e| at(&o, e))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for StagedDir {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
 /// Writes `curve.csv` and `summary.json` of one study into `dir` (created if missing); an error
 /// names the file.
 pub fn write_study<T: Task>(dir: &Path, task: &T, st: &StudyRecord<T::Eval>) -> Result<(), String> {

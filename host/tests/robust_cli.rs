@@ -1,0 +1,85 @@
+//! Issue 16: results are never replaced silently, `--out` is checked before a study runs, and
+//! every user-given size is bounded before anything is allocated (exit 2, the limit named).
+
+mod common;
+use common::{assert_bad_input, metaprim, tmp};
+use std::path::Path;
+
+const QUICK: [&str; 7] = [
+    "cannon", "--runs", "1", "--shots", "50", "--bandwidths", "0.5,1.2",
+];
+
+fn cannon_to(out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args: Vec<&str> = QUICK.to_vec();
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    metaprim(&args)
+}
+
+/// A second run into the same `--out` refuses (exit 2, names the path and `--force`) and leaves
+/// the first run's files untouched; with `--force` it replaces them. Before: replaced silently.
+#[test]
+fn existing_results_need_force() {
+    let d = tmp("robust-force");
+    let o = cannon_to(&d, &["--seed", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = std::fs::read(d.join("curve.csv")).unwrap();
+    let o = cannon_to(&d, &["--seed", "2"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--force") && err.contains(d.to_str().unwrap()), "{err}");
+    assert_eq!(std::fs::read(d.join("curve.csv")).unwrap(), before);
+    let o = cannon_to(&d, &["--seed", "2", "--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ne!(std::fs::read(d.join("curve.csv")).unwrap(), before);
+}
+
+/// `--out` that is a file, or under a file, is exit 2 at once with the path, before a study
+/// that would take hours runs. Before: the whole study ran, then the write failed.
+#[test]
+fn bad_out_fails_before_the_study() {
+    let d = tmp("robust-file");
+    let f = d.join("a-file");
+    std::fs::write(&f, "x").unwrap();
+    for out in [f.clone(), f.join("sub")] {
+        for cmd in [
+            vec!["cannon", "--runs", "50", "--shots", "50000000"],
+            vec!["cannon", "--runs", "50", "--shots", "50000000", "--lambda-sweep"],
+            vec!["darts", "--runs", "50", "--rollouts", "10000000"],
+        ] {
+            let t0 = std::time::Instant::now();
+            let mut args = cmd.clone();
+            args.extend(["--out", out.to_str().unwrap()]);
+            let o = metaprim(&args);
+            assert_eq!(o.status.code(), Some(2), "{args:?}");
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(err.contains(out.to_str().unwrap()), "{args:?}: {err}");
+            assert!(t0.elapsed().as_secs() < 30, "{args:?} ran the study first");
+        }
+    }
+}
+
+/// The λ sweep is built under a temporary name and renamed as a whole: afterwards `--out` holds
+/// all four λ directories and the combined files, nothing temporary is left beside it, and a
+/// second sweep without `--force` is refused.
+#[test]
+fn lambda_sweep_is_renamed_as_a_whole() {
+    let parent = tmp("robust-sweep");
+    let out = parent.join("sweep");
+    let o = cannon_to(&out, &["--lambda-sweep"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for l in ["0.25", "0.5", "1", "2"] {
+        assert!(out.join(format!("lambda-{l}/curve.csv")).is_file());
+    }
+    assert!(out.join("summary.json").is_file());
+    let names: Vec<_> = std::fs::read_dir(&parent)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, vec![std::ffi::OsString::from("sweep")], "{names:?}");
+    let o = cannon_to(&out, &["--lambda-sweep"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = cannon_to(&out, &["--lambda-sweep", "--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("lambda-2/summary.json").is_file());
+}
