@@ -6,7 +6,13 @@ use common::{assert_bad_input, metaprim, tmp};
 use std::path::Path;
 
 const QUICK: [&str; 7] = [
-    "cannon", "--runs", "1", "--shots", "50", "--bandwidths", "0.5,1.2",
+    "cannon",
+    "--runs",
+    "1",
+    "--shots",
+    "50",
+    "--bandwidths",
+    "0.5,1.2",
 ];
 
 fn cannon_to(out: &Path, extra: &[&str]) -> std::process::Output {
@@ -27,7 +33,10 @@ fn existing_results_need_force() {
     let o = cannon_to(&d, &["--seed", "2"]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("--force") && err.contains(d.to_str().unwrap()), "{err}");
+    assert!(
+        err.contains("--force") && err.contains(d.to_str().unwrap()),
+        "{err}"
+    );
     assert_eq!(std::fs::read(d.join("curve.csv")).unwrap(), before);
     let o = cannon_to(&d, &["--seed", "2", "--force"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -44,7 +53,14 @@ fn bad_out_fails_before_the_study() {
     for out in [f.clone(), f.join("sub")] {
         for cmd in [
             vec!["cannon", "--runs", "50", "--shots", "50000000"],
-            vec!["cannon", "--runs", "50", "--shots", "50000000", "--lambda-sweep"],
+            vec![
+                "cannon",
+                "--runs",
+                "50",
+                "--shots",
+                "50000000",
+                "--lambda-sweep",
+            ],
             vec!["darts", "--runs", "50", "--rollouts", "10000000"],
         ] {
             let t0 = std::time::Instant::now();
@@ -82,4 +98,63 @@ fn lambda_sweep_is_renamed_as_a_whole() {
     let o = cannon_to(&out, &["--lambda-sweep", "--force"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("lambda-2/summary.json").is_file());
+}
+
+/// Every user-given size is bounded before anything is allocated: exit 2 with the limit in the
+/// message. Before: `bench crkr --capacity 18446744073709551615` panicked, `100000` aborted on
+/// a 40 GB allocation, `--threads 1000000` kept spawning, `--refactor-episodes 0` and
+/// `link check --count 0` were silently 1.
+#[test]
+fn sizes_are_bounded() {
+    for (args, limit) in [
+        (
+            vec!["bench", "crkr", "--capacity", "18446744073709551615"],
+            "4096",
+        ),
+        (vec!["bench", "crkr", "--capacity", "100000"], "4096"),
+        (
+            vec!["bench", "crkr", "--refactor-episodes", "0"],
+            "at least 1",
+        ),
+        (
+            vec!["link", "check", "--via", "loopback", "--count", "0"],
+            "at least 1",
+        ),
+        (
+            vec!["cannon", "--threads", "1000000", "--out", "/nonexistent/x"],
+            "4 x the",
+        ),
+        (
+            vec!["darts", "--threads", "1000000", "--out", "/nonexistent/x"],
+            "4 x the",
+        ),
+        (
+            vec!["cannon", "--test-states", "18446744073709551615"],
+            "10000",
+        ),
+        (
+            vec!["qemu", "--rtt", "100000000", "--image", "/nonexistent"],
+            "1000000",
+        ),
+    ] {
+        assert_bad_input(&[args], limit);
+    }
+}
+
+/// `crkr eval` refuses more samples than the cap (before: 100 000 samples aborted on
+/// allocation), naming the limit.
+#[test]
+fn crkr_eval_sample_count_is_capped() {
+    let d = tmp("robust-eval");
+    let s = r#"{"state":[0.1],"meta":[0.2],"cost":1.0}"#;
+    let samples = vec![s; 100_000].join(",");
+    let f = d.join("big.json");
+    std::fs::write(
+        &f,
+        format!(
+            r#"{{"bandwidths":[0.3],"lambda":0.5,"variance":"text","samples":[{samples}],"queries":[[0.1]]}}"#
+        ),
+    )
+    .unwrap();
+    assert_bad_input(&[vec!["crkr", "eval", f.to_str().unwrap()]], "at most 4096");
 }

@@ -8,6 +8,7 @@
 //! same buffer edit and then refactorizes K + λC from scratch (O(n³/6)), as a learner without an
 //! incremental factor would (the edit's own O(n²) cost is included there too, ~1% of it).
 
+use crate::cli::args::MAX_CAPACITY;
 use clap::{Args, Subcommand, ValueEnum};
 use metaprim_core::crkr::{Config, Crkr};
 use metaprim_core::{Real, Rng};
@@ -45,7 +46,8 @@ pub enum Precision {
 /// `metaprim bench crkr` arguments.
 #[derive(Args, Debug)]
 pub struct BenchCrkrArgs {
-    /// Buffer capacity N (the buffer is filled to N first).
+    /// Buffer capacity N (the buffer is filled to N first), 2 ..= 4096 (the CLI's
+    /// `MAX_CAPACITY`).
     #[arg(long, default_value_t = 1024)]
     pub capacity: usize,
     /// State dimension (1..=16).
@@ -57,7 +59,7 @@ pub struct BenchCrkrArgs {
     /// Episodes timed with the incremental update.
     #[arg(long, default_value_t = 200)]
     pub episodes: usize,
-    /// Episodes timed with full refactorization (default: same as --episodes).
+    /// Episodes timed with full refactorization, at least 1 (default: same as --episodes).
     #[arg(long)]
     pub refactor_episodes: Option<usize>,
     /// Seed of the states, samples and costs.
@@ -181,8 +183,14 @@ fn copy_bandwidth() -> f64 {
 
 fn bench_crkr<T: Real>(a: &BenchCrkrArgs) -> Result<(), String> {
     let (n, ds, dg) = (a.capacity, a.state_dim, a.meta_dim);
-    if n < 2 {
-        return Err("bench crkr: --capacity must be ≥ 2".into());
+    // Checked before the buffer is allocated: the packed factor grows as n²/2.
+    if !(2..=MAX_CAPACITY).contains(&n) {
+        return Err(format!(
+            "bench crkr: --capacity must be between 2 and {MAX_CAPACITY}, got {n}"
+        ));
+    }
+    if a.refactor_episodes == Some(0) {
+        return Err("bench crkr: --refactor-episodes must be at least 1".into());
     }
     if ds == 0 || ds > 16 || dg == 0 || dg > 16 {
         return Err("bench crkr: --state-dim and --meta-dim must be 1..=16".into());
@@ -210,7 +218,7 @@ fn bench_crkr<T: Real>(a: &BenchCrkrArgs) -> Result<(), String> {
     let y = time_episodes(
         &mut refa,
         a.seed,
-        a.refactor_episodes.unwrap_or(a.episodes).max(1),
+        a.refactor_episodes.unwrap_or(a.episodes),
         true,
     )?;
     let mut out = serde_json::json!({

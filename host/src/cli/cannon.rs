@@ -165,14 +165,7 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
     let (seed, n) = (spec.seed, a.test_states);
     let make_task = move |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(seed, n)) };
     if !a.lambda_sweep {
-        let (st, s, secs) = run_and_write(
-            &spec,
-            &a.board,
-            &a.study,
-            &make_task,
-            "shots",
-            &a.out,
-        )?;
+        let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "shots", &a.out)?;
         report_line(&st, &s, secs);
         return Ok(());
     }

@@ -5,11 +5,23 @@
 //! (optional), "samples":[{"state":[..],"meta":[..],"cost":c}, ...], "queries":[[..], ...]}`,
 //! state dimension = number of bandwidths (1..=16), meta dimension from the samples or the prior
 //! (1..=16). Output: `{"mean":[[..]..],"variance":[..]}` on stdout.
+//!
+//! Bounds, checked before anything is allocated (exit 2 with the limit): the file is at most
+//! [`MAX_EVAL_FILE_BYTES`] and holds at most [`MAX_EVAL_SAMPLES`] samples. The buffer's packed
+//! factor takes n²/2 scalars and the pushes cost O(n³) in all, so the sample cap is the CLI's
+//! `MAX_CAPACITY` (4096 samples: ~70 MB, about a second); 100 000 samples would need 40 GB.
 
 use clap::{Args, Subcommand};
 use metaprim_core::crkr::{Config, Crkr, VarianceMode, MAX_META_DIM, MAX_STATE_DIM};
 use serde::Deserialize;
 use std::path::PathBuf;
+
+/// Largest `crkr eval` sample count: the CLI's capacity bound (see the module docs).
+pub const MAX_EVAL_SAMPLES: usize = crate::cli::args::MAX_CAPACITY;
+
+/// Largest `crkr eval` input file: 64 MiB, ample for [`MAX_EVAL_SAMPLES`] samples of the largest
+/// dimensions and many queries, checked before the file is read.
+pub const MAX_EVAL_FILE_BYTES: u64 = 64 << 20;
 
 /// `metaprim crkr ...`.
 #[derive(Args, Debug)]
@@ -62,8 +74,7 @@ pub struct EvalOutput {
 pub fn run(args: CrkrArgs) -> Result<(), String> {
     match args.command {
         CrkrCommand::Eval { file } => {
-            let text = std::fs::read_to_string(&file)
-                .map_err(|e| format!("crkr eval: cannot read {}: {e}", file.display()))?;
+            let text = read_bounded(&file)?;
             let out =
                 eval_json(&text).map_err(|e| format!("crkr eval: {}: {e}", file.display()))?;
             let s = serde_json::to_string(&out).map_err(|e| format!("crkr eval: {e}"))?;
@@ -71,6 +82,31 @@ pub fn run(args: CrkrArgs) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// Reads `file` as text, refusing one over [`MAX_EVAL_FILE_BYTES`] (checked on the metadata
+/// and again while reading, for a file that grows or a device without a size).
+fn read_bounded(file: &std::path::Path) -> Result<String, String> {
+    use std::io::Read as _;
+    let cannot = |e: std::io::Error| format!("crkr eval: cannot read {}: {e}", file.display());
+    let too_big = || {
+        format!(
+            "crkr eval: {} is larger than the {MAX_EVAL_FILE_BYTES}-byte limit",
+            file.display()
+        )
+    };
+    let f = std::fs::File::open(file).map_err(cannot)?;
+    if f.metadata().map_err(cannot)?.len() > MAX_EVAL_FILE_BYTES {
+        return Err(too_big());
+    }
+    let mut text = String::new();
+    f.take(MAX_EVAL_FILE_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(cannot)?;
+    if text.len() as u64 > MAX_EVAL_FILE_BYTES {
+        return Err(too_big());
+    }
+    Ok(text)
 }
 
 /// Evaluates the JSON text of a `crkr eval` input (see the module docs).
@@ -116,6 +152,13 @@ pub fn eval_json(text: &str) -> Result<EvalOutput, String> {
         let mut a = [0.0; MAX_META_DIM];
         a[..dg].copy_from_slice(p);
         cfg.prior_mean = Some(a);
+    }
+    if inp.samples.len() > MAX_EVAL_SAMPLES {
+        return Err(format!(
+            "{} samples: at most {MAX_EVAL_SAMPLES} (the buffer's factor grows as n²/2 and the \
+             pushes as n³)",
+            inp.samples.len()
+        ));
     }
     let cap = inp.samples.len().max(1);
     let len = Crkr::<f64, Vec<f64>>::storage_len(cap, ds, dg);

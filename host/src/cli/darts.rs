@@ -132,14 +132,7 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
     let make_task = move |r: u64| -> Result<DartTask, LearnError> {
         study_task(setup.clone(), seed, r, every).map_err(|e| LearnError::BadConfig(e.to_string()))
     };
-    let (st, s, secs) = run_and_write(
-        &spec,
-        &a.board,
-        &a.study,
-        &make_task,
-        "rollouts",
-        &a.out,
-    )?;
+    let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "rollouts", &a.out)?;
     println!(
         "{} {}: mean game cost first 100 {:.3}, last 100 {:.3}; median rollouts until every field hit {}, until all within 10 cm {}",
         s["robot"].as_str().unwrap_or("?"),

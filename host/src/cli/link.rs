@@ -30,7 +30,7 @@ pub enum LinkCommand {
         /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu
         #[arg(long)]
         via: Via,
-        /// Round trips to time (Stats requests).
+        /// Round trips to time (Stats requests), at least 1.
         #[arg(long, default_value_t = 1000)]
         count: u32,
         /// Reply timeout in milliseconds (serial and TCP).
@@ -61,6 +61,12 @@ pub fn run(args: LinkArgs) -> Result<(), String> {
 }
 
 fn check(via: &Via, count: u32, timeout_ms: u64) -> Result<(), String> {
+    if count == 0 {
+        return Err("link check: --count must be at least 1".into());
+    }
+    if timeout_ms == 0 {
+        return Err("link check: --timeout-ms must be at least 1".into());
+    }
     let transport = link::open(via, link::BOARD_CAPACITY, 0)?;
     let timeout = Duration::from_millis(timeout_ms);
     let mut client = Client::new(transport, link::client_config(via, timeout));
@@ -75,7 +81,6 @@ fn check(via: &Via, count: u32, timeout_ms: u64) -> Result<(), String> {
         "capabilities: capacity {} samples, state dims <= {}, meta dims <= {}, DMP {} DoF x {} bases, max frame {} B",
         caps.capacity, caps.max_state_dim, caps.max_meta_dim, caps.dmp_dofs, caps.dmp_bases, caps.max_frame
     );
-    let count = count.max(1);
     let mut worst = Duration::ZERO;
     let t0 = Instant::now();
     for _ in 0..count {

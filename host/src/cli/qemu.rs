@@ -23,7 +23,8 @@ pub struct QemuArgs {
     /// CrKR episode at a full buffer, per-request ticks and the stack peak).
     #[arg(long)]
     pub diag: bool,
-    /// Round trips to time over the emulated UART (0: none); prints median and 99th percentile.
+    /// Round trips to time over the emulated UART (0: none), at most 1 000 000 (each time is
+    /// kept for the percentiles); prints median and 99th percentile.
     #[arg(long, default_value_t = 0)]
     pub rtt: usize,
 }
@@ -52,8 +53,15 @@ pub fn boot_options(image: PathBuf, boot_timeout_s: f64) -> Result<QemuOptions, 
     Ok(opts)
 }
 
+/// Largest `--rtt`: one f64 per round trip is kept for the percentiles (8 MB), and at ~1 ms
+/// per trip over the emulated UART it is already a quarter of an hour.
+pub const MAX_RTT: usize = 1_000_000;
+
 /// Runs `metaprim qemu`.
 pub fn run(args: QemuArgs) -> Result<(), String> {
+    if args.rtt > MAX_RTT {
+        return Err(format!("--rtt must be at most {MAX_RTT}, got {}", args.rtt));
+    }
     let image = if args.diag && args.image.is_none() {
         eprintln!("building the diag firmware image (thumbv7em-none-eabihf, --features diag) ...");
         let opts = BuildOptions {

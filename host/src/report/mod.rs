@@ -104,8 +104,12 @@ impl StagedDir {
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent)
-            .map_err(|e| format!("--out {}: cannot create the directory: {e}", parent.display()))?;
+        std::fs::create_dir_all(parent).map_err(|e| {
+            format!(
+                "--out {}: cannot create the directory: {e}",
+                parent.display()
+            )
+        })?;
         let mut t = std::ffi::OsString::from(".");
         t.push(name);
         t.push(format!(".partial-{}", std::process::id()));
@@ -171,7 +175,7 @@ pub fn write_curves<E: Evaluation>(path: &Path, studies: &[&StudyRecord<E>]) -> 
     write_atomic(path, &curve_csv(studies)).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Median of values (mean of the two middle ones for an even count).
+/// Median of values (mean of the two middle ones for an even count; finite for finite values).
 pub fn median(v: &[f64]) -> Option<f64> {
     if v.is_empty() {
         return None;
@@ -182,7 +186,15 @@ pub fn median(v: &[f64]) -> Option<f64> {
     Some(if n % 2 == 1 {
         s[n / 2]
     } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
+        let (a, b) = (s[n / 2 - 1], s[n / 2]);
+        let m = 0.5 * (a + b);
+        // Two finite values near f64::MAX overflow the sum: halve them first (only then, so
+        // ordinary medians keep their exact bits).
+        if m.is_finite() || !(a.is_finite() && b.is_finite()) {
+            m
+        } else {
+            0.5 * a + 0.5 * b
+        }
     })
 }
 

@@ -30,11 +30,60 @@ pub struct Line {
     pub points: Vec<(u64, f64, f64)>,
 }
 
-/// Mean and (population) standard deviation of `v`; NaN for an empty slice.
+/// Mean and (population) standard deviation of `v`; NaN for an empty slice. Computed on `v`
+/// scaled by its largest magnitude, so any finite values give finite results (two costs of
+/// 1e308 have mean 1e308, not the infinity of their plain sum).
 pub(crate) fn mean_std(v: &[f64]) -> (f64, f64) {
-    let mean = v.iter().sum::<f64>() / v.len() as f64;
-    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
-    (mean, var.sqrt())
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let s = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if s == 0.0 || !s.is_finite() {
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        return (mean, if s == 0.0 { 0.0 } else { f64::NAN });
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().map(|x| x / s).sum::<f64>() / n;
+    let var = v.iter().map(|x| (x / s - mean).powi(2)).sum::<f64>() / n;
+    (mean * s, var.sqrt() * s)
+}
+
+/// Smallest and largest value a log axis is given: a range reaching the ends of f64 leaves
+/// plotters no finite tick spacing (it spun forever at 1.7e308 × 1.25 = ∞), so values beyond
+/// are drawn at the edge of the figure.
+pub const LOG_AXIS_LIMITS: (f64, f64) = (1e-300, 1e300);
+
+/// The y range of a log axis over centres `ys` (with their upper error bar ends `tops`) and an
+/// optional optimum line: the positive finite values with a margin (÷ 1.25, × 1.25), clamped
+/// to [`LOG_AXIS_LIMITS`], at least 1 and at most 12 decades wide. `None` when no value is positive and
+/// finite. Always finite and positive, with low < high, for any input.
+pub fn log_axis_range(
+    ys: impl IntoIterator<Item = (f64, f64)>,
+    optimum: Option<f64>,
+) -> Option<(f64, f64)> {
+    let (lo_lim, hi_lim) = LOG_AXIS_LIMITS;
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for (c, top) in ys {
+        if ok(c) {
+            lo = lo.min(c);
+            hi = hi.max(c);
+            if ok(top) {
+                hi = hi.max(top);
+            }
+        }
+    }
+    if let Some(o) = optimum.filter(|&o| ok(o)) {
+        lo = lo.min(o);
+        hi = hi.max(o);
+    }
+    if !ok(lo) {
+        return None;
+    }
+    let hi = (hi * 1.25).clamp(lo_lim * 100.0, hi_lim);
+    // At most 12 decades: plotters' log-axis ticks took forever over ~600 (5e-324 to 1e300).
+    let lo = (lo / 1.25).max(hi / 1e12).clamp(lo_lim, hi / 10.0);
+    Some((lo, hi))
 }
 
 /// The lines of every directory in `dirs`, read by `read`; a label that an earlier directory
@@ -153,19 +202,12 @@ fn draw(
     let pts = lines
         .iter()
         .flat_map(|l| l.points.iter().filter(|p| p.0 > 0));
-    let (mut xmax, mut ymin, mut ymax) = (1.0f64, f64::INFINITY, 0.0f64);
-    for p in pts {
-        xmax = xmax.max(p.0 as f64);
-        ymin = ymin.min(p.1);
-        ymax = ymax.max(p.1 + p.2);
-    }
-    if let Some(o) = optimum {
-        ymin = ymin.min(o);
-    }
-    if !(ymin.is_finite() && ymin > 0.0 && ymax > 0.0) {
-        return Err("no positive costs at shot counts > 0 to draw".into());
-    }
-    let (ymin, ymax) = (ymin * 0.8, ymax * 1.25);
+    let xmax = pts.clone().fold(1.0f64, |m, p| m.max(p.0 as f64));
+    let Some((ymin, ymax)) = log_axis_range(pts.map(|p| (p.1, p.1 + p.2)), optimum) else {
+        return Err("no positive finite costs at shot counts > 0 to draw".into());
+    };
+    // Values beyond the axis are drawn at its edge.
+    let clamp = move |y: f64| y.clamp(ymin, ymax);
     let root = BitMapBackend::new(out, (1100, 750)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -186,7 +228,7 @@ fn draw(
         let p: Vec<&(u64, f64, f64)> = l.points.iter().filter(|p| p.0 > 0).collect();
         chart
             .draw_series(LineSeries::new(
-                p.iter().map(|q| (q.0 as f64, q.1)),
+                p.iter().map(|q| (q.0 as f64, clamp(q.1))),
                 color.stroke_width(2),
             ))?
             .label(l.label.clone())
@@ -199,12 +241,19 @@ fn draw(
                 .enumerate()
                 .filter(|(j, _)| j % step == (i % step))
                 .map(|(_, q)| {
-                    let lo = (q.1 - q.2).max(ymin);
-                    ErrorBar::new_vertical(q.0 as f64, lo, q.1, q.1 + q.2, color.stroke_width(1), 6)
+                    ErrorBar::new_vertical(
+                        q.0 as f64,
+                        clamp(q.1 - q.2),
+                        clamp(q.1),
+                        clamp(q.1 + q.2),
+                        color.stroke_width(1),
+                        6,
+                    )
                 }),
         )?;
     }
-    if let Some(o) = optimum {
+    if let Some(o) = optimum.filter(|o| o.is_finite() && *o > 0.0) {
+        let o = clamp(o);
         chart
             .draw_series(DashedLineSeries::new(
                 vec![(1.0, o), (xmax * 1.1, o)],
@@ -224,4 +273,77 @@ fn draw(
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn finite() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            Just(f64::MAX),
+            Just(1.7e308),
+            Just(1e308),
+            Just(f64::MIN_POSITIVE),
+            Just(5e-324),
+            Just(0.0),
+            Just(-1e308),
+            -f64::MAX..f64::MAX,
+            1e-300..1e300f64,
+        ]
+    }
+
+    proptest! {
+        /// Any finite costs give a finite positive axis with low < high, or `None` only when
+        /// no cost is positive.
+        #[test]
+        fn axis_range_is_finite_for_finite_costs(
+            v in proptest::collection::vec((finite(), finite()), 1..20),
+            opt in proptest::option::of(finite()),
+        ) {
+            let ys: Vec<(f64, f64)> = v.iter().map(|&(c, s)| (c, c + s.abs())).collect();
+            let any_pos = v.iter().any(|p| p.0 > 0.0) || opt.is_some_and(|o| o > 0.0);
+            match log_axis_range(ys, opt) {
+                None => prop_assert!(!any_pos),
+                Some((lo, hi)) => {
+                    prop_assert!(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo < hi);
+                    prop_assert!(lo >= LOG_AXIS_LIMITS.0 && hi <= LOG_AXIS_LIMITS.1);
+                }
+            }
+        }
+
+        /// mean_std of finite values is finite (no overflow in the sum or the squares).
+        #[test]
+        fn mean_std_is_finite_for_finite_values(v in proptest::collection::vec(finite(), 1..20)) {
+            let (m, s) = mean_std(&v);
+            prop_assert!(m.is_finite() && s.is_finite() && s >= 0.0, "{v:?}: {m} {s}");
+        }
+    }
+
+    /// The two cases draw a figure (before: 1.7e308 spun forever; two runs at 1e308
+    /// said "no positive costs"), and so do costs at both ends of f64.
+    #[test]
+    fn extreme_costs_are_drawn() {
+        let dir = tempfile::tempdir().unwrap();
+        for (i, rows) in [
+            "crkr,0,1,1.7e308\ncrkr,0,2,1.7e308\n",
+            "crkr,0,1,1e308\ncrkr,1,1,1e308\ncrkr,0,2,1e308\ncrkr,1,2,1e308\n",
+            "crkr,0,1,5e-324\ncrkr,0,10,1.7976931348623157e308\n",
+        ]
+        .iter()
+        .enumerate()
+        {
+            let d = dir.path().join(format!("r{i}"));
+            std::fs::create_dir(&d).unwrap();
+            std::fs::write(
+                d.join("curve.csv"),
+                format!("algo,run,shots,test_cost\n{rows}"),
+            )
+            .unwrap();
+            let png = dir.path().join(format!("r{i}.png"));
+            plot(&[d], &png, "extreme").unwrap();
+            assert!(std::fs::metadata(&png).unwrap().len() > 0);
+        }
+    }
 }

@@ -60,7 +60,7 @@ fn draw_fig9(
         .margin_right(35)
         .x_label_area_size(50)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0f64..xmax, 0.0f64..ymax * 1.05)?;
+        .build_cartesian_2d(0.0f64..xmax, 0.0f64..(ymax * 1.05).min(f64::MAX))?;
     chart
         .configure_mesh()
         .x_desc("number of rollouts")
