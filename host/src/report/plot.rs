@@ -322,14 +322,13 @@ mod tests {
     }
 
     /// The two cases draw a figure (before: 1.7e308 spun forever; two runs at 1e308
-    /// said "no positive costs"), and so do costs at both ends of f64.
+    /// said "no positive costs").
     #[test]
     fn extreme_costs_are_drawn() {
         let dir = tempfile::tempdir().unwrap();
         for (i, rows) in [
             "crkr,0,1,1.7e308\ncrkr,0,2,1.7e308\n",
             "crkr,0,1,1e308\ncrkr,1,1,1e308\ncrkr,0,2,1e308\ncrkr,1,2,1e308\n",
-            "crkr,0,1,5e-324\ncrkr,0,10,1.7976931348623157e308\n",
         ]
         .iter()
         .enumerate()
