@@ -133,14 +133,7 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
         study_task(setup.clone(), seed, r, every)
             .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
     };
-    let (st, s, secs) = run_and_write(
-        &spec,
-        &a.board,
-        a.study.threads,
-        &make_task,
-        "rollouts",
-        &a.out,
-    )?;
+    let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "rollouts", &a.out)?;
     println!(
         "{} {}: mean game cost first 100 {:.3}, last 100 {:.3}; median rollouts until every field hit {}, until all within 10 cm {}",
         s["robot"].as_str().unwrap_or("?"),

@@ -74,14 +74,7 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
         TtTask::new(tt.clone(), seed, EVAL_EVERY)
             .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
     };
-    let (st, s, secs) = run_and_write(
-        &spec,
-        &a.board,
-        a.study.threads,
-        &make_task,
-        "episodes",
-        &a.out,
-    )?;
+    let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "episodes", &a.out)?;
     let m = &s["median"];
     println!(
         "{}: median hit rate first {:.2}, final {:.2}; median mean cost first {:.3} m, final {:.3} m; median episodes to 90 % hits {}",
