@@ -125,6 +125,24 @@ fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
     dst.extend(src.iter().map(|&v| T::from_f64(v)));
 }
 
+/// The first of a task's demonstrations (the initial example, whose meta-parameters are the
+/// prior mean), after checking that there is one and that all have its dimensions. Used by the
+/// in-process learner and by the board's ([`super::remote::RemoteCrkr`]).
+pub fn first_demonstration(demos: &[InitialExample]) -> Result<&InitialExample, LearnError> {
+    let init = demos
+        .first()
+        .ok_or(LearnError::Config(ConfigError::NoDemonstration {
+            task: "the task",
+        }))?;
+    if demos
+        .iter()
+        .any(|d| d.state.len() != init.state.len() || d.meta.len() != init.meta.len())
+    {
+        return Err(ConfigError::InconsistentDemonstrations.into());
+    }
+    Ok(init)
+}
+
 impl<T: Real> CrkrLearner<T> {
     /// A CrKR learner holding the demonstrations `demos` (the first is the initial example and
     /// gives the prior mean γ⁰), with its own generator seeded by `seed`. Each demonstration is
@@ -137,19 +155,9 @@ impl<T: Real> CrkrLearner<T> {
         demos: &[InitialExample],
         seed: u64,
     ) -> Result<Self, LearnError> {
-        let init = demos
-            .first()
-            .ok_or(LearnError::Config(ConfigError::NoDemonstration {
-                task: "the task",
-            }))?;
+        let init = first_demonstration(demos)?;
         let ds = init.state.len();
         let dg = init.meta.len();
-        if demos
-            .iter()
-            .any(|d| d.state.len() != ds || d.meta.len() != dg)
-        {
-            return Err(ConfigError::InconsistentDemonstrations.into());
-        }
         if opts.bandwidths.len() != ds || opts.exploration_scale.len() != dg {
             let (option, expected, got) = if opts.bandwidths.len() != ds {
                 ("bandwidths", ds, opts.bandwidths.len())

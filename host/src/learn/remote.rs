@@ -294,17 +294,7 @@ impl RemoteCrkr {
         limits: &[(f64, f64)],
         seed: u64,
     ) -> Result<Self, LearnError> {
-        let init = demos
-            .first()
-            .ok_or(LearnError::Config(ConfigError::NoDemonstration {
-                task: "the task",
-            }))?;
-        if demos
-            .iter()
-            .any(|d| d.state.len() != init.state.len() || d.meta.len() != init.meta.len())
-        {
-            return Err(ConfigError::InconsistentDemonstrations.into());
-        }
+        let init = super::crkr::first_demonstration(demos)?;
         let config = learner_config(opts, init)?;
         if limits.len() != init.meta.len()
             || !limits
