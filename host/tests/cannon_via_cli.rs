@@ -1,6 +1,8 @@
 //! `metaprim cannon --via ...`: the CrKR policy on a board behind a link writes the same files as
-//! the in-process f32 learner with the same seed, over a clean and a faulty loopback, over TCP
-//! (a `metaprim link serve` board) and under QEMU; bad `--via`/`--link-faults` input exits 2.
+//! the in-process f32 learner with the same seed and the same widths (`--bandwidths-from
+//! optimum`, a board's default: it cannot change its widths during a run), over a clean and a
+//! faulty loopback, over TCP (a `metaprim link serve` board) and under QEMU; bad
+//! `--via`/`--link-faults` input exits 2.
 
 mod common;
 
@@ -45,7 +47,12 @@ fn resends(stderr: &str) -> u64 {
 #[test]
 fn loopback_equals_in_process_f32_clean_and_faulty() {
     let (f32_dir, clean, faulty) = (tmp("via-f32"), tmp("via-loop"), tmp("via-faulty"));
-    cannon(&f32_dir, "2", "400", &["--scalar", "f32"]);
+    cannon(
+        &f32_dir,
+        "2",
+        "400",
+        &["--scalar", "f32", "--bandwidths-from", "optimum"],
+    );
     let e = cannon(&clean, "2", "400", &["--via", "loopback"]);
     assert_eq!(resends(&e), 0);
     assert!(e.contains(", 0 clamped"), "{e}");
@@ -108,7 +115,12 @@ fn tcp_board_equals_in_process_f32() {
     let board = serve();
     let via = format!("tcp:127.0.0.1:{}", board.port);
     let (f32_dir, tcp, faulty) = (tmp("tcp-f32"), tmp("tcp"), tmp("tcp-faulty"));
-    cannon(&f32_dir, "2", "200", &["--scalar", "f32"]);
+    cannon(
+        &f32_dir,
+        "2",
+        "200",
+        &["--scalar", "f32", "--bandwidths-from", "optimum"],
+    );
     // Two runs take the one board in turn.
     cannon(&tcp, "2", "200", &["--via", &via]);
     assert_same_files(&f32_dir, &tcp);
@@ -120,7 +132,12 @@ fn tcp_board_equals_in_process_f32() {
     );
     assert!(resends(&e) > 0, "{e}");
     let one = tmp("tcp-f32-one");
-    cannon(&one, "1", "100", &["--scalar", "f32"]);
+    cannon(
+        &one,
+        "1",
+        "100",
+        &["--scalar", "f32", "--bandwidths-from", "optimum"],
+    );
     assert_same_files(&one, &faulty);
     // `link check` over the same board.
     let o = metaprim(&["link", "check", "--via", &via, "--count", "50"]);
@@ -157,7 +174,12 @@ fn qemu_board_equals_in_process_f32() {
         return;
     }
     let (f32_dir, q) = (tmp("qemu-f32"), tmp("qemu"));
-    cannon(&f32_dir, "1", "300", &["--scalar", "f32"]);
+    cannon(
+        &f32_dir,
+        "1",
+        "300",
+        &["--scalar", "f32", "--bandwidths-from", "optimum"],
+    );
     let e = cannon(&q, "1", "300", &["--via", "qemu", "--link-faults", "0.05"]);
     assert!(resends(&e) > 0, "{e}");
     assert_same_files(&f32_dir, &q);

@@ -6,7 +6,8 @@
 //! defaults ([`LearnerArgs::resolve`]), and an option given for a learner it does not apply to is
 //! an error that names it (exit 2), never silently ignored.
 
-use crate::learn::crkr::{Acceptance, Prior};
+use crate::learn::creps::{Features, MAX_WINDOW};
+use crate::learn::crkr::{Acceptance, Prior, MAX_PILOT};
 use crate::learn::remote::MAX_FAULT_RATE;
 use crate::learn::rwr::ShotSet;
 use crate::learn::{Algo, LearnerSpec, Scalar};
@@ -88,6 +89,30 @@ pub enum RwrSetArg {
     Buffer,
 }
 
+/// `--bandwidths-from` choices: where CrKR's kernel widths come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BandwidthsFrom {
+    /// The learner's own data: leave-one-out on the accepted samples of a pilot phase of the
+    /// run (`--bandwidth-pilot` episodes, counted in the run's budget).
+    Samples,
+    /// The oracle: leave-one-out before the runs against the task's per-state optimum (the
+    /// cannon only; kept for comparison).
+    Optimum,
+}
+
+/// `--buffer` choices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BufferArg {
+    /// The task's bounded buffer with its eviction policy (default).
+    Bounded,
+    /// The paper's: every accepted sample is kept (capacity = episodes + demonstrations, at
+    /// most 4096; no eviction, no forgetting window).
+    Paper,
+}
+
+/// Default pilot phase of `--bandwidths-from samples`, episodes.
+pub const DEFAULT_PILOT: u64 = 200;
+
 /// The learner and its options.
 #[derive(Args, Debug, Clone)]
 pub struct LearnerArgs {
@@ -109,9 +134,22 @@ pub struct LearnerArgs {
     #[arg(long)]
     pub eviction: Option<String>,
     /// CrKR kernel bandwidths, one per state dimension [default: the task's; for the cannon,
-    /// chosen by leave-one-out cross-validation before the runs].
+    /// chosen from the learner's own samples, see --bandwidths-from].
     #[arg(long, value_delimiter = ',')]
     pub bandwidths: Option<Vec<f64>>,
+    /// Where CrKR's kernel widths come from: samples (leave-one-out on the run's own pilot
+    /// phase) or optimum (the oracle: the task's per-state optimum, cannon only) [default:
+    /// samples for the cannon's crkr; the task's fixed widths elsewhere].
+    #[arg(long, value_enum, conflicts_with = "bandwidths")]
+    pub bandwidths_from: Option<BandwidthsFrom>,
+    /// Episodes of the pilot phase of --bandwidths-from samples, 1 to 1000 (counted in the
+    /// run's budget) [default: 200].
+    #[arg(long)]
+    pub bandwidth_pilot: Option<u64>,
+    /// CrKR buffer: bounded (the task's capacity and eviction) or paper (keep every accepted
+    /// sample) [default: bounded].
+    #[arg(long, value_enum)]
+    pub buffer: Option<BufferArg>,
     /// CrKR prior mean: initial (γ⁰) or zero (the literal formula) [default: initial].
     #[arg(long, value_enum)]
     pub prior: Option<Prior>,
@@ -122,8 +160,8 @@ pub struct LearnerArgs {
     /// CrKR variance: text (with + λ) or box (Algorithm 1's box) [default: text].
     #[arg(long, value_enum)]
     pub variance: Option<VarianceArg>,
-    /// Per meta-parameter multiplier of the exploration σ: CrKR's σ(s) and RWR's σ₀ [default:
-    /// the task's].
+    /// Per meta-parameter multiplier of the exploration σ: CrKR's σ(s), RWR's and C-REPS's σ₀
+    /// [default: the task's].
     #[arg(long, value_delimiter = ',', alias = "exploration")]
     pub exploration_scale: Option<Vec<f64>>,
     /// CrKR forgetting window: samples stored more than this many episodes ago are dropped
@@ -172,6 +210,21 @@ pub struct LearnerArgs {
     /// Shots of the CrKR teacher run of gpr-final.
     #[arg(long)]
     pub teacher_shots: Option<u64>,
+    /// C-REPS KL bound ε (> 0) [default: 2].
+    #[arg(long)]
+    pub creps_epsilon: Option<f64>,
+    /// C-REPS window: the most recent episodes an update uses, 2 to 100000 [default: 100].
+    #[arg(long)]
+    pub creps_window: Option<usize>,
+    /// C-REPS episodes between updates [default: 25].
+    #[arg(long)]
+    pub creps_update_every: Option<usize>,
+    /// C-REPS initial exploration σ₀ (times --exploration-scale) [default: 1].
+    #[arg(long)]
+    pub creps_sigma: Option<f64>,
+    /// C-REPS state features of the policy mean and the baseline [default: quadratic].
+    #[arg(long, value_enum)]
+    pub creps_features: Option<Features>,
 }
 
 /// Parses `--eviction`.
@@ -222,8 +275,16 @@ fn positive_list(name: &str, v: &[f64], len: usize, what: &str) -> Result<Vec<f6
 
 impl LearnerArgs {
     /// The options given on the command line, by name, with whether each was given.
-    fn given(&self) -> [(&'static str, bool); 24] {
+    fn given(&self) -> [(&'static str, bool); 32] {
         [
+            ("--bandwidths-from", self.bandwidths_from.is_some()),
+            ("--bandwidth-pilot", self.bandwidth_pilot.is_some()),
+            ("--buffer", self.buffer.is_some()),
+            ("--creps-epsilon", self.creps_epsilon.is_some()),
+            ("--creps-window", self.creps_window.is_some()),
+            ("--creps-update-every", self.creps_update_every.is_some()),
+            ("--creps-sigma", self.creps_sigma.is_some()),
+            ("--creps-features", self.creps_features.is_some()),
             ("--scalar", self.scalar.is_some()),
             ("--lambda", self.lambda.is_some()),
             ("--capacity", self.capacity.is_some()),
@@ -260,7 +321,9 @@ impl LearnerArgs {
                 a.uses_crkr() || rwr_buffer
             }
             "--exploration-scale" => a != Algo::Fd,
+            "--bandwidth-pilot" => a == Algo::Crkr,
             n if n.starts_with("--rwr-") => a == Algo::Rwr,
+            n if n.starts_with("--creps-") => a == Algo::Creps,
             n if n.starts_with("--fd-") => a == Algo::Fd,
             "--gp-noise" => matches!(a, Algo::GprPrior | Algo::GprFinal),
             "--teacher-shots" => a == Algo::GprFinal,
@@ -306,6 +369,38 @@ impl LearnerArgs {
         if let Some(h) = &self.bandwidths {
             c.bandwidths = positive_list("--bandwidths", h, state_dim, "one per state dimension")?;
             spec.cv = false;
+            c.bandwidth_pilot = None;
+        }
+        match self.bandwidths_from {
+            Some(BandwidthsFrom::Samples) => {
+                if self.algo != Algo::Crkr {
+                    return Err(format!(
+                        "--bandwidths-from samples: only --algo crkr chooses its widths from its own samples, not {} (use optimum or --bandwidths)",
+                        self.algo.as_str()
+                    ));
+                }
+                spec.cv = false;
+                c.bandwidth_pilot = Some(c.bandwidth_pilot.unwrap_or(DEFAULT_PILOT));
+            }
+            Some(BandwidthsFrom::Optimum) => {
+                spec.cv = true;
+                c.bandwidth_pilot = None;
+            }
+            None => {}
+        }
+        if let Some(n) = self.bandwidth_pilot {
+            if !(1..=MAX_PILOT).contains(&n) {
+                return Err(format!(
+                    "--bandwidth-pilot must be between 1 and {MAX_PILOT}, got {n}"
+                ));
+            }
+            if c.bandwidth_pilot.is_none() {
+                return Err(
+                    "--bandwidth-pilot needs --bandwidths-from samples (the widths here are not chosen from samples)"
+                        .into(),
+                );
+            }
+            c.bandwidth_pilot = Some(n);
         }
         if let Some(p) = self.prior {
             c.prior = p;
@@ -322,7 +417,8 @@ impl LearnerArgs {
         if let Some(e) = &self.exploration_scale {
             let e = positive_list("--exploration-scale", e, meta_dim, "one per meta-parameter")?;
             c.exploration_scale = e.clone();
-            spec.rwr.sigma_scale = e;
+            spec.rwr.sigma_scale = e.clone();
+            spec.creps.sigma_scale = e;
         }
         match self.max_age {
             Some(0) => return Err("--max-age must be at least 1".into()),
@@ -398,7 +494,103 @@ impl LearnerArgs {
             }
             spec.gpr.teacher_shots = v;
         }
+        let p = &mut spec.creps;
+        if let Some(v) = self.creps_epsilon {
+            p.epsilon = positive("--creps-epsilon", v)?;
+        }
+        if let Some(v) = self.creps_window {
+            if !(2..=MAX_WINDOW).contains(&v) {
+                return Err(format!(
+                    "--creps-window must be between 2 and {MAX_WINDOW}, got {v}"
+                ));
+            }
+            p.window = v;
+        }
+        if let Some(v) = self.creps_update_every {
+            if v == 0 {
+                return Err("--creps-update-every must be at least 1".into());
+            }
+            p.update_every = v;
+        }
+        if let Some(v) = self.creps_sigma {
+            p.sigma0 = positive("--creps-sigma", v)?;
+        }
+        if let Some(f) = self.creps_features {
+            p.features = f;
+        }
         Ok(spec)
+    }
+
+    /// Settles where CrKR's widths come from once the task and the link are known: `optimum`
+    /// needs a task with a per-state optimum (`has_optimum`); `samples` changes the widths
+    /// during a run, which a board (`on_board`) cannot (its configuration is fixed when it is
+    /// set up). Where the task's *default* is `samples` but cannot apply (a GPR learner, a
+    /// board), the default falls back to the oracle, as before `--bandwidths-from` existed, so
+    /// those commands keep their results.
+    pub fn settle_bandwidths(
+        &self,
+        spec: &mut LearnerSpec,
+        on_board: bool,
+        has_optimum: bool,
+    ) -> Result<(), String> {
+        match self.bandwidths_from {
+            Some(BandwidthsFrom::Optimum) if !has_optimum => {
+                return Err("--bandwidths-from optimum needs the task's per-state optimum, which this task does not know: use --bandwidths-from samples or --bandwidths".into());
+            }
+            Some(BandwidthsFrom::Samples) if on_board => {
+                return Err("--bandwidths-from samples changes the kernel widths during a run, and a board's are fixed when it is configured: use --bandwidths-from optimum or --bandwidths with --via".into());
+            }
+            Some(_) => return Ok(()),
+            None => {}
+        }
+        let c = &mut spec.crkr;
+        if c.bandwidth_pilot.is_some() && (spec.algo != Algo::Crkr || on_board) {
+            if self.bandwidth_pilot.is_some() {
+                return Err("--bandwidth-pilot needs --algo crkr in process (no --via)".into());
+            }
+            c.bandwidth_pilot = None;
+            spec.cv = has_optimum;
+        }
+        Ok(())
+    }
+
+    /// Applies `--buffer paper` for a study of `episodes` episodes on a task with `demos`
+    /// demonstrations: capacity = every sample the run could offer (episodes + demonstrations),
+    /// at most [`MAX_CAPACITY`], oldest-first eviction (never reached) and no forgetting
+    /// window. It conflicts with `--capacity`, `--eviction` and `--max-age`. Returns whether the
+    /// paper's buffer is used.
+    pub fn apply_buffer(
+        &self,
+        spec: &mut LearnerSpec,
+        episodes: u64,
+        demos: usize,
+    ) -> Result<bool, String> {
+        if self.buffer != Some(BufferArg::Paper) {
+            return Ok(false);
+        }
+        for (name, given) in [
+            ("--capacity", self.capacity.is_some()),
+            ("--eviction", self.eviction.is_some()),
+            ("--max-age", self.max_age.is_some()),
+        ] {
+            if given {
+                return Err(format!(
+                    "--buffer paper keeps every accepted sample: drop {name}"
+                ));
+            }
+        }
+        let need = episodes.saturating_add(demos as u64);
+        if need > MAX_CAPACITY as u64 {
+            return Err(format!(
+                "--buffer paper needs a capacity of episodes + demonstrations = {need}, more than {MAX_CAPACITY}: run at most {} episodes",
+                MAX_CAPACITY.saturating_sub(demos)
+            ));
+        }
+        let c = &mut spec.crkr;
+        c.capacity = (need as usize).max(2);
+        c.eviction = Eviction::Oldest;
+        c.max_age = None;
+        Ok(true)
     }
 }
 

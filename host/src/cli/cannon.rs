@@ -1,7 +1,8 @@
 //! `metaprim cannon`: the toy-cannon benchmark of paper sec. 3.1 (Fig. 4, 5, 6).
 //!
-//! `metaprim cannon --algo crkr|rwr|fd|gpr-prior|gpr-final --runs R --shots N --seed S
-//! [--lambda L] [--capacity C] [--eviction POLICY] [--scalar f64|f32] [--out DIR]`
+//! `metaprim cannon --algo crkr|rwr|fd|gpr-prior|gpr-final|creps --runs R --shots N --seed S
+//! [--lambda L] [--capacity C] [--eviction POLICY] [--scalar f64|f32]
+//! [--bandwidths-from samples|optimum] [--buffer bounded|paper] [--out DIR]`
 //!
 //! Behaviour:
 //! - R independent runs of N shots each (GPR: N demonstrations), in parallel over the cores
@@ -11,7 +12,9 @@
 //! - Writes `DIR/curve.csv` (`algo,run,shots,test_cost`, the mean policy's mean cost on the test
 //!   set at ~20 log-spaced shot counts per decade and at N) and `DIR/summary.json` (test states,
 //!   per-state physical optimum, `optimum_mean`, per run `final_test_cost`, `shots_to_5pct`,
-//!   `shots_to_1pct`, and their `median`; formats: [`crate::report`]). Prints one line with the
+//!   `shots_to_1pct`, and their `median`; formats: [`crate::report`]) and `DIR/impact.csv`
+//!   (`algo,run,shots,sq_impact_error`: the mean policy's mean squared impact error on the test
+//!   set at the same points, for Fig. 4's squared-error panel). Prints one line with the
 //!   medians and one with the wall time and shots per second; a progress bar (stderr) shows
 //!   shots done and shots per second.
 //! - `--lambda-sweep` runs CrKR for λ ∈ {0.25, 0.5, 1, 2} into `DIR/lambda-<λ>/` and writes the
@@ -22,9 +25,15 @@
 //!
 //! Defaults and why (measured on the cannon, BENCHMARKS.md "Toy cannon (issue 3)"):
 //! - `--runs 10 --shots 20000`: the paper's study size and its CrKR horizon.
-//! - CrKR: `--lambda 0.5` (the paper's); bandwidths cross-validated before the runs unless
-//!   `--bandwidths` is given (the paper's way; it picks wider kernels, (0.5, 1.2), than a hand
-//!   choice of 0.3, 0.3, which needed over 10 000 shots to 5 % where CV took 3548, 2 runs);
+//! - CrKR: `--lambda 0.5` (the paper's); bandwidths from the learner's own samples
+//!   (`--bandwidths-from samples`, issue 13): each run starts at 0.3, 0.3 and after a pilot of
+//!   200 shots (counted in its budget) picks its widths by leave-one-out on the accepted pilot
+//!   samples ([`crate::learn::crkr::CrkrLearner::with_pilot`]). `--bandwidths-from optimum` is
+//!   the earlier default, kept for comparison: cross-validation before the runs against the
+//!   per-state physical optimum, an oracle (it picks (0.5, 1.2), where a hand choice of 0.3,
+//!   0.3 needed over 10 000 shots to 5 % and CV took 3548, 2 runs). With `--via` and for the
+//!   GPR learners the default stays the oracle (a board cannot change its widths during a run);
+//!   `--bandwidths` fixes them;
 //!   `--capacity 100 --eviction cell:0.5 --exploration-scale 3,3`
 //!   (a small buffer turns over fast, cells keep every region covered, a wide search finds
 //!   better shots sooner; see [`crate::learn::crkr`]); `--prior initial` (the initial example is
@@ -38,20 +47,25 @@
 //!   on 2-run x 500 000-shot sweeps, see [`crate::learn::fd::FdConfig`]).
 //! - GPR: noise 0.1; `gpr-final`'s teacher is a 10 000-shot CrKR run; N is capped at 4000
 //!   (a dense refit at every evaluation point).
+//! - C-REPS: ε 2, window 100, an update every 25 shots (BOLeRo's defaults), quadratic state
+//!   features, σ₀ = 1 m/s like RWR's (see [`crate::learn::creps`]).
+//! - `--buffer paper`: CrKR keeps every accepted sample (capacity = N + 1, at most 4096, so
+//!   N ≤ 4095), as the paper does; the curve is labelled `crkr-paper-buffer`.
 //!
 //! With `--via loopback|serial:PATH[@BAUD]|tcp:HOST:PORT|qemu` the CrKR policy lives on a board
 //! behind a link ([`crate::learn::remote`]): the board computes in f32, so the files equal those
 //! of `--scalar f32` with the same seed, also with `--link-faults RATE`. A loopback board per run
 //! keeps the runs parallel; a port, a socket or QEMU is one board that the runs take in turn.
 
-use super::args::{BoardArgs, LearnerArgs, StudyArgs};
+use super::args::{BoardArgs, LearnerArgs, StudyArgs, DEFAULT_PILOT};
 use super::study::{run_and_write, Learners};
+use crate::learn::creps::CrepsConfig;
 use crate::learn::crkr::CrkrOptions;
 use crate::learn::fd::FdConfig;
 use crate::learn::rwr::RwrConfig;
 use crate::learn::{Algo, GprOptions, LearnError, LearnerSpec, Scalar};
 use crate::report;
-use crate::sim::cannon::{Cannon, TEST_STATES};
+use crate::sim::cannon::{impact_csv, Cannon, TEST_STATES};
 use crate::sim::Task;
 use crate::study::{StudyRecord, StudySpec};
 use clap::Args;
@@ -94,11 +108,15 @@ pub fn learner_defaults() -> LearnerSpec {
     LearnerSpec {
         algo: Algo::Crkr,
         scalar: Scalar::F64,
-        cv: true,
-        crkr: CrkrOptions::default(),
+        cv: false,
+        crkr: CrkrOptions {
+            bandwidth_pilot: Some(DEFAULT_PILOT),
+            ..CrkrOptions::default()
+        },
         rwr: RwrConfig::default(),
         fd: FdConfig::default(),
         gpr: GprOptions::default(),
+        creps: CrepsConfig::default(),
     }
 }
 
@@ -118,6 +136,9 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<StudySpec, String> {
         ));
     }
     let mut learner = a.learner.resolve(learner_defaults(), 2, 2)?;
+    a.learner
+        .settle_bandwidths(&mut learner, a.board.via.is_some(), true)?;
+    let paper_buffer = a.learner.apply_buffer(&mut learner, a.shots, 1)?;
     a.board.check(&mut learner, a.learner.scalar.is_some())?;
     if matches!(learner.algo, Algo::GprPrior | Algo::GprFinal) && a.shots > 4000 {
         return Err("GPR refits a dense GP at every evaluation: use --shots <= 4000".into());
@@ -132,8 +153,8 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<StudySpec, String> {
         runs: a.study.runs,
         episodes: a.shots,
         seed: a.study.seed,
+        label: paper_buffer.then(|| format!("{}-paper-buffer", learner.label())),
         learner,
-        label: None,
     })
 }
 
@@ -166,6 +187,8 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
     let make_task = move |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(seed, n)) };
     if !a.lambda_sweep {
         let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "shots", &a.out)?;
+        let p = a.out.join("impact.csv");
+        report::write_atomic(&p, &impact_csv(&st)).map_err(|e| format!("{}: {e}", p.display()))?;
         report_line(&st, &s, secs);
         return Ok(());
     }

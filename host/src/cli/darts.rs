@@ -82,13 +82,17 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<StudySpec, String> {
         return Err("--eval-every must be at least 1".into());
     }
     let mut learner = a.learner.resolve(learner_defaults(a.robot), 2, 3)?;
+    a.learner
+        .settle_bandwidths(&mut learner, a.board.via.is_some(), false)?;
+    // The dart task holds one demonstration, the initial example.
+    let paper_buffer = a.learner.apply_buffer(&mut learner, a.rollouts, 1)?;
     a.board.check(&mut learner, a.learner.scalar.is_some())?;
     if !matches!(
         learner.algo,
-        crate::learn::Algo::Crkr | crate::learn::Algo::Rwr
+        crate::learn::Algo::Crkr | crate::learn::Algo::Rwr | crate::learn::Algo::Creps
     ) {
         return Err(format!(
-            "darts runs --algo crkr or rwr, not {}",
+            "darts runs --algo crkr, rwr or creps, not {}",
             learner.algo.as_str()
         ));
     }
@@ -96,8 +100,8 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<StudySpec, String> {
         runs: a.study.runs,
         episodes: a.rollouts,
         seed: a.study.seed,
+        label: paper_buffer.then(|| format!("{}-paper-buffer", learner.label())),
         learner,
-        label: None,
     })
 }
 

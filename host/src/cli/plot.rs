@@ -19,10 +19,32 @@ pub struct PlotArgs {
     /// runs)"].
     #[arg(long)]
     pub title: Option<String>,
+    /// Fig. 4's squared-error panel instead: the median squared impact error of the mean policy
+    /// on the test set against shots, from each cannon directory's `impact.csv`; prints each
+    /// line's last value.
+    #[arg(long)]
+    pub sq_impact_error: bool,
 }
 
 /// Runs `metaprim plot`.
 pub fn run(a: &PlotArgs) -> Result<(), String> {
+    if a.sq_impact_error {
+        let title = a
+            .title
+            .as_deref()
+            .unwrap_or("Toy cannon: squared impact error against shots (median, ± std)");
+        let lines = crate::report::plot::plot_impact(&a.dirs, &a.out, title)?;
+        for l in &lines {
+            if let Some(&(x, m, sd)) = l.points.last() {
+                println!(
+                    "{}: median squared impact error {m:.6e} m² (± {sd:.2e}) at {x} shots",
+                    l.label
+                );
+            }
+        }
+        println!("wrote {}", a.out.display());
+        return Ok(());
+    }
     if a.dirs
         .iter()
         .all(|d| crate::report::plot_darts::is_darts_dir(d))

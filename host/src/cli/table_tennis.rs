@@ -55,13 +55,20 @@ pub fn spec_from_args(a: &TableTennisArgs) -> Result<StudySpec, String> {
             learner.algo.as_str()
         ));
     }
+    a.learner
+        .settle_bandwidths(&mut learner, a.board.via.is_some(), false)?;
+    let paper_buffer = a.learner.apply_buffer(
+        &mut learner,
+        a.episodes,
+        crate::sim::table_tennis::demo::N_DEMOS,
+    )?;
     a.board.check(&mut learner, a.learner.scalar.is_some())?;
     Ok(StudySpec {
         runs: a.study.runs,
         episodes: a.episodes,
         seed: a.study.seed,
+        label: paper_buffer.then(|| format!("{}-paper-buffer", learner.label())),
         learner,
-        label: None,
     })
 }
 

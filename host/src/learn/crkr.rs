@@ -88,6 +88,12 @@ pub struct CrkrOptions {
     /// addition for the Kuka's drift (see BENCHMARKS.md "Darts"). It is the core's
     /// [`Config::max_age`] (the same code runs on a board), at most `u32::MAX`.
     pub max_age: Option<u64>,
+    /// Choose the bandwidths from the learner's own data (`--bandwidths-from samples`): after
+    /// this many episodes of a pilot phase run at `bandwidths`, leave-one-out on the samples
+    /// offered to the buffer so far (see [`CrkrLearner::with_pilot`]). The pilot's episodes are
+    /// episodes of the run: they count in its budget and its curve. `None`: `bandwidths` stay.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bandwidth_pilot: Option<u64>,
 }
 
 impl Default for CrkrOptions {
@@ -102,6 +108,7 @@ impl Default for CrkrOptions {
             acceptance: Acceptance::InRange,
             exploration_scale: vec![3.0, 3.0],
             max_age: None,
+            bandwidth_pilot: None,
         }
     }
 }
@@ -118,6 +125,62 @@ pub struct CrkrLearner<T: Real> {
     s: Vec<T>,
     g: Vec<T>,
     label: String,
+    pilot: Option<Pilot>,
+    chosen: Option<Vec<f64>>,
+}
+
+/// The pilot phase of [`CrkrLearner::with_pilot`]: what it has seen so far.
+#[derive(Clone, Debug)]
+struct Pilot {
+    /// Episodes of the phase.
+    episodes: u64,
+    /// Episodes observed so far.
+    seen: u64,
+    /// Candidate bandwidths.
+    candidates: Vec<Vec<f64>>,
+    /// The samples offered to the buffer: the demonstrations, then the accepted episodes.
+    states: Vec<Vec<f64>>,
+    metas: Vec<Vec<f64>>,
+    costs: Vec<f64>,
+}
+
+/// Fewest pilot samples from which [`CrkrLearner::with_pilot`] chooses bandwidths; with fewer,
+/// the given bandwidths stay.
+pub const MIN_PILOT_SAMPLES: usize = 10;
+
+/// Largest pilot phase: the leave-one-out costs O(n³) per candidate on its n samples.
+pub const MAX_PILOT: u64 = 1000;
+
+/// Bandwidth factors of the pilot's candidates, in units of each state dimension's range: for
+/// the cannon's distances (range 2 m) 0.1 m to 2 m, for its wind (range 1 m/s) 0.05 to 1 m/s,
+/// which spans the hand choice 0.3 and the oracle's (0.5, 1.2).
+pub const PILOT_FACTORS: [f64; 8] = [0.05, 0.075, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0];
+
+/// The pilot's candidate bandwidths over the state box `bounds`: every combination of
+/// [`PILOT_FACTORS`] times each dimension's range for up to 3 dimensions (512 candidates at
+/// most), one factor for all dimensions beyond.
+pub fn pilot_candidates(bounds: &[(f64, f64)]) -> Vec<Vec<f64>> {
+    let range: Vec<f64> = bounds.iter().map(|(lo, hi)| hi - lo).collect();
+    if range.len() > 3 {
+        return PILOT_FACTORS
+            .iter()
+            .map(|f| range.iter().map(|r| f * r).collect())
+            .collect();
+    }
+    let mut out: Vec<Vec<f64>> = vec![Vec::new()];
+    for r in &range {
+        out = out
+            .into_iter()
+            .flat_map(|p| {
+                PILOT_FACTORS.iter().map(move |f| {
+                    let mut q = p.clone();
+                    q.push(f * r);
+                    q
+                })
+            })
+            .collect();
+    }
+    out
 }
 
 fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
@@ -213,7 +276,87 @@ impl<T: Real> CrkrLearner<T> {
             s,
             g,
             label: label.into(),
+            pilot: None,
+            chosen: None,
         })
+    }
+
+    /// Starts a pilot phase of `episodes` episodes over the state box `bounds`
+    /// (`--bandwidths-from samples`): the learner runs at its given bandwidths, and after the
+    /// phase's last observation it chooses new ones from the samples offered to its buffer so
+    /// far (the demonstrations and every accepted episode of the phase; with fewer than
+    /// [`MIN_PILOT_SAMPLES`] the bandwidths stay) and refactorises its buffer with them.
+    ///
+    /// The choice: leave-one-out over [`pilot_candidates`] of the kernel regression of the
+    /// *unweighted* meta-parameter function (paper sec. 2.4: hyper-parameters "can also be
+    /// obtained by approximating the unweighted meta-parameter function"), i.e. γ against s with
+    /// the same noise λ·c̄ on every sample (c̄ the pilot samples' mean cost) instead of CrKR's
+    /// λ·cᵢ ([`cross_validate_bandwidths`] with equal costs). Leave-one-out rather than the GP
+    /// marginal likelihood: its closed form is the one the oracle `--bandwidths-from optimum`
+    /// uses, so the two settings differ only in their data, and it needs no noise model beyond
+    /// CrKR's own λ. Only data a learner has: no optimum, no test set.
+    pub fn with_pilot(mut self, episodes: u64, bounds: &[(f64, f64)]) -> Self {
+        let c = &self.crkr;
+        let mut p = Pilot {
+            episodes,
+            seen: 0,
+            candidates: pilot_candidates(bounds),
+            states: Vec::new(),
+            metas: Vec::new(),
+            costs: Vec::new(),
+        };
+        for i in 0..c.len() {
+            p.states
+                .push(c.state(i).iter().map(|v| v.to_f64()).collect());
+            p.metas.push(c.meta(i).iter().map(|v| v.to_f64()).collect());
+            p.costs.push(c.cost(i).to_f64());
+        }
+        self.pilot = (episodes > 0).then_some(p);
+        self
+    }
+
+    /// The bandwidths the pilot phase chose (`None` before its end, or without one, or when it
+    /// kept the given bandwidths).
+    pub fn chosen_bandwidths(&self) -> Option<&[f64]> {
+        self.chosen.as_deref()
+    }
+
+    fn end_pilot(&mut self, p: Pilot) -> Result<(), LearnError> {
+        if p.costs.len() < MIN_PILOT_SAMPLES {
+            return Ok(());
+        }
+        let mean = p.costs.iter().sum::<f64>() / p.costs.len() as f64;
+        let equal = vec![mean; p.costs.len()];
+        let lambda = self.crkr.config().lambda.to_f64();
+        let Ok((h, _)) =
+            cross_validate_bandwidths(&p.states, &p.metas, &equal, lambda, &p.candidates)
+        else {
+            return Ok(());
+        };
+        let mut cfg = *self.crkr.config();
+        for (d, &v) in h.iter().enumerate() {
+            cfg.bandwidths[d] = T::from_f64(v);
+        }
+        self.crkr.set_config(cfg)?;
+        self.chosen = Some(h);
+        Ok(())
+    }
+
+    fn pilot_observe(&mut self, sample: Option<(&[f64], &[f64], f64)>) -> Result<(), LearnError> {
+        let Some(mut p) = self.pilot.take() else {
+            return Ok(());
+        };
+        p.seen += 1;
+        if let Some((s, g, c)) = sample {
+            p.states.push(s.to_vec());
+            p.metas.push(g.to_vec());
+            p.costs.push(c);
+        }
+        if p.seen >= p.episodes {
+            return self.end_pilot(p);
+        }
+        self.pilot = Some(p);
+        Ok(())
     }
 
     /// The core learner (samples held, evictions, ...).
@@ -251,13 +394,13 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         // acceptance rule takes are offered to the buffer.
         if self.acceptance == Acceptance::InRange && !outcome.accepted {
             self.crkr.observe(None)?;
-            return Ok(());
+            return self.pilot_observe(None);
         }
         to_t(state, &mut self.s);
         to_t(meta, &mut self.g);
         let cost = T::from_f64(outcome.cost);
         self.crkr.observe(Some((&self.s, &self.g, cost)))?;
-        Ok(())
+        self.pilot_observe(Some((state, meta, outcome.cost)))
     }
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         to_t(state, &mut self.s);

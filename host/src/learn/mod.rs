@@ -16,10 +16,13 @@
 //! - [`crkr`]: Cost-regularized Kernel Regression, the core's `Crkr` at f64 or f32.
 //! - [`remote`]: the same CrKR living on a board behind a link (loopback, serial, TCP, QEMU).
 //! - [`rwr`]: reward-weighted regression on a 5x5 RBF policy (Peters and Schaal 2008a).
+//! - [`creps`]: contextual relative entropy policy search on a Gaussian policy linear in state
+//!   features (Deisenroth, Neumann and Peters 2013), the modern baseline.
 //! - [`fd`]: finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
 //! - [`gpr`]: supervised Gaussian process regression on demonstrations (paper Fig. 5).
 //! - [`rbf`]: the shared parametric RBF policy; [`gp`]: dense kernel regression (nalgebra).
 
+pub mod creps;
 pub mod crkr;
 pub mod fd;
 pub mod gp;
@@ -47,6 +50,8 @@ pub enum Algo {
     GprPrior,
     /// GP regression on demonstrations of a final CrKR policy (paper Fig. 5).
     GprFinal,
+    /// Contextual REPS on a Gaussian policy linear in state features (Deisenroth et al. 2013).
+    Creps,
 }
 
 impl Algo {
@@ -58,6 +63,7 @@ impl Algo {
             Self::Fd => "fd",
             Self::GprPrior => "gpr-prior",
             Self::GprFinal => "gpr-final",
+            Self::Creps => "creps",
         }
     }
 
@@ -114,6 +120,8 @@ pub struct LearnerSpec {
     pub fd: fd::FdConfig,
     /// GPR options.
     pub gpr: GprOptions,
+    /// C-REPS options.
+    pub creps: creps::CrepsConfig,
 }
 
 impl LearnerSpec {
@@ -137,8 +145,14 @@ impl LearnerSpec {
         match self.algo {
             Algo::Rwr => v["rwr"] = j(&self.rwr),
             Algo::Fd => v["fd"] = j(&self.fd),
+            Algo::Creps => v["creps"] = j(&self.creps),
             a => {
                 v["bandwidths_cross_validated"] = self.cv.into();
+                if self.cv {
+                    v["bandwidths_from"] = "optimum".into();
+                } else if self.crkr.bandwidth_pilot.is_some() {
+                    v["bandwidths_from"] = "samples".into();
+                }
                 v["crkr"] = j(&self.crkr);
                 if a != Algo::Crkr {
                     v["gpr"] = j(&self.gpr);
@@ -181,18 +195,29 @@ pub type Teach<'a> = dyn FnMut(&mut dyn Learner, u64) -> Result<(), LearnError> 
 fn make_crkr(
     opts: &crkr::CrkrOptions,
     scalar: Scalar,
-    demos: &[Sample],
+    task: &TaskInfo,
     seed: u64,
 ) -> Result<Box<dyn Learner>, LearnError> {
-    Ok(match scalar {
-        Scalar::F64 => Box::new(crkr::CrkrLearner::<f64>::new(opts, demos, seed)?),
-        Scalar::F32 => Box::new(crkr::CrkrLearner::<f32>::new(opts, demos, seed)?),
-    })
+    fn build<T: metaprim_core::Real + Send + 'static>(
+        opts: &crkr::CrkrOptions,
+        task: &TaskInfo,
+        seed: u64,
+    ) -> Result<Box<dyn Learner>, LearnError> {
+        let l = crkr::CrkrLearner::<T>::new(opts, &task.demonstrations, seed)?;
+        Ok(Box::new(match opts.bandwidth_pilot {
+            Some(n) => l.with_pilot(n, &task.state_bounds),
+            None => l,
+        }))
+    }
+    match scalar {
+        Scalar::F64 => build::<f64>(opts, task, seed),
+        Scalar::F32 => build::<f32>(opts, task, seed),
+    }
 }
 
 /// Builds the learner `spec` for `task`, with its generator seeded by `seed`. CrKR (and the GPR
-/// learners' CrKR teacher) starts from all the task's demonstrations; RWR and FD start from the
-/// first one's meta-parameters. The GPR learners'
+/// learners' CrKR teacher) starts from all the task's demonstrations; RWR, FD and C-REPS start
+/// from the first one's meta-parameters. The GPR learners'
 /// CrKR teacher is seeded by `teacher_seed`; `gpr-final`'s teacher first learns through `teach`.
 pub fn make_learner(
     spec: &LearnerSpec,
@@ -203,7 +228,7 @@ pub fn make_learner(
 ) -> Result<Box<dyn Learner>, LearnError> {
     let init = task.initial()?;
     Ok(match spec.algo {
-        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, seed)?,
+        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, task, seed)?,
         Algo::Rwr => Box::new(rwr::Rwr::new(
             spec.rwr.clone(),
             &task.state_bounds,
@@ -216,9 +241,14 @@ pub fn make_learner(
             &init.meta,
             seed,
         )?),
+        Algo::Creps => Box::new(creps::Creps::new(
+            spec.creps.clone(),
+            &task.state_bounds,
+            &init.meta,
+            seed,
+        )?),
         Algo::GprPrior | Algo::GprFinal => {
-            let mut teacher =
-                make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, teacher_seed)?;
+            let mut teacher = make_crkr(&spec.crkr, spec.scalar, task, teacher_seed)?;
             if spec.algo == Algo::GprFinal {
                 teach(teacher.as_mut(), spec.gpr.teacher_shots)?;
             }

@@ -116,10 +116,20 @@ pub(crate) fn read_curve(
     dir: &Path,
     header: &str,
     cols: usize,
+    columns: [usize; 3],
+    centre: fn(&[f64]) -> f64,
+) -> Result<Vec<Line>, String> {
+    read_csv(&dir.join("curve.csv"), header, cols, columns, centre)
+}
+
+/// [`read_curve`] of any file `path` of that form.
+pub(crate) fn read_csv(
+    path: &Path,
+    header: &str,
+    cols: usize,
     [run_col, x_col, cost_col]: [usize; 3],
     centre: fn(&[f64]) -> f64,
 ) -> Result<Vec<Line>, String> {
-    let path = dir.join("curve.csv");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut it = text.lines();
     if it.next().map(str::trim) != Some(header) {
@@ -174,6 +184,37 @@ pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
     })
 }
 
+/// Reads the `impact.csv` of a `metaprim cannon` directory into one [`Line`] per algo: per
+/// number of shots, the median over runs of the mean squared impact error on the test set.
+pub fn read_impact_lines(dir: &Path) -> Result<Vec<Line>, String> {
+    read_csv(
+        &dir.join("impact.csv"),
+        crate::sim::cannon::IMPACT_HEADER,
+        4,
+        [1, 2, 3],
+        |v| super::median(v).unwrap_or(f64::NAN),
+    )
+}
+
+/// Draws Fig. 4's squared-error panel of `dirs` (their `impact.csv`) into `out`: the median
+/// squared impact error (b_x − s_x)² of the mean policy on the test set against shots, log-log.
+/// Returns the lines (for the closing report of `metaprim plot`).
+pub fn plot_impact(dirs: &[PathBuf], out: &Path, title: &str) -> Result<Vec<Line>, String> {
+    if dirs.is_empty() {
+        return Err("plot needs at least one result directory".into());
+    }
+    let lines = lines_of(dirs, read_impact_lines)?;
+    draw(
+        &lines,
+        None,
+        out,
+        title,
+        "squared impact error (b_x − s_x)², m² (log)",
+    )
+    .map_err(|e| format!("plot {}: {e}", out.display()))?;
+    Ok(lines)
+}
+
 fn optimum_of(dir: &Path) -> Option<f64> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
@@ -188,7 +229,14 @@ pub fn plot(dirs: &[PathBuf], out: &Path, title: &str) -> Result<(), String> {
     }
     let lines = lines_of(dirs, read_lines)?;
     let optimum = dirs.iter().find_map(|d| optimum_of(d));
-    draw(&lines, optimum, out, title).map_err(|e| format!("plot {}: {e}", out.display()))
+    draw(
+        &lines,
+        optimum,
+        out,
+        title,
+        "mean test cost of the mean policy (log)",
+    )
+    .map_err(|e| format!("plot {}: {e}", out.display()))
 }
 
 fn draw(
@@ -196,6 +244,7 @@ fn draw(
     optimum: Option<f64>,
     out: &Path,
     title: &str,
+    y_desc: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
     // Registering twice is harmless; an invalid font would be a build defect.
     register_bundled_font();
@@ -204,7 +253,7 @@ fn draw(
         .flat_map(|l| l.points.iter().filter(|p| p.0 > 0));
     let xmax = pts.clone().fold(1.0f64, |m, p| m.max(p.0 as f64));
     let Some((ymin, ymax)) = log_axis_range(pts.map(|p| (p.1, p.1 + p.2)), optimum) else {
-        return Err("no positive finite costs at shot counts > 0 to draw".into());
+        return Err("no positive finite values at shot counts > 0 to draw".into());
     };
     // Values beyond the axis are drawn at its edge.
     let clamp = move |y: f64| y.clamp(ymin, ymax);
@@ -219,7 +268,7 @@ fn draw(
     chart
         .configure_mesh()
         .x_desc("shots (log)")
-        .y_desc("mean test cost of the mean policy (log)")
+        .y_desc(y_desc)
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
         .draw()?;

@@ -19,7 +19,7 @@
 use super::{Evaluation, Optimum, Outcome, Sample, Task, TaskError};
 use crate::learn::{derive_seed, stream, LearnError, Learner};
 use crate::report::{median, median_shots};
-use crate::study::{draw_states, log_points, mean_policy_cost, StudyRecord};
+use crate::study::{draw_states, log_points, StudyRecord};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 
@@ -373,7 +373,28 @@ pub struct CannonEval {
     pub shots: u64,
     /// Mean test cost of the mean policy after that many shots.
     pub test_cost: f64,
+    /// Mean squared impact error (b_x − s_x)² of the mean policy over the test set, m²: the
+    /// position term of the cost alone, the quantity of the paper's "the squared error between
+    /// the actual and desired impact is approximately 5 times higher for [FD]" (sec. 3.1).
+    /// Written to `impact.csv`, not to `curve.csv` (whose columns are a contract).
+    pub sq_impact_error: f64,
 }
+
+/// The `impact.csv` text of a cannon study: header `algo,run,shots,sq_impact_error`, one row
+/// per evaluation of every run (the same points as `curve.csv`).
+pub fn impact_csv(st: &StudyRecord<CannonEval>) -> String {
+    let mut s = String::from(IMPACT_HEADER);
+    s.push('\n');
+    for (r, run) in st.runs.iter().enumerate() {
+        for (_, e) in &run.evals {
+            let _ = writeln!(s, "{},{r},{},{:e}", st.label, e.shots, e.sq_impact_error);
+        }
+    }
+    s
+}
+
+/// The header of `impact.csv`.
+pub const IMPACT_HEADER: &str = "algo,run,shots,sq_impact_error";
 
 impl Evaluation for CannonEval {
     const CURVE_HEADER: &'static str = "algo,run,shots,test_cost";
@@ -437,12 +458,21 @@ impl Task for Cannon {
         policy: &mut dyn Learner,
         episode: u64,
     ) -> Result<CannonEval, LearnError> {
-        let states = std::mem::take(&mut self.test_states);
-        let r = mean_policy_cost(self, policy, &states);
-        self.test_states = states;
+        // The mean cost sums exactly as `mean_policy_cost` does (same order, same division).
+        let mut meta = [0.0; 2];
+        let (mut cost, mut sq) = (0.0, 0.0);
+        for i in 0..self.test_states.len() {
+            let s = [self.test_states[i][0], self.test_states[i][1]];
+            policy.predict(&s, &mut meta)?;
+            let o = self.run(&s, &meta)?;
+            cost += o.cost;
+            sq += (o.info.bx_m - s[0]).powi(2);
+        }
+        let n = self.test_states.len().max(1) as f64;
         Ok(CannonEval {
             shots: episode,
-            test_cost: r?,
+            test_cost: cost / n,
+            sq_impact_error: sq / n,
         })
     }
     fn summary(&self, st: &StudyRecord<CannonEval>) -> Value {

@@ -26,6 +26,7 @@
 //! `(seed, GAME_NOISE, r)` (see [`crate::study`] for the rest).
 
 use super::{around_the_clock, field_centre, DartRobot, DartSetup, DartTask, DartsError, Field};
+use crate::learn::creps::CrepsConfig;
 use crate::learn::crkr::{Acceptance, CrkrOptions};
 use crate::learn::fd::FdConfig;
 use crate::learn::rwr::{RwrConfig, ShotSet};
@@ -93,6 +94,8 @@ pub fn study_task(
 ///   throw to the floor costs ~30, so at β 10 every throw on the board weighed about the
 ///   same and RWR barely moved: 1.97 after 1000 rollouts; at β 100 it reaches 1.22), ridge 1
 ///   toward the current weights, the same exploration as CrKR.
+/// - C-REPS: the defaults of [`CrepsConfig`] (ε 2, window 100, an update every 25 rollouts,
+///   quadratic features of the board position) with σ₀ = 1 times the same exploration.
 pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
     LearnerSpec {
         algo: Algo::Crkr,
@@ -122,6 +125,10 @@ pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
         },
         fd: FdConfig::default(),
         gpr: GprOptions::default(),
+        creps: CrepsConfig {
+            sigma_scale: EXPLORATION.to_vec(),
+            ..CrepsConfig::default()
+        },
     }
 }
 

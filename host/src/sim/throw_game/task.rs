@@ -55,6 +55,7 @@ pub fn learner_defaults() -> LearnerSpec {
         rwr: Default::default(),
         fd: Default::default(),
         gpr: GprOptions::default(),
+        creps: Default::default(),
     }
 }
 

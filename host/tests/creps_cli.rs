@@ -1,0 +1,266 @@
+//! Issue 13's settings on the command line: `--algo creps` (cannon and darts), where CrKR's
+//! widths come from (`--bandwidths-from samples|optimum`), the paper's buffer (`--buffer paper`)
+//! and the cannon's squared impact error (`impact.csv`, `plot --sq-impact-error`).
+
+mod common;
+
+use common::{assert_bad_input, metaprim, tmp};
+use std::path::Path;
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = metaprim(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn bad_settings_exit_2_naming_the_option() {
+    for (args, name) in [
+        (
+            vec![
+                "cannon",
+                "--bandwidths",
+                "0.3,0.3",
+                "--bandwidths-from",
+                "samples",
+            ],
+            "--bandwidths",
+        ),
+        (
+            vec!["cannon", "--algo", "rwr", "--bandwidths-from", "samples"],
+            "--bandwidths-from",
+        ),
+        (
+            vec![
+                "cannon",
+                "--algo",
+                "gpr-prior",
+                "--bandwidths-from",
+                "samples",
+            ],
+            "--bandwidths-from",
+        ),
+        (
+            vec!["darts", "--bandwidths-from", "optimum"],
+            "--bandwidths-from optimum",
+        ),
+        (
+            vec![
+                "cannon",
+                "--via",
+                "loopback",
+                "--bandwidths-from",
+                "samples",
+            ],
+            "--bandwidths-from samples",
+        ),
+        (
+            vec![
+                "cannon",
+                "--bandwidths-from",
+                "optimum",
+                "--bandwidth-pilot",
+                "50",
+            ],
+            "--bandwidth-pilot",
+        ),
+        (
+            vec!["cannon", "--bandwidth-pilot", "0"],
+            "--bandwidth-pilot",
+        ),
+        (
+            vec!["cannon", "--bandwidth-pilot", "5000"],
+            "--bandwidth-pilot",
+        ),
+        (
+            vec!["cannon", "--buffer", "paper", "--shots", "20000"],
+            "--buffer paper",
+        ),
+        (
+            vec!["cannon", "--buffer", "paper", "--capacity", "50"],
+            "--capacity",
+        ),
+        (
+            vec!["cannon", "--algo", "rwr", "--buffer", "paper"],
+            "--buffer",
+        ),
+        (
+            vec!["cannon", "--algo", "crkr", "--creps-epsilon", "1"],
+            "--creps-epsilon",
+        ),
+        (
+            vec!["cannon", "--algo", "creps", "--lambda", "0.3"],
+            "--lambda",
+        ),
+        (
+            vec!["cannon", "--algo", "creps", "--capacity", "50"],
+            "--capacity",
+        ),
+        (
+            vec!["cannon", "--algo", "creps", "--creps-epsilon", "0"],
+            "--creps-epsilon",
+        ),
+        (
+            vec!["cannon", "--algo", "creps", "--creps-window", "1"],
+            "--creps-window",
+        ),
+        (
+            vec!["cannon", "--algo", "creps", "--creps-update-every", "0"],
+            "--creps-update-every",
+        ),
+        (
+            vec!["cannon", "--algo", "creps", "--via", "loopback"],
+            "--via",
+        ),
+        (
+            vec!["darts", "--algo", "creps", "--max-age", "10"],
+            "--max-age",
+        ),
+    ] {
+        assert_bad_input(&[args], name);
+    }
+}
+
+/// The default (widths from the run's own pilot) and the oracle write their choice into
+/// `summary.json`, give different files, and both learn; `--bandwidths` fixes them.
+#[test]
+fn bandwidths_from_samples_and_optimum() {
+    let (s, o, f) = (tmp("bw-samples"), tmp("bw-optimum"), tmp("bw-fixed"));
+    let base = [
+        "cannon", "--runs", "2", "--shots", "1500", "--seed", "3", "--out",
+    ];
+    ok(&[&base[..], &[s.to_str().unwrap()]].concat());
+    ok(&[
+        &base[..],
+        &[o.to_str().unwrap(), "--bandwidths-from", "optimum"],
+    ]
+    .concat());
+    ok(&[&base[..], &[f.to_str().unwrap(), "--bandwidths", "0.3,0.3"]].concat());
+    let (js, jo, jf) = (summary(&s), summary(&o), summary(&f));
+    let l = |j: &serde_json::Value| j["parameters"]["learner"].clone();
+    assert_eq!(l(&js)["bandwidths_from"], "samples");
+    assert_eq!(l(&js)["crkr"]["bandwidth_pilot"], 200);
+    assert!(js["parameters"]["cross_validated"].is_null());
+    assert_eq!(l(&jo)["bandwidths_from"], "optimum");
+    assert!(jo["parameters"]["cross_validated"]["bandwidths"].is_array());
+    assert!(l(&jf).get("bandwidths_from").is_none());
+    assert_ne!(
+        std::fs::read(s.join("curve.csv")).unwrap(),
+        std::fs::read(f.join("curve.csv")).unwrap(),
+        "the pilot's widths changed nothing"
+    );
+    for j in [&js, &jo] {
+        for r in j["runs"].as_array().unwrap() {
+            let (a, b) = (
+                r["initial_test_cost"].as_f64().unwrap(),
+                r["final_test_cost"].as_f64().unwrap(),
+            );
+            assert!(b < 0.5 * a, "{a} -> {b}");
+        }
+    }
+}
+
+/// C-REPS learns on the cannon (and writes the squared impact error beside the curve, which
+/// the squared-error panel plots), and runs on the darts.
+#[test]
+fn creps_runs_on_the_cannon_and_the_darts() {
+    let c = tmp("creps-cannon");
+    ok(&[
+        "cannon",
+        "--algo",
+        "creps",
+        "--runs",
+        "2",
+        "--shots",
+        "3000",
+        "--seed",
+        "2",
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    let j = summary(&c);
+    assert_eq!(j["parameters"]["learner"]["creps"]["epsilon"], 2.0);
+    assert_eq!(j["parameters"]["learner"]["creps"]["window"], 100);
+    for r in j["runs"].as_array().unwrap() {
+        let (a, b) = (
+            r["initial_test_cost"].as_f64().unwrap(),
+            r["final_test_cost"].as_f64().unwrap(),
+        );
+        assert!(b < 0.7 * a, "{a} -> {b}");
+    }
+    let csv = std::fs::read_to_string(c.join("curve.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().starts_with("creps,0,0,"));
+    let imp = std::fs::read_to_string(c.join("impact.csv")).unwrap();
+    assert!(imp.starts_with("algo,run,shots,sq_impact_error\n"));
+    assert_eq!(imp.lines().count(), csv.lines().count());
+    let last = |t: &str| -> f64 {
+        t.lines()
+            .filter(|l| l.starts_with("creps,0,"))
+            .last()
+            .unwrap()
+            .rsplit(',')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    // The squared position error is part of the cost: never larger than it.
+    assert!(last(&imp) <= last(&csv));
+    let png = c.join("sq.png");
+    let out = ok(&[
+        "plot",
+        "--sq-impact-error",
+        c.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.contains("creps: median squared impact error"), "{out}");
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+
+    let d = tmp("creps-darts");
+    ok(&[
+        "darts",
+        "--algo",
+        "creps",
+        "--runs",
+        "1",
+        "--rollouts",
+        "50",
+        "--eval-every",
+        "25",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(d.join("curve.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().starts_with("creps,0,0,"));
+}
+
+/// `--buffer paper` keeps every accepted sample: its capacity is the episodes plus the
+/// demonstration, and its curve is labelled apart.
+#[test]
+fn the_papers_buffer_keeps_every_sample() {
+    let d = tmp("paper-buffer");
+    ok(&[
+        "cannon",
+        "--buffer",
+        "paper",
+        "--runs",
+        "1",
+        "--shots",
+        "400",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    let j = summary(&d);
+    assert_eq!(j["parameters"]["learner"]["crkr"]["capacity"], 401);
+    assert_eq!(j["algo"], "crkr-paper-buffer");
+    assert!(j["parameters"]["learner"]["crkr"]["max_age"].is_null());
+}
