@@ -193,12 +193,15 @@ impl Drop for Lease {
 }
 
 /// A vector on the wire (f32, as `Real::from_f64` converts for the in-process f32 learner).
-fn vector(v: &[f64]) -> Result<Vector, LearnError> {
+/// Public for the Python package's `Board`, which drives a board's learner request by request.
+pub fn vector(v: &[f64]) -> Result<Vector, LearnError> {
     let f: Vec<f32> = v.iter().map(|&x| x as f32).collect();
     Vector::from_slice(&f).map_err(|_| LearnError::Crkr(CrkrError::DimensionMismatch))
 }
 
-fn to_learn_error(e: ClientError) -> LearnError {
+/// The learner error of a failed request: the board's refusals of bad input as the core's CrKR
+/// errors (what the in-process learner returns for the same input), anything else a link error.
+pub fn to_learn_error(e: ClientError) -> LearnError {
     match e {
         ClientError::Board(w) => match w {
             WireError::NumericFailure => LearnError::Crkr(CrkrError::NotPositiveDefinite),

@@ -1,0 +1,15 @@
+"""Shared helpers of the Python tests: paths inside the repository only."""
+
+import json
+import pathlib
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+DATA = REPO / "tests" / "data"
+
+
+@pytest.fixture(scope="session")
+def crkr_vectors():
+    with open(DATA / "crkr_vectors.json") as f:
+        return json.load(f)
