@@ -79,7 +79,7 @@ pub fn out1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
 
 /// A 2-D float64 array of `rows` rows (`v` row-major, `v.len()` a multiple of `rows`).
 pub fn out2<'py>(py: Python<'py>, rows: usize, v: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let cols = if rows == 0 { 0 } else { v.len() / rows };
+    let cols = v.len().checked_div(rows).unwrap_or(0);
     let a = Array2::from_shape_vec((rows, cols), v)
         .map_err(|e| errors::shape(format!("internal array shape: {e}")))?;
     Ok(a.into_pyarray(py))
