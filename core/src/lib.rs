@@ -44,6 +44,7 @@ pub fn guard_entry(seed: u32) -> u32 {
         seq: seed,
         body: protocol::RequestBody::Hello {
             version: protocol::VERSION,
+            token: None,
         },
     };
     let n = protocol::encode(&hello, &mut frame).unwrap_or(0) as u32;

@@ -16,7 +16,10 @@ fn full_vector(base: f32) -> Vector {
 pub fn all_requests() -> Vec<RequestBody> {
     let big = full_vector(-3.402_823e38);
     vec![
-        RequestBody::Hello { version: VERSION },
+        RequestBody::Hello {
+            version: VERSION,
+            token: Some(Token::from_slice(&[0xff; MAX_TOKEN]).unwrap()),
+        },
         RequestBody::Configure(LearnerConfig {
             capacity: u16::MAX,
             bandwidths: big.clone(),
@@ -182,6 +185,8 @@ pub fn all_results() -> Vec<Result<Response, WireError>> {
             format: u16::MAX,
             version: u16::MAX,
         },
+        WireError::Busy,
+        WireError::Unauthorized,
     ] {
         assert!(!e.to_string().is_empty());
         out.push(Err(e));

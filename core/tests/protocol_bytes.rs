@@ -20,16 +20,50 @@ fn hex(b: &[u8]) -> String {
 }
 
 /// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `03`
-/// (version 3), then the CRC-32 LE `9f e2 8a 67`; COBS turns the zero into the code bytes `02` and
-/// `06`; `00` ends the frame. (Protocol 2's frame was `0201060209d28d1000`: version byte `02`.) The expected frames of this file were computed independently of the
-/// Rust code (a 30-line Python encoder: LEB128 varints, f32 LE, zlib's CRC-32, COBS).
+/// (version 3) `00` (no token), then the CRC-32 LE `05 ba eb d5`; COBS turns the zeros into code
+/// bytes; `00` ends the frame. (Protocol 2's frame was `0201060209d28d1000`: version byte `02`;
+/// protocol 3 before the token `020106039fe28a6700`.) The expected frames of this file were
+/// computed independently of the Rust code (a 30-line Python encoder: LEB128 varints, f32 LE,
+/// zlib's CRC-32, COBS).
 #[test]
 fn hello_request_bytes() {
     let req = Request {
         seq: 1,
-        body: RequestBody::Hello { version: VERSION },
+        body: RequestBody::Hello {
+            version: VERSION,
+            token: None,
+        },
     };
-    assert_eq!(hex(&frame(&req)), "020106039fe28a6700");
+    assert_eq!(hex(&frame(&req)), "0201020305baebd5b200");
+}
+
+/// A hello with a token (issue 16): `01` Some, `06` its length, then the bytes of `s3cret`.
+#[test]
+fn hello_with_token_bytes() {
+    let req = Request {
+        seq: 1,
+        body: RequestBody::Hello {
+            version: VERSION,
+            token: Some(Token::from_slice(b"s3cret").unwrap()),
+        },
+    };
+    assert_eq!(hex(&frame(&req)), "02010e0301067333637265746014cd6600");
+}
+
+/// The server's refusals (issue 16): `Busy` is variant 16 and `Unauthorized` 17 of
+/// `WireError`, after `Err` (`01`).
+#[test]
+fn busy_and_unauthorized_reply_bytes() {
+    let busy = Reply {
+        seq: SEQ_NONE,
+        result: Err(WireError::Busy),
+    };
+    assert_eq!(hex(&frame(&busy)), "0107011037f8edfb00");
+    let unauthorized = Reply {
+        seq: 5,
+        result: Err(WireError::Unauthorized),
+    };
+    assert_eq!(hex(&frame(&unauthorized)), "080501114a0a218a00");
 }
 
 #[test]

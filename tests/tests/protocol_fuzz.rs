@@ -139,7 +139,14 @@ fn arb_body() -> impl Strategy<Value = RequestBody> {
         any::<u32>().prop_map(|step| RequestBody::StepDmp { step: step % 8 }),
         Just(RequestBody::Stats),
         Just(RequestBody::Reset),
-        any::<u16>().prop_map(|version| RequestBody::Hello { version }),
+        (
+            any::<u16>(),
+            proptest::option::of(proptest::collection::vec(any::<u8>(), 0..=MAX_TOKEN))
+        )
+            .prop_map(|(version, token)| RequestBody::Hello {
+                version,
+                token: token.map(|t| Token::from_slice(&t).unwrap_or_default()),
+            }),
     ]
 }
 

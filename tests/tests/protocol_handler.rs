@@ -53,13 +53,21 @@ fn typed_errors_for_bad_requests() {
                 h,
                 next(),
                 RequestBody::Hello {
-                    version: VERSION + 1
+                    version: VERSION + 1,
+                    token: None,
                 }
             ),
             Err(WireError::UnknownVersion { board: VERSION })
         );
         assert!(matches!(
-            one(h, next(), RequestBody::Hello { version: VERSION }),
+            one(
+                h,
+                next(),
+                RequestBody::Hello {
+                    version: VERSION,
+                    token: None
+                }
+            ),
             Ok(Response::Hello(_))
         ));
         // Before configuration.
@@ -345,7 +353,15 @@ fn repeated_requests_are_applied_once() {
             other => panic!("{other:?}"),
         }
         // Hello restarts the numbering (a host that restarted).
-        assert!(one(h, 1, RequestBody::Hello { version: VERSION }).is_ok());
+        assert!(one(
+            h,
+            1,
+            RequestBody::Hello {
+                version: VERSION,
+                token: None
+            }
+        )
+        .is_ok());
         assert!(one(h, 2, RequestBody::Stats).is_ok());
     });
 }

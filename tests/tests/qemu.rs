@@ -85,7 +85,10 @@ fn boots_announces_and_answers_hello() {
     let mut buf = [0u8; protocol::MAX_FRAME];
     let req = Request {
         seq: 1,
-        body: RequestBody::Hello { version: VERSION },
+        body: RequestBody::Hello {
+            version: VERSION,
+            token: None,
+        },
     };
     let n = protocol::encode(&req, &mut buf).unwrap();
     board.write_all(&buf[..n]).unwrap();
@@ -442,6 +445,7 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
         "hello",
         RequestBody::Hello {
             version: metaprim_core::protocol::VERSION,
+            token: None,
         },
     );
     call(

@@ -7,8 +7,8 @@
 //! [`Response`] variants the board's handler already answers with.
 
 use super::{
-    Capabilities, Chunk, DmpShape, Insertion, LearnerConfig, RequestBody, Response, TrajPoint,
-    Vector, TRAJ_POINTS,
+    Capabilities, Chunk, DmpShape, Insertion, LearnerConfig, RequestBody, Response, Token,
+    TrajPoint, Vector, TRAJ_POINTS,
 };
 use crate::rng::Rng;
 
@@ -79,7 +79,9 @@ endpoint!(
     Hello {
         /// The host's protocol version.
         version: u16,
-    } => RequestBody::Hello { version }, Capabilities, |r| match r {
+        /// The session token of a networked board.
+        token: Option<Token>,
+    } => RequestBody::Hello { version, token }, Capabilities, |r| match r {
         Response::Hello(c) => Ok(c),
         other => Err(other),
     }

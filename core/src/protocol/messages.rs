@@ -7,13 +7,16 @@
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{CHUNK_BYTES, MAX_BASES, MAX_DIM, MAX_DOFS, TRAJ_POINTS};
+use super::{CHUNK_BYTES, MAX_BASES, MAX_DIM, MAX_DOFS, MAX_TOKEN, TRAJ_POINTS};
 
 /// A state or meta-parameter vector on the wire (its length is its dimension).
 pub type Vector = heapless::Vec<f32, MAX_DIM>;
 
 /// A chunk of snapshot bytes.
 pub type Chunk = heapless::Vec<u8, CHUNK_BYTES>;
+
+/// A session token (see [`RequestBody::Hello`]), at most [`MAX_TOKEN`] bytes.
+pub type Token = heapless::Vec<u8, MAX_TOKEN>;
 
 /// A request from the host. `seq` numbers requests from 1 upward (wrapping past `u32::MAX` to 1);
 /// the board answers a repeated `seq` with the cached reply and refuses an older one
@@ -34,6 +37,11 @@ pub enum RequestBody {
     Hello {
         /// The host's [`VERSION`](super::VERSION).
         version: u16,
+        /// The shared secret of a networked board (`metaprim link serve --token`), checked by
+        /// the server at a session's first Hello (a missing or wrong one is
+        /// [`WireError::Unauthorized`]). The firmware handler ignores it: a board on a serial
+        /// line is authenticated by whoever can plug into it.
+        token: Option<Token>,
     },
     /// (Re)creates the learner with this configuration; it starts empty. Answered with
     /// [`Response::Ok`].
@@ -276,6 +284,13 @@ pub enum WireError {
         /// The protocol version that wrote it.
         version: u16,
     },
+    /// A networked board is serving another session (one at a time); sent with
+    /// [`SEQ_NONE`](super::SEQ_NONE) right after connecting, then the connection is closed.
+    /// Try again later.
+    Busy,
+    /// A networked board refused the session: its first request was not a Hello with the
+    /// server's token (missing or wrong). The connection is closed after this reply.
+    Unauthorized,
 }
 
 impl core::fmt::Display for WireError {
@@ -304,6 +319,12 @@ impl core::fmt::Display for WireError {
                  protocol {}",
                 super::SNAPSHOT_FORMAT,
                 super::VERSION
+            ),
+            WireError::Busy => {
+                f.write_str("the board is busy with another session (one at a time); try later")
+            }
+            WireError::Unauthorized => f.write_str(
+                "unauthorized: the board wants its token in the Hello (set METAPRIM_TOKEN)",
             ),
         }
     }

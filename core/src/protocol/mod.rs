@@ -40,7 +40,8 @@ pub use snapshot::{snapshot_format, SnapshotHeader, SNAPSHOT_FORMAT};
 /// `LearnerConfig` gains `max_age` and loses `state_dim`/`meta_dim` (the lengths of
 /// `bandwidths`/`exploration_scale`), `Reported` gains `forgotten`, new `Tick`/`Ticked`, and
 /// snapshots start with a format number ([`SNAPSHOT_FORMAT`], refused otherwise with
-/// [`WireError::IncompatibleSnapshot`]).
+/// [`WireError::IncompatibleSnapshot`]). Still 3 (unreleased): `Hello` gains the session
+/// `token`, `WireError` gains `Busy` and `Unauthorized` (issue 16).
 pub const VERSION: u16 = 3;
 
 /// Largest frame on the wire in bytes, delimiter included. Receivers discard longer frames
@@ -61,6 +62,9 @@ pub const MAX_DOFS: usize = 7;
 
 /// Largest number of basis functions per DoF of a DMP on the wire.
 pub const MAX_BASES: usize = 25;
+
+/// Largest session token in bytes ([`Token`], in [`RequestBody::Hello`]).
+pub const MAX_TOKEN: usize = 64;
 
 /// Bytes of a snapshot or restore chunk.
 pub const CHUNK_BYTES: usize = 128;

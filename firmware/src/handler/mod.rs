@@ -187,6 +187,14 @@ impl<'a> Handler<'a> {
         }
     }
 
+    /// Forgets a partial frame collected so far: for a transport whose byte stream restarts
+    /// (a new TCP connection to `metaprim link serve`), so one client's cut-off frame cannot
+    /// corrupt the next client's first one. Nothing else changes (the learner, the limits and
+    /// the sequence window stay; the next `Hello` restarts the numbering).
+    pub fn reset_link(&mut self) {
+        self.decoder.clear();
+    }
+
     /// Consumes any bytes from the link; for each complete frame, writes one encoded reply
     /// frame (COBS, 0x00-terminated) through `tx`.
     pub fn receive(&mut self, bytes: &[u8], tx: &mut impl FnMut(&[u8])) {
@@ -304,7 +312,10 @@ impl<'a> Handler<'a> {
             self.restore = None;
         }
         match body {
-            RequestBody::Hello { version } => {
+            // The token is not the handler's business: a board on a serial line has no
+            // network to guard, and `metaprim link serve` checks it before any byte of a
+            // session reaches the handler.
+            RequestBody::Hello { version, .. } => {
                 if version != VERSION {
                     return Err(WireError::UnknownVersion { board: VERSION });
                 }

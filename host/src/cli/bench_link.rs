@@ -37,11 +37,25 @@ pub struct BenchLinkArgs {
     /// Seed of the states and the learner's random stream.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Soak instead (issue 16): this many seconds of faulted traffic from `--clients` clients
+    /// at once against one board (`--via tcp:...` to a `metaprim link serve`), sessions of
+    /// `--episodes` episodes; see `bench_soak`.
+    #[arg(long)]
+    pub seconds: Option<u64>,
+    /// Soak clients at once.
+    #[arg(long, default_value_t = 4)]
+    pub clients: u32,
+    /// Soak: rate of frames damaged in each direction (as a study's --link-faults).
+    #[arg(long, default_value_t = 0.1)]
+    pub link_faults: f64,
+    /// Soak: the server's process id, to report its resident memory (Linux /proc).
+    #[arg(long)]
+    pub server_pid: Option<u32>,
 }
 
 type BoardClient = Client<Box<dyn Transport>>;
 
-fn v(x: &[f32]) -> Vector {
+pub(crate) fn v(x: &[f32]) -> Vector {
     Vector::from_slice(x).unwrap_or_default()
 }
 
@@ -62,7 +76,7 @@ fn rate(c: &mut BoardClient, count: u32, body: &dyn Fn() -> RequestBody) -> Resu
     Ok(f64::from(count) / t0.elapsed().as_secs_f64())
 }
 
-fn cannon_config() -> LearnerConfig {
+pub(crate) fn cannon_config() -> LearnerConfig {
     let (_, g0, _) = cannon::initial_example();
     LearnerConfig {
         capacity: link::BOARD_CAPACITY as u16,
@@ -78,6 +92,9 @@ fn cannon_config() -> LearnerConfig {
 
 /// Runs `metaprim bench link`.
 pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
+    if let Some(seconds) = a.seconds {
+        return super::bench_soak::run(a, seconds);
+    }
     if a.count == 0 || a.episodes == 0 {
         return Err("--count and --episodes must be at least 1".into());
     }

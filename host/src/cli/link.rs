@@ -1,7 +1,9 @@
 //! `metaprim link`: talk to a board over a link.
 //! - `check --via ...`: handshake, capabilities, round-trip latency.
 //! - `serve --listen HOST:PORT`: a simulated board (the firmware handler) on a TCP port, for
-//!   trying `--via tcp:...` without hardware.
+//!   trying `--via tcp:...` without hardware: one session at a time (others get "busy"), idle
+//!   and write timeouts, and a shared token (`--token` or `METAPRIM_TOKEN`) without which only
+//!   loopback addresses are served ([`crate::link::serve`]).
 
 use std::io::Write as _;
 use std::net::TcpListener;
@@ -9,10 +11,22 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
-use metaprim_core::protocol::endpoints;
+use metaprim_core::protocol::{endpoints, Token};
 use metaprim_firmware::Handler;
 
-use crate::link::{self, Client, Via};
+use crate::link::{self, Client, ServeConfig, Via};
+
+/// Longest `--idle-ms` / `--io-timeout-ms` (an hour: longer is a board held forever).
+pub const MAX_SERVE_TIMEOUT_MS: u64 = 3_600_000;
+
+/// The token of `--token`, else of `METAPRIM_TOKEN`; empty is none.
+pub fn token_arg(token: Option<&str>) -> Result<Option<Token>, String> {
+    let t = match token {
+        Some(t) => link::parse_token(t),
+        None => link::env_token(),
+    };
+    t.map_err(|e| format!("--token / {}: {e}", link::TOKEN_ENV))
+}
 
 /// Arguments of `metaprim link`.
 #[derive(Args, Debug)]
@@ -33,9 +47,14 @@ pub enum LinkCommand {
         /// Round trips to time (Stats requests), at least 1.
         #[arg(long, default_value_t = 1000)]
         count: u32,
-        /// Reply timeout in milliseconds (serial and TCP).
+        /// Reply timeout in milliseconds (serial and TCP): the first wait, before round trips
+        /// are measured and the timeout adapts.
         #[arg(long, default_value_t = 500)]
         timeout_ms: u64,
+        /// The board's session token (default: the METAPRIM_TOKEN environment variable, which
+        /// other users cannot read in the process list).
+        #[arg(long)]
+        token: Option<String>,
     },
     /// Serve a simulated board (capacity 128, state dims <= 6, meta dims <= 15) on TCP.
     Serve {
@@ -45,6 +64,17 @@ pub enum LinkCommand {
         /// Seed of the board's random source.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Shared token every session's Hello must carry (default: METAPRIM_TOKEN). Required
+        /// for a non-loopback --listen.
+        #[arg(long)]
+        token: Option<String>,
+        /// Drop a session that sends no valid request for this many milliseconds.
+        #[arg(long, default_value_t = 5000)]
+        idle_ms: u64,
+        /// Drop a session whose replies cannot be written for this many milliseconds (a client
+        /// that does not read).
+        #[arg(long, default_value_t = 2000)]
+        io_timeout_ms: u64,
     },
 }
 
@@ -55,12 +85,34 @@ pub fn run(args: LinkArgs) -> Result<(), String> {
             via,
             count,
             timeout_ms,
-        } => check(&via, count, timeout_ms),
-        LinkCommand::Serve { listen, seed } => serve(&listen, seed),
+            token,
+        } => check(&via, count, timeout_ms, token.as_deref()),
+        LinkCommand::Serve {
+            listen,
+            seed,
+            token,
+            idle_ms,
+            io_timeout_ms,
+        } => {
+            for (name, v) in [("--idle-ms", idle_ms), ("--io-timeout-ms", io_timeout_ms)] {
+                if v == 0 || v > MAX_SERVE_TIMEOUT_MS {
+                    return Err(format!(
+                        "link serve: {name} must be in 1..={MAX_SERVE_TIMEOUT_MS}, got {v}"
+                    ));
+                }
+            }
+            let config = ServeConfig {
+                idle: Duration::from_millis(idle_ms),
+                io_timeout: Duration::from_millis(io_timeout_ms),
+                token: token_arg(token.as_deref())?,
+                ..ServeConfig::default()
+            };
+            serve(&listen, seed, config)
+        }
     }
 }
 
-fn check(via: &Via, count: u32, timeout_ms: u64) -> Result<(), String> {
+fn check(via: &Via, count: u32, timeout_ms: u64, token: Option<&str>) -> Result<(), String> {
     if count == 0 {
         return Err("link check: --count must be at least 1".into());
     }
@@ -70,6 +122,7 @@ fn check(via: &Via, count: u32, timeout_ms: u64) -> Result<(), String> {
     let transport = link::open(via, link::BOARD_CAPACITY, 0)?;
     let timeout = Duration::from_millis(timeout_ms);
     let mut client = Client::new(transport, link::client_config(via, timeout));
+    client.set_token(token_arg(token)?);
     let caps = client
         .hello()
         .map_err(|e| format!("handshake failed: {e}"))?;
@@ -102,11 +155,22 @@ fn check(via: &Via, count: u32, timeout_ms: u64) -> Result<(), String> {
     Ok(())
 }
 
-fn serve(listen: &str, seed: u64) -> Result<(), String> {
+fn serve(listen: &str, seed: u64, config: ServeConfig) -> Result<(), String> {
+    let addrs = link::check_listen(listen, config.token.is_some()).map_err(|e| e.to_string())?;
     let listener =
-        TcpListener::bind(listen).map_err(|e| format!("cannot listen on {listen}: {e}"))?;
+        TcpListener::bind(&addrs[..]).map_err(|e| format!("cannot listen on {listen}: {e}"))?;
     let addr = listener.local_addr().map_err(|e| e.to_string())?;
-    println!("simulated board listening on {addr} (one connection at a time; Ctrl-C stops)");
+    println!(
+        "simulated board listening on {addr} (one session at a time, idle timeout {} ms, {}; \
+         Ctrl-C stops)",
+        config.idle.as_millis(),
+        if config.token.is_some() {
+            "token required"
+        } else {
+            "no token: loopback only"
+        }
+    );
+    let _ = std::io::stdout().flush();
     let n = Handler::storage_len(
         link::BOARD_CAPACITY,
         link::BOARD_STATE_DIM,
@@ -122,17 +186,10 @@ fn serve(listen: &str, seed: u64) -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     let stop = AtomicBool::new(false);
-    for conn in listener.incoming() {
-        let stream = conn.map_err(|e| e.to_string())?;
-        stream.set_nodelay(true).map_err(|e| e.to_string())?;
-        let peer = stream.peer_addr().map_err(|e| e.to_string())?;
-        let rx = stream.try_clone().map_err(|e| e.to_string())?;
-        let line = match link::serve(&mut handler, rx, stream, &stop) {
-            Ok(bytes) => format!("{peer}: closed after {bytes} bytes"),
-            Err(e) => format!("{peer}: {e}"),
-        };
-        // A closed stdout (the caller stopped reading) must not stop the board.
-        let _ = writeln!(std::io::stdout(), "{line}");
-    }
+    // A closed stdout (the caller stopped reading) must not stop the board.
+    let log = |e: link::serve::Event| {
+        let _ = writeln!(std::io::stdout(), "{e}");
+    };
+    link::serve_tcp(&listener, &mut handler, &config, &stop, &log);
     Ok(())
 }

@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand};
 pub mod bench;
 pub mod bench_dmp;
 pub mod bench_link;
+pub mod bench_soak;
 pub mod crkr;
 pub mod link;
 pub mod qemu;

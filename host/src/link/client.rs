@@ -5,6 +5,17 @@
 //! (an error reply with `SEQ_NONE`). Resending is safe because the board applies a sequence
 //! number once and answers repeats from its cache; replies with another sequence number (late
 //! duplicates) are ignored.
+//!
+//! The timeout adapts to the link as TCP's retransmission timeout does (RFC 6298, [`Rto`]): a
+//! smoothed round trip plus four times its mean deviation, measured only on requests answered
+//! at the first attempt (Karn's rule), kept between [`ClientConfig::min_timeout`] and
+//! [`ClientConfig::max_timeout`], and doubled after each timeout. A fixed timeout (the 50 ms a
+//! study used) makes every lost frame over a sub-millisecond TCP link cost 50 ms; the adapted one
+//! costs a few round trips (issue 16, BENCHMARKS).
+//!
+//! A networked board (`metaprim link serve`) may refuse a session: [`WireError::Busy`] (another
+//! session holds it) and [`WireError::Unauthorized`] (missing or wrong token) end a call at
+//! once as [`ClientError::Board`], never after the retries.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -14,17 +25,47 @@ use metaprim_core::protocol::endpoints::{self, Endpoint};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
     decode, encode, snapshot_format, Capabilities, Chunk, FrameDecoder, FrameError, Reply, Request,
-    RequestBody, Response, WireError, CHUNK_BYTES, MAX_FRAME, SEQ_NONE, SNAPSHOT_FORMAT, VERSION,
+    RequestBody, Response, Token, WireError, CHUNK_BYTES, MAX_FRAME, MAX_TOKEN, SEQ_NONE,
+    SNAPSHOT_FORMAT, VERSION,
 };
+
+/// The environment variable holding a networked board's session token (`metaprim link serve`
+/// and every client: `link check`, `--via tcp:...`). Preferred to `--token`, which other users
+/// of the machine can read in the process list.
+pub const TOKEN_ENV: &str = "METAPRIM_TOKEN";
+
+/// A token from text: its UTF-8 bytes; empty is none.
+pub fn parse_token(text: &str) -> Result<Option<Token>, ClientError> {
+    if text.is_empty() {
+        return Ok(None);
+    }
+    Token::from_slice(text.as_bytes())
+        .map(Some)
+        .map_err(|_| ClientError::TokenTooLong)
+}
+
+/// The token in [`TOKEN_ENV`], if set and not empty.
+pub fn env_token() -> Result<Option<Token>, ClientError> {
+    match std::env::var(TOKEN_ENV) {
+        Ok(t) => parse_token(&t),
+        Err(_) => Ok(None),
+    }
+}
 
 /// Client settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ClientConfig {
-    /// How long to wait for a reply before resending (0: resend as soon as the transport has
-    /// nothing, right for the synchronous loopback).
+    /// How long to wait for the first reply before resending, until round trips are measured
+    /// (RFC 6298's initial RTO). 0: resend as soon as the transport has nothing, with no
+    /// adaptation (right for the synchronous loopback).
     pub timeout: Duration,
     /// Resends per request before giving up.
     pub retries: u32,
+    /// The adapted timeout's floor (RFC 6298 says 1 s for the Internet; a board link answers in
+    /// well under a millisecond, and a spurious resend only costs a cached reply).
+    pub min_timeout: Duration,
+    /// The adapted timeout's ceiling, after backoff too (at least `timeout`).
+    pub max_timeout: Duration,
 }
 
 impl Default for ClientConfig {
@@ -32,7 +73,68 @@ impl Default for ClientConfig {
         Self {
             timeout: Duration::from_millis(200),
             retries: 50,
+            min_timeout: Duration::from_millis(1),
+            max_timeout: Duration::from_secs(1),
         }
+    }
+}
+
+/// The retransmission timeout estimator of RFC 6298 (sec. 2): after the first measured round
+/// trip R, SRTT = R and RTTVAR = R/2; after each later one, RTTVAR = 3/4 RTTVAR + 1/4 |SRTT − R|
+/// and SRTT = 7/8 SRTT + 1/8 R; RTO = SRTT + 4 RTTVAR, clamped to [floor, ceiling]. Each timeout
+/// doubles RTO (up to the ceiling) until the next measurement (sec. 5.5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rto {
+    srtt: Option<f64>,
+    rttvar: f64,
+    rto: f64,
+    floor: f64,
+    ceiling: f64,
+}
+
+impl Rto {
+    /// An estimator starting at `initial`, kept in `[floor, ceiling]` once it adapts.
+    pub fn new(initial: Duration, floor: Duration, ceiling: Duration) -> Self {
+        let ceiling = ceiling.max(initial).max(floor).as_secs_f64();
+        Self {
+            srtt: None,
+            rttvar: 0.0,
+            rto: initial.as_secs_f64(),
+            floor: floor.as_secs_f64(),
+            ceiling,
+        }
+    }
+
+    /// The current timeout.
+    pub fn timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.rto)
+    }
+
+    /// The smoothed round trip, once one was measured.
+    pub fn srtt(&self) -> Option<Duration> {
+        self.srtt.map(Duration::from_secs_f64)
+    }
+
+    /// Takes a round trip measured on a request answered at its first attempt.
+    pub fn measured(&mut self, rtt: Duration) {
+        let r = rtt.as_secs_f64();
+        let srtt = match self.srtt {
+            None => {
+                self.rttvar = r / 2.0;
+                r
+            }
+            Some(s) => {
+                self.rttvar = 0.75 * self.rttvar + 0.25 * (s - r).abs();
+                0.875 * s + 0.125 * r
+            }
+        };
+        self.srtt = Some(srtt);
+        self.rto = (srtt + 4.0 * self.rttvar).clamp(self.floor, self.ceiling);
+    }
+
+    /// A timeout expired: back off.
+    pub fn backoff(&mut self) {
+        self.rto = (self.rto * 2.0).clamp(self.floor, self.ceiling);
     }
 }
 
@@ -54,6 +156,12 @@ pub enum ClientError {
     UnexpectedReply(Box<Response>),
     /// A request too large to frame (a bug in the caller).
     Encode(FrameError),
+    /// The board closed the connection (a networked board ends an idle session, refuses a
+    /// second one or a wrong token, or was stopped).
+    Closed,
+    /// The session token (`METAPRIM_TOKEN` or `--token`) is longer than
+    /// [`MAX_TOKEN`] bytes.
+    TokenTooLong,
     /// A snapshot to restore was written in another snapshot format or protocol version
     /// (the snapshot's numbers; this host writes and reads [`SNAPSHOT_FORMAT`] of [`VERSION`]).
     /// Nothing was sent.
@@ -75,6 +183,12 @@ impl std::fmt::Display for ClientError {
             ClientError::Board(e) => write!(f, "board error: {e}"),
             ClientError::UnexpectedReply(r) => write!(f, "unexpected reply from the board: {r:?}"),
             ClientError::Encode(e) => write!(f, "cannot encode request: {e}"),
+            ClientError::Closed => f.write_str(
+                "the board closed the connection (idle too long, busy, refused, or stopped)",
+            ),
+            ClientError::TokenTooLong => {
+                write!(f, "the session token is longer than {MAX_TOKEN} bytes")
+            }
             ClientError::IncompatibleSnapshot { format, version } => write!(
                 f,
                 "the snapshot has format {format} of protocol {version}; this host reads \
@@ -101,6 +215,9 @@ pub struct LinkStats {
     pub bad_frames: u64,
     /// Valid replies ignored (another sequence number).
     pub ignored: u64,
+    /// Resends after a timeout expired (the rest were at once, after the board said it could not
+    /// read a frame).
+    pub timeouts: u64,
 }
 
 /// A client over transport `T`.
@@ -111,6 +228,8 @@ pub struct Client<T> {
     pending: VecDeque<Reply>,
     seq: u32,
     stats: LinkStats,
+    rto: Rto,
+    token: Option<Token>,
 }
 
 impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> {
@@ -123,7 +242,19 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
             pending: VecDeque::new(),
             seq: 0,
             stats: LinkStats::default(),
+            rto: Rto::new(config.timeout, config.min_timeout, config.max_timeout),
+            token: None,
         }
+    }
+
+    /// Sets the token the handshake sends (see [`Client::hello`]).
+    pub fn set_token(&mut self, token: Option<Token>) {
+        self.token = token;
+    }
+
+    /// The retransmission timeout estimator (its current timeout and smoothed round trip).
+    pub fn rto(&self) -> Rto {
+        self.rto
     }
 
     /// Traffic counters so far.
@@ -160,9 +291,19 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
         }
     }
 
-    /// The handshake: checks the version and returns the board's capabilities.
+    /// The handshake: checks the version and returns the board's capabilities. Sends the token
+    /// set with [`Client::set_token`], or else the one in the environment variable
+    /// [`TOKEN_ENV`] (`METAPRIM_TOKEN`), or none. A networked board with a token refuses a
+    /// missing or wrong one ([`WireError::Unauthorized`]); other boards ignore it.
     pub fn hello(&mut self) -> Result<Capabilities, ClientError> {
-        self.request(endpoints::Hello { version: VERSION })
+        let token = match &self.token {
+            Some(t) => Some(t.clone()),
+            None => env_token()?,
+        };
+        self.request(endpoints::Hello {
+            version: VERSION,
+            token,
+        })
     }
 
     /// Sends a typed request and returns its typed reply (see
@@ -186,17 +327,35 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
         let mut frame = [0u8; MAX_FRAME];
         let n = encode(&req, &mut frame).map_err(ClientError::Encode)?;
         let attempts = self.config.retries.saturating_add(1);
+        let adaptive = !self.config.timeout.is_zero();
+        let mut timed_out = false;
         for attempt in 0..attempts {
             if attempt > 0 {
                 self.stats.resends += 1;
             }
+            if timed_out {
+                self.stats.timeouts += 1;
+                if adaptive {
+                    self.rto.backoff();
+                }
+            }
+            timed_out = true;
             self.link.write_all(&frame[..n]).map_err(ClientError::Io)?;
             self.link.flush().map_err(ClientError::Io)?;
             self.stats.bytes_tx += n as u64;
-            let deadline = Instant::now() + self.config.timeout;
+            let sent = Instant::now();
+            let wait = if adaptive {
+                self.rto.timeout()
+            } else {
+                Duration::ZERO
+            };
+            let deadline = sent + wait;
             while let Some(reply) = self.next_reply(deadline)? {
                 if reply.seq == self.seq {
                     self.stats.requests += 1;
+                    if adaptive && attempt == 0 {
+                        self.rto.measured(sent.elapsed());
+                    }
                     return reply.result.map_err(ClientError::Board);
                 }
                 if reply.seq == SEQ_NONE
@@ -207,6 +366,7 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
                             | WireError::FrameTooLong)
                     )
                 {
+                    timed_out = false;
                     break; // the board could not read a frame: resend now
                 }
                 self.stats.ignored += 1;
@@ -276,14 +436,13 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
         let mut buf = [0u8; 256];
         loop {
             if let Some(r) = self.pending.pop_front() {
+                if r.seq == SEQ_NONE && r.result == Err(WireError::Busy) {
+                    return Err(ClientError::Board(WireError::Busy));
+                }
                 return Ok(Some(r));
             }
             match self.link.read(&mut buf) {
-                Ok(0) => {
-                    return Err(ClientError::Io(std::io::Error::from(
-                        std::io::ErrorKind::UnexpectedEof,
-                    )))
-                }
+                Ok(0) => return Err(ClientError::Closed),
                 Ok(n) => {
                     self.stats.bytes_rx += n as u64;
                     for &b in &buf[..n] {

@@ -10,8 +10,9 @@
 //! - [`qemu`]: the firmware image booted under `qemu-system-arm` (mps2-an386), its UART0 on a
 //!   local TCP socket: process management, port, waiting for the board's announce frame;
 //! - [`Client`]: requests with sequence numbers, a timeout and retries, typed errors;
-//! - [`serve`]: a simulated board that serves a handler over any `std::io` stream (tests, and
-//!   `metaprim link serve`).
+//! - [`serve`]: a simulated board that serves a handler over any `std::io` stream (tests), and
+//!   [`serve_tcp`], `metaprim link serve`: one session at a time, idle and write timeouts, a
+//!   shared token (see its module docs and README "Security of `link serve`").
 //!
 //! Transports' `read` returns `Err(TimedOut)` when nothing arrives within their poll interval
 //! (at once for the loopback, where nothing can arrive later); the client owns the deadline.
@@ -24,11 +25,13 @@ pub mod serial;
 pub mod serve;
 pub mod tcp;
 
-pub use client::{Client, ClientConfig, ClientError, LinkStats};
+pub use client::{
+    env_token, parse_token, Client, ClientConfig, ClientError, LinkStats, Rto, TOKEN_ENV,
+};
 pub use faults::{FaultCounts, Faulty};
 pub use loopback::Loopback;
 pub use serial::SerialLink;
-pub use serve::serve;
+pub use serve::{check_listen, serve, serve_tcp, ServeConfig};
 pub use tcp::TcpLink;
 
 use std::time::Duration;
@@ -149,8 +152,11 @@ pub fn open(via: &Via, loopback_capacity: usize, seed: u64) -> Result<Box<dyn Tr
             SerialLink::open(path, *baud, Duration::from_millis(20))
                 .map_err(|e| format!("cannot open serial port {path}: {e}"))?,
         )),
+        // A 1 ms poll: the client's adapted timeout can be a few milliseconds over TCP, and a
+        // read returns at once when a reply is there (the poll only paces the wait for a lost
+        // one).
         Via::Tcp { addr } => Ok(Box::new(
-            TcpLink::connect(addr, Duration::from_millis(20))
+            TcpLink::connect(addr, Duration::from_millis(1))
                 .map_err(|e| format!("cannot connect to {addr}: {e}"))?,
         )),
     }
