@@ -29,15 +29,10 @@ fn bad_input_exits_2_with_a_message() {
 
 fn run_to(dir: &Path, extra: &[&str]) {
     let d = dir.to_str().unwrap();
-    let mut args = vec![
-        "table-tennis",
-        "--runs",
-        "1",
-        "--episodes",
-        "12",
-        "--out",
-        d,
-    ];
+    let mut args = vec!["table-tennis", "--runs", "1", "--out", d];
+    if !extra.contains(&"--episodes") {
+        args.extend_from_slice(&["--episodes", "12"]);
+    }
     args.extend_from_slice(extra);
     let o = metaprim(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -50,6 +45,15 @@ fn same_seed_same_files_and_their_format() {
     run_to(&b, &["--seed", "5", "--threads", "1"]);
     run_to(&c, &["--seed", "6"]);
     assert_same_files(&a, &b);
+    let f14 = std::fs::read_to_string(a.join("fig14.csv")).unwrap();
+    assert_eq!(f14, std::fs::read_to_string(b.join("fig14.csv")).unwrap());
+    let f14: Vec<&str> = f14.lines().collect();
+    assert_eq!(f14[0], "run,v_towards_robot_m_s,t_hit_s");
+    assert_eq!(
+        f14.len(),
+        1 + 21,
+        "one sweep of 21 velocities for the one run"
+    );
     let x = std::fs::read(a.join("curve.csv")).unwrap();
     assert_ne!(
         x,
@@ -78,25 +82,41 @@ fn same_seed_same_files_and_their_format() {
     assert!(r["first_mean_cost_m"].as_f64().unwrap() > 0.0);
     assert!(r.get("episodes_to_90pct_hits").is_some());
     assert_eq!(s["parameters"]["learner"]["crkr"]["capacity"], 128);
+    // The figures of `metaprim plot`: Fig. 15 (default), 14 and 12 from the files above.
+    let d = a.to_str().unwrap();
+    for (fig, name) in [("15", "f15.png"), ("14", "f14.png"), ("12", "f12.png")] {
+        let png = a.join(name);
+        let o = metaprim(&["plot", d, "--figure", fig, "--out", png.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(std::fs::metadata(&png).unwrap().len() > 0);
+    }
+    let png = a.join("x.png");
+    let png = png.to_str().unwrap();
+    assert_bad_input(&[vec!["plot", d, "--figure", "13", "--out", png]], "figure");
+    std::fs::remove_file(a.join("fig14.csv")).unwrap();
+    assert_bad_input(
+        &[vec!["plot", d, "--figure", "14", "--out", png]],
+        "fig14.csv",
+    );
 }
 
-/// The board runs the f32 learner of `--scalar f32`: the same hits and returns, and costs
-/// equal to 1e-9 relative. Not byte for byte (unlike the cannon and darts): the board clamps a
-/// sample to the WAM's limits before it is reported and stored, the in-process learner stores
-/// the unclamped sample (the task clamps it only to run it), and table-tennis samples do reach
-/// the goal-velocity limits (the demonstrations use up to 90 % of them).
+/// The board runs the f32 learner of `--scalar f32`: the files are the same, byte for byte.
+/// 100 episodes (two evaluations after the demonstrations' one), so that hits are stored and
+/// sampled goal velocities reach the WAM's limits (the demonstrations use up to 90 % of them):
+/// the board hands out and stores the clamped sample, and the in-process learner clamps it the
+/// same way (`CrkrLearner::with_limits`). Before it did, the costs differed at about 1e-11.
 #[test]
 fn a_loopback_board_learns_as_scalar_f32() {
     let (a, b) = (tmp("tt-via"), tmp("tt-f32"));
-    run_to(&a, &["--seed", "2", "--via", "loopback"]);
-    run_to(&b, &["--seed", "2", "--scalar", "f32"]);
-    let read = |d: &Path| std::fs::read_to_string(d.join("curve.csv")).unwrap();
-    let (x, y) = (read(&a), read(&b));
-    assert_eq!(x.lines().count(), y.lines().count());
-    for (l, m) in x.lines().zip(y.lines()).skip(1) {
-        let (l, m): (Vec<&str>, Vec<&str>) = (l.split(',').collect(), m.split(',').collect());
-        assert_eq!(l[..5], m[..5], "{l:?} vs {m:?}");
-        let (c, d): (f64, f64) = (l[5].parse().unwrap(), m[5].parse().unwrap());
-        assert!((c - d).abs() <= 1e-9 * c.abs(), "{l:?} vs {m:?}");
-    }
+    let n = ["--episodes", "100"];
+    run_to(
+        &a,
+        &[&n[..], &["--seed", "2", "--via", "loopback"]].concat(),
+    );
+    run_to(&b, &[&n[..], &["--seed", "2", "--scalar", "f32"]].concat());
+    assert_same_files(&a, &b);
+    let csv = std::fs::read_to_string(a.join("curve.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    let fig14 = |d: &Path| std::fs::read(d.join("fig14.csv")).unwrap();
+    assert_eq!(fig14(&a), fig14(&b), "fig14.csv differs");
 }

@@ -2,18 +2,29 @@
 //! Barrett WAM: CrKR learns the 15 hitting meta-parameters over the 6-D ball state from the
 //! five demonstrations, updating on hits only.
 //!
-//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::sim::table_tennis::study`]).
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::sim::table_tennis::study`])
+//! and, from each run's learned policy, `DIR/fig14.csv` ([`FIG14_FILE`]) and `DIR/fig12.csv`
+//! ([`FIG12_FILE`]).
 //! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the
 //! firmware's largest configuration); the files are those of `--scalar f32`.
 
 use super::args::{BoardArgs, LearnerArgs, StudyArgs};
 use super::study::run_and_write;
 use crate::learn::{Algo, LearnError};
-use crate::sim::table_tennis::study::{learner_defaults, TtTask, EVAL_EVERY};
+use crate::sim::table_tennis::study::{fig12_csv, fig14_csv, learner_defaults, TtTask, EVAL_EVERY};
 use crate::sim::table_tennis::{TableTennis, TtConfig, META_DIM, STATE_DIM};
 use crate::study::StudySpec;
 use clap::Args;
 use std::path::PathBuf;
+
+/// The file of Fig. 14 beside `curve.csv` and `summary.json` ([`fig14_csv`]: `run,
+/// v_towards_robot_m_s,t_hit_s`, each run's learned t_hit against the ball's velocity towards
+/// the robot, the mean of 100 sweeps).
+pub const FIG14_FILE: &str = "fig14.csv";
+
+/// The file of the Fig. 12 picture ([`fig12_csv`]: each run's learned forehands for four
+/// test serves, the arm at t_hit and the ball's path).
+pub const FIG12_FILE: &str = "fig12.csv";
 
 /// Largest `--episodes` (about 3 ms of simulation each in a release build).
 pub const MAX_EPISODES: u64 = 10_000_000;
@@ -75,6 +86,11 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
             .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
     };
     let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "episodes", &a.out)?;
+    for (name, text) in [(FIG14_FILE, fig14_csv(&st)), (FIG12_FILE, fig12_csv(&st))] {
+        let path = a.out.join(name);
+        crate::report::write_atomic(&path, &text)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
     let m = &s["median"];
     println!(
         "{}: median hit rate first {:.2}, final {:.2}; median mean cost first {:.3} m, final {:.3} m; median episodes to 90 % hits {}",

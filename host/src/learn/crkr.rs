@@ -35,9 +35,11 @@
 use super::gp::kernel;
 use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
+use metaprim_core::crkr::MAX_META_DIM;
 use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
 use metaprim_core::protocol::convert;
 use metaprim_core::{Real, Rng};
+use metaprim_robots::Limits;
 use nalgebra::DMatrix;
 
 /// The prior mean of the regression.
@@ -118,6 +120,7 @@ pub struct CrkrLearner<T: Real> {
     s: Vec<T>,
     g: Vec<T>,
     label: String,
+    limits: Option<Limits<T, MAX_META_DIM>>,
 }
 
 fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
@@ -213,7 +216,49 @@ impl<T: Real> CrkrLearner<T> {
             s,
             g,
             label: label.into(),
+            limits: None,
         })
+    }
+
+    /// Clamps every sampled and predicted meta-parameter to the robot's limits `(lo, hi)` (one
+    /// per meta dimension, finite, lo ≤ hi), at the learner's scalar `T`, exactly as a board
+    /// clamps before it hands one out ([`metaprim_robots::Limits::clamp`] over the limits
+    /// converted to `T`). So what the learner later observes, and stores, is what ran on the
+    /// robot: the sample the task's own clamp would have changed is stored clamped, as on a
+    /// board, and `--scalar f32` writes the files of `--via` byte for byte (the table tennis's
+    /// goal velocities do reach their limits; the task clamps again, a no-op). Errors: limits
+    /// of the wrong length, non-finite or inverted.
+    pub fn with_limits(mut self, limits: &[(f64, f64)]) -> Result<Self, LearnError> {
+        let bad = ConfigError::OutOfRange {
+            learner: "crkr",
+            option: "meta-parameter limits: one finite (lo <= hi) per meta-parameter",
+        };
+        if limits.len() != self.crkr.meta_dim() {
+            return Err(bad.into());
+        }
+        let (mut lo, mut hi) = (
+            [T::from_f64(0.0); MAX_META_DIM],
+            [T::from_f64(0.0); MAX_META_DIM],
+        );
+        for (d, &(l, h)) in limits.iter().enumerate() {
+            (lo[d], hi[d]) = (T::from_f64(l), T::from_f64(h));
+        }
+        self.limits = Some(Limits::new(lo, hi).map_err(|_| bad)?);
+        Ok(self)
+    }
+
+    /// `self.g` clamped to the limits, if any, then copied to `out`.
+    fn meta_out(&mut self, out: &mut [f64]) {
+        if let Some(l) = &self.limits {
+            let n = self.g.len();
+            let mut v = [T::from_f64(0.0); MAX_META_DIM];
+            v[..n].copy_from_slice(&self.g);
+            l.clamp(&mut v);
+            self.g.copy_from_slice(&v[..n]);
+        }
+        for (o, v) in out.iter_mut().zip(&self.g) {
+            *o = v.to_f64();
+        }
     }
 
     /// The core learner (samples held, evictions, ...).
@@ -236,9 +281,7 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         to_t(state, &mut self.s);
         self.g.resize(meta_out.len(), T::from_f64(0.0));
         self.crkr.sample(&self.s, &mut self.rng, &mut self.g)?;
-        for (o, v) in meta_out.iter_mut().zip(&self.g) {
-            *o = v.to_f64();
-        }
+        self.meta_out(meta_out);
         Ok(())
     }
     fn observe(
@@ -263,9 +306,7 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         to_t(state, &mut self.s);
         self.g.resize(meta_out.len(), T::from_f64(0.0));
         self.crkr.predict(&self.s, &mut self.g)?;
-        for (o, v) in meta_out.iter_mut().zip(&self.g) {
-            *o = v.to_f64();
-        }
+        self.meta_out(meta_out);
         Ok(())
     }
 }

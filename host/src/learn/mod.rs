@@ -178,15 +178,22 @@ impl TaskInfo {
 /// Runs a teacher learner for a number of episodes on the study's task (for `gpr-final`).
 pub type Teach<'a> = dyn FnMut(&mut dyn Learner, u64) -> Result<(), LearnError> + 'a;
 
+/// The in-process CrKR learner, clamping what it hands out to the task's limits as a board does
+/// ([`crkr::CrkrLearner::with_limits`]).
 fn make_crkr(
     opts: &crkr::CrkrOptions,
     scalar: Scalar,
-    demos: &[Sample],
+    task: &TaskInfo,
     seed: u64,
 ) -> Result<Box<dyn Learner>, LearnError> {
+    let (demos, limits) = (&task.demonstrations, &task.meta_limits);
     Ok(match scalar {
-        Scalar::F64 => Box::new(crkr::CrkrLearner::<f64>::new(opts, demos, seed)?),
-        Scalar::F32 => Box::new(crkr::CrkrLearner::<f32>::new(opts, demos, seed)?),
+        Scalar::F64 => {
+            Box::new(crkr::CrkrLearner::<f64>::new(opts, demos, seed)?.with_limits(limits)?)
+        }
+        Scalar::F32 => {
+            Box::new(crkr::CrkrLearner::<f32>::new(opts, demos, seed)?.with_limits(limits)?)
+        }
     })
 }
 
@@ -203,7 +210,7 @@ pub fn make_learner(
 ) -> Result<Box<dyn Learner>, LearnError> {
     let init = task.initial()?;
     Ok(match spec.algo {
-        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, seed)?,
+        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, task, seed)?,
         Algo::Rwr => Box::new(rwr::Rwr::new(
             spec.rwr.clone(),
             &task.state_bounds,
@@ -217,8 +224,7 @@ pub fn make_learner(
             seed,
         )?),
         Algo::GprPrior | Algo::GprFinal => {
-            let mut teacher =
-                make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, teacher_seed)?;
+            let mut teacher = make_crkr(&spec.crkr, spec.scalar, task, teacher_seed)?;
             if spec.algo == Algo::GprFinal {
                 teach(teacher.as_mut(), spec.gpr.teacher_shots)?;
             }

@@ -7,10 +7,11 @@
 //!
 //! Nothing time-dependent goes into the files: the same seed gives byte-identical files.
 //!
-//! - [`plot`] / [`plot_darts`]: the paper's figures as PNG.
+//! - [`plot`] / [`plot_darts`] / [`plot_tt`]: the paper's figures as PNG.
 
 pub mod plot;
 pub mod plot_darts;
+pub mod plot_tt;
 
 use crate::sim::{Evaluation, Task};
 use crate::study::{curve_csv, StudyRecord};

@@ -39,7 +39,7 @@ use super::movement::{
     RETURN_DURATION_S, SWING_DURATION_S,
 };
 use super::robot::{position_limits, velocity_limits, DOF};
-use super::serve::Serve;
+use super::serve::{Gun, Serve};
 use super::table::CONTACT_HEIGHT_M;
 use super::task::{run_episode, TtOutcome, PADDLE_RESTITUTION};
 use super::TtError;
@@ -192,6 +192,11 @@ impl Demonstrations {
     /// Errors: fitting or DMP failures; a replay that is not a hit ([`TtError::IkFailed`] if
     /// 200 serves give fewer than five feasible strokes).
     pub fn new(model: &BallModel) -> Result<Self, TtError> {
+        Self::new_from(model, &Gun::default())
+    }
+
+    /// [`Demonstrations::new`] for the serves of `gun`.
+    pub fn new_from(model: &BallModel, gun: &Gun) -> Result<Self, TtError> {
         let mut rng = Rng::new(DEMO_SEED);
         let mut metas: Vec<(Serve, HitMeta)> = Vec::new();
         let mut skipped = 0;
@@ -199,7 +204,7 @@ impl Demonstrations {
             if metas.len() == N_DEMOS {
                 break;
             }
-            let serve = Serve::draw(model, &mut rng)?;
+            let serve = Serve::draw_from(model, gun, &mut rng)?;
             match demonstrated_meta(model, &serve) {
                 Ok(m) => metas.push((serve, m)),
                 Err(TtError::IkFailed) => skipped += 1,

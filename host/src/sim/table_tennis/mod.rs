@@ -66,7 +66,7 @@ use metaprim_core::Rng;
 pub use ball::BallModel;
 pub use demo::Demonstrations;
 pub use movement::{HitMeta, META_DIM};
-pub use serve::Serve;
+pub use serve::{Gun, Serve};
 pub use task::{TraceSample, TtOutcome};
 
 /// Why the table-tennis simulation refused or failed.
@@ -142,6 +142,8 @@ pub struct TtConfig {
     pub ball: BallModel,
     /// Whether [`TableTennis::state_of`] adds the observation noise of [`task`] (default true).
     pub observation_noise: bool,
+    /// The ball gun's launch distribution (default: [`Gun::default`], see [`serve`]).
+    pub gun: Gun,
 }
 
 impl Default for TtConfig {
@@ -149,6 +151,7 @@ impl Default for TtConfig {
         Self {
             ball: BallModel::default(),
             observation_noise: true,
+            gun: Gun::default(),
         }
     }
 }
@@ -165,18 +168,19 @@ pub struct TableTennis {
 
 impl TableTennis {
     /// Builds the task: makes the five demonstrations, fits the primitives and replays each
-    /// demonstration (all must hit). Errors: a non-finite ball model ([`TtError::NotFinite`]);
+    /// demonstration (all must hit). Errors: a non-finite ball model or gun range ([`TtError::NotFinite`]);
     /// see [`Demonstrations::new`].
     pub fn new(config: TtConfig) -> Result<Self, TtError> {
         let b = config.ball;
         if !(b.gravity_m_s2.is_finite()
             && b.gravity_m_s2 > 0.0
             && b.drag_per_m.is_finite()
-            && b.drag_per_m >= 0.0)
+            && b.drag_per_m >= 0.0
+            && config.gun.is_valid())
         {
             return Err(TtError::NotFinite);
         }
-        let demos = Demonstrations::new(&config.ball)?;
+        let demos = Demonstrations::new_from(&config.ball, &config.gun)?;
         let samples = demos
             .demos
             .iter()
@@ -221,7 +225,7 @@ impl TableTennis {
 
     /// Draws a serve from the gun ([`serve`]).
     pub fn draw_serve(&self, rng: &mut Rng) -> Result<Serve, TtError> {
-        Serve::draw(&self.config.ball, rng)
+        Serve::draw_from(&self.config.ball, &self.config.gun, rng)
     }
     /// The state the learner sees for `serve`: the ball above the net plus observation noise
     /// (if configured).

@@ -64,16 +64,73 @@ pub struct Serve {
     t_hit_plane_s: f64,
 }
 
+/// The gun's launch distribution: independent uniform ranges per launch component (the muzzle's
+/// `y` is [`GUN_Y_M`]). [`Gun::default`] is the table of the module docs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gun {
+    /// Range of the launch `x`, m.
+    pub x_m: (f64, f64),
+    /// Range of the launch height, m.
+    pub z_m: (f64, f64),
+    /// Range of the launch `vx`, m/s.
+    pub vx_m_s: (f64, f64),
+    /// Range of the launch `vy`, m/s.
+    pub vy_m_s: (f64, f64),
+    /// Range of the launch `vz`, m/s.
+    pub vz_m_s: (f64, f64),
+}
+
+impl Default for Gun {
+    fn default() -> Self {
+        Self {
+            x_m: GUN_X_M,
+            z_m: GUN_Z_M,
+            vx_m_s: GUN_VX_M_S,
+            vy_m_s: GUN_VY_M_S,
+            vz_m_s: GUN_VZ_M_S,
+        }
+    }
+}
+
+impl Gun {
+    /// The ranges scaled by `k` about their midpoints (for probes of the distribution's width).
+    pub fn scaled(&self, k: f64) -> Self {
+        let s = |(lo, hi): (f64, f64)| {
+            let (m, h) = (0.5 * (lo + hi), 0.5 * (hi - lo) * k);
+            (m - h, m + h)
+        };
+        Self {
+            x_m: s(self.x_m),
+            z_m: s(self.z_m),
+            vx_m_s: s(self.vx_m_s),
+            vy_m_s: s(self.vy_m_s),
+            vz_m_s: s(self.vz_m_s),
+        }
+    }
+
+    /// Whether every range is finite with `lo <= hi`.
+    pub fn is_valid(&self) -> bool {
+        [self.x_m, self.z_m, self.vx_m_s, self.vy_m_s, self.vz_m_s]
+            .iter()
+            .all(|&(lo, hi)| lo.is_finite() && hi.is_finite() && lo <= hi)
+    }
+}
+
 impl Serve {
-    /// Draws a launch from the gun's distribution (module docs) and analyses it.
+    /// Draws a launch from the default gun's distribution (module docs) and analyses it.
     pub fn draw(model: &BallModel, rng: &mut Rng) -> Result<Self, TtError> {
+        Self::draw_from(model, &Gun::default(), rng)
+    }
+
+    /// Draws a launch from `gun`'s distribution and analyses it ([`Serve::from_launch`]).
+    pub fn draw_from(model: &BallModel, gun: &Gun, rng: &mut Rng) -> Result<Self, TtError> {
         let launch = [
-            rng.uniform(GUN_X_M.0, GUN_X_M.1),
+            rng.uniform(gun.x_m.0, gun.x_m.1),
             GUN_Y_M,
-            rng.uniform(GUN_Z_M.0, GUN_Z_M.1),
-            rng.uniform(GUN_VX_M_S.0, GUN_VX_M_S.1),
-            rng.uniform(GUN_VY_M_S.0, GUN_VY_M_S.1),
-            rng.uniform(GUN_VZ_M_S.0, GUN_VZ_M_S.1),
+            rng.uniform(gun.z_m.0, gun.z_m.1),
+            rng.uniform(gun.vx_m_s.0, gun.vx_m_s.1),
+            rng.uniform(gun.vy_m_s.0, gun.vy_m_s.1),
+            rng.uniform(gun.vz_m_s.0, gun.vz_m_s.1),
         ];
         Self::from_launch(model, &launch)
     }

@@ -26,6 +26,14 @@
 //!   `final_mean_cost_m`, `first_return_rate`, `final_return_rate`, `episodes_to_90pct_hits`:
 //!   the first evaluation with a hit rate ≥ 0.9, null if none), `median` (of each of these over
 //!   the runs; the episode count null when the median run never got there).
+//! - From each run's last evaluation (the learned policy), written by `metaprim table-tennis`:
+//!   `fig14.csv` ([`fig14_csv`]: Fig. 14, t_hit against the ball's velocity towards the robot,
+//!   the mean of 100 sweeps) and `fig12.csv` ([`fig12_csv`]: the arm at t_hit and the ball's
+//!   path for four test serves across the table, for the Fig. 12-like picture).
+//!
+//! **Steps.** [`Task::steps`] counts the simulation's steps of every episode and evaluation
+//! ([`TtOutcome::steps`]: the stroke's ≤ 1 ms steps from the launch to the end of the contact
+//! window).
 
 use super::movement::{HitMeta, META_DIM};
 use super::serve::{Serve, GUN_Y_M};
@@ -45,7 +53,20 @@ use std::fmt::Write as _;
 pub const EVAL_EVERY: u64 = 50;
 /// Serves of the evaluation set (the 25).
 pub const TEST_SERVES: usize = 25;
-/// Smallest cost an episode reports, m (CrKR needs c > 0; a ball exactly at the centre).
+/// Smallest cost an episode or a demonstration reports, m (CrKR needs c > 0).
+///
+/// **It is the cost of all five demonstrations.** Their replays through the DMPs put the
+/// paddle's centre on the ball's path at t_hit to better than 1 µm (the hitting DMP's goal
+/// trajectory *is* the demonstrated quintic, and the inverse kinematics is exact to 1e-5 m at
+/// the pose and better along the path), so each replay's cost is below this floor and
+/// `summary.json` lists 1e-6 for every demonstration. In CrKR's cost regularization (λC on the
+/// diagonal, paper eq. 6) the five strokes are then nearly exact data: a later hit with a cost
+/// of 1-5 cm weighs about 10⁴ times less at the same state, and the policy's variance at a
+/// demonstration's state is about k(s,s) + λ − kᵀ(K + λC)⁻¹k ≈ λ, the text formula's floor.
+/// That matches the paper's "five successful strokes", which it treats as good examples; a
+/// floor at a hit's typical cost (a few cm) would let the first hits pull the policy away
+/// from the demonstrations faster. Learning episodes never reach the floor (their costs are
+/// mm to dm).
 pub const MIN_COST_M: f64 = 1e-6;
 
 /// The spread of the learning states: per state dimension `[x, y, z, vx, vy, vz]` the standard
@@ -141,8 +162,59 @@ pub fn reconstruct_serve(tt: &TableTennis, state: &[f64; STATE_DIM]) -> Result<S
     Err(TtError::BadServe)
 }
 
+/// Per state dimension the standard deviation of the true ball above the net over `n` serves
+/// of `tt`'s gun (seed 99), with the observation noise added in quadrature: how
+/// [`STATE_SPREAD`] was measured.
+pub fn measured_spread(tt: &TableTennis, n: usize) -> [f64; STATE_DIM] {
+    let mut rng = Rng::new(99);
+    let v: Vec<[f64; STATE_DIM]> = (0..n)
+        .filter_map(|_| tt.draw_serve(&mut rng).ok().map(|s| *s.at_net()))
+        .collect();
+    let k = v.len().max(1) as f64;
+    core::array::from_fn(|i| {
+        let m = v.iter().map(|s| s[i]).sum::<f64>() / k;
+        let sd = (v.iter().map(|s| (s[i] - m).powi(2)).sum::<f64>() / k).sqrt();
+        let noise = if i < 3 {
+            OBS_SIGMA_POS_M
+        } else {
+            OBS_SIGMA_VEL_M_S
+        };
+        sd.hypot(noise)
+    })
+}
+
+/// Sweeps of Fig. 14 (the paper's 100).
+pub const FIG14_SWEEPS: usize = 100;
+/// Velocities of one Fig. 14 sweep.
+pub const FIG14_POINTS: usize = 21;
+
+/// Fig. 14 of the learned policy (paper sec. 3.3): per ball velocity towards the robot `v`
+/// (m/s, at the net), the mean over [`FIG14_SWEEPS`] sweeps of the policy's t_hit (s). Each
+/// sweep starts from the true state above the net of a serve drawn from the gun (the `(seed,
+/// TEST, 1)` stream) and replaces only `vy` by `−v`, keeping the other position and velocity
+/// values fixed, as the paper's caption says; `v` runs over [`FIG14_POINTS`] values from the
+/// smallest to the largest velocity of those 100 serves.
+pub type Fig14 = Vec<(f64, f64)>;
+
+/// Strokes of the Fig. 12 picture.
+pub const FIG12_STROKES: usize = 4;
+
+/// One learned forehand of the Fig. 12 picture: the arm at t_hit and the ball's path.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fig12Stroke {
+    /// The arm's points at the 1 ms sample nearest t_hit ([`super::robot::arm_points`]: base,
+    /// J1..J7, flange, paddle centre), m.
+    pub arm: Vec<[f64; 3]>,
+    /// The paddle's unit normal there.
+    pub paddle_normal: [f64; 3],
+    /// The ball in play every 10 ms from the launch to 0.15 s after t_hit, m.
+    pub ball: Vec<[f64; 3]>,
+    /// Whether the stroke hit.
+    pub hit: bool,
+}
+
 /// One evaluation of the mean policy on the test serves.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TtEval {
     /// Learning episodes done before it.
     pub episode: u64,
@@ -152,6 +224,11 @@ pub struct TtEval {
     pub return_rate: f64,
     /// Mean cost over the test serves, m.
     pub mean_cost_m: f64,
+    /// At the last evaluation of a run only: Fig. 14 of the policy ([`Fig14`]).
+    pub fig14: Option<std::sync::Arc<Fig14>>,
+    /// At the last evaluation of a run only: the policy's strokes for [`FIG12_STROKES`] test
+    /// serves spread across the table ([`TtTask::fig12`]).
+    pub fig12: Option<std::sync::Arc<Vec<Fig12Stroke>>>,
 }
 
 impl Evaluation for TtEval {
@@ -175,6 +252,11 @@ pub struct TtTask {
     last: Option<([f64; STATE_DIM], Serve)>,
     test: Vec<(Serve, [f64; STATE_DIM])>,
     eval_every: u64,
+    steps: u64,
+    /// The run's episodes (from [`Task::begin_episode`]): the last evaluation's.
+    episodes: u64,
+    /// The base states of the Fig. 14 sweeps.
+    sweeps: Vec<[f64; STATE_DIM]>,
 }
 
 /// The widest interval of f32 values inside `(lo, hi)`: the robot's limits as a board (f32)
@@ -231,6 +313,10 @@ impl TtTask {
             let st = tt.state_of(&s, &mut rng);
             test.push((s, st));
         }
+        let mut rng = Rng::new(derive_seed(seed, stream::TEST, 1));
+        let sweeps = (0..FIG14_SWEEPS)
+            .map(|_| tt.draw_serve(&mut rng).map(|s| *s.at_net()))
+            .collect::<Result<Vec<_>, _>>()?;
         let demos = tt
             .demonstrations()
             .iter()
@@ -256,6 +342,9 @@ impl TtTask {
             last: None,
             test,
             eval_every: eval_every.max(1),
+            steps: 0,
+            episodes: u64::MAX,
+            sweeps,
         })
     }
 
@@ -294,6 +383,127 @@ impl TtTask {
             info: o,
         })
     }
+}
+
+impl TtTask {
+    /// Fig. 14 of `policy` ([`Fig14`]).
+    pub fn fig14(&self, policy: &mut dyn Learner) -> Result<Fig14, LearnError> {
+        let v: Vec<f64> = self
+            .sweeps
+            .iter()
+            .map(TableTennis::velocity_towards_robot)
+            .collect();
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        let mut meta = [0.0; META_DIM];
+        let mut out = Vec::with_capacity(FIG14_POINTS);
+        for k in 0..FIG14_POINTS {
+            let v = lo + (hi - lo) * k as f64 / (FIG14_POINTS - 1) as f64;
+            let mut sum = 0.0;
+            for base in &self.sweeps {
+                let mut st = *base;
+                st[4] = -v;
+                policy.predict(&st, &mut meta)?;
+                sum += meta[META_DIM - 1];
+            }
+            out.push((v, sum / self.sweeps.len().max(1) as f64));
+        }
+        Ok(out)
+    }
+}
+
+impl TtTask {
+    /// The Fig. 12 strokes of `policy`: for the test serves at the smallest, the largest and
+    /// two intermediate `x` where the ball crosses the hitting plane, the mean policy's stroke
+    /// from the observed state, traced ([`TableTennis::run_traced`], after the task's clamp).
+    pub fn fig12(&self, policy: &mut dyn Learner) -> Result<Vec<Fig12Stroke>, LearnError> {
+        let mut order: Vec<usize> = (0..self.test.len()).collect();
+        order.sort_by(|&a, &b| {
+            let x = |i: usize| self.test[i].0.at_hit_plane()[0];
+            x(a).total_cmp(&x(b))
+        });
+        let n = order.len();
+        let mut picks: Vec<usize> = (0..FIG12_STROKES.min(n))
+            .map(|k| order[k * (n - 1) / (FIG12_STROKES - 1).max(1)])
+            .collect();
+        picks.dedup();
+        let mut meta = [0.0; META_DIM];
+        let mut out = Vec::with_capacity(picks.len());
+        for i in picks {
+            let (serve, st) = &self.test[i];
+            policy.predict(st, &mut meta)?;
+            let m: Vec<f64> = meta
+                .iter()
+                .zip(&self.limits)
+                .map(|(v, &(lo, hi))| v.clamp(lo, hi))
+                .collect();
+            let (o, trace) = self.tt.run_traced(serve, &m).map_err(tt_err)?;
+            let at_hit = trace
+                .iter()
+                .min_by(|a, b| {
+                    (a.t_s - o.t_hit_s)
+                        .abs()
+                        .total_cmp(&(b.t_s - o.t_hit_s).abs())
+                })
+                .ok_or(LearnError::Task(TaskError::NoOutcome))?;
+            let arm = super::robot::arm_points(&at_hit.q).map_err(tt_err)?;
+            out.push(Fig12Stroke {
+                arm: arm.to_vec(),
+                paddle_normal: at_hit.paddle.normal,
+                ball: trace
+                    .iter()
+                    .step_by(10)
+                    .take_while(|t| t.t_s <= o.t_hit_s + 0.15)
+                    .map(|t| t.ball)
+                    .collect(),
+                hit: o.hit,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// `fig12.csv` of a study: `run,stroke,hit,kind,k,x_m,y_m,z_m`, each run's last evaluation's
+/// [`Fig12Stroke`]s: `kind` `arm` (point `k` of the arm), `normal` (the paddle's normal) or
+/// `ball` (point `k` of the ball's path).
+pub fn fig12_csv(st: &StudyRecord<TtEval>) -> String {
+    let mut s = String::from("run,stroke,hit,kind,k,x_m,y_m,z_m\n");
+    for (r, run) in st.runs.iter().enumerate() {
+        let Some(f) = run.evals.last().and_then(|e| e.1.fig12.as_ref()) else {
+            continue;
+        };
+        for (i, stroke) in f.iter().enumerate() {
+            let h = u8::from(stroke.hit);
+            let mut row = |kind: &str, k: usize, p: &[f64; 3]| {
+                let _ = writeln!(s, "{r},{i},{h},{kind},{k},{:e},{:e},{:e}", p[0], p[1], p[2]);
+            };
+            for (k, p) in stroke.arm.iter().enumerate() {
+                row("arm", k, p);
+            }
+            row("normal", 0, &stroke.paddle_normal);
+            for (k, p) in stroke.ball.iter().enumerate() {
+                row("ball", k, p);
+            }
+        }
+    }
+    s
+}
+
+/// `fig14.csv` of a study: `run,v_towards_robot_m_s,t_hit_s`, each run's last evaluation's
+/// [`Fig14`] (`{:e}` numbers, as `curve.csv`).
+pub fn fig14_csv(st: &StudyRecord<TtEval>) -> String {
+    let mut s = String::from("run,v_towards_robot_m_s,t_hit_s\n");
+    for (r, run) in st.runs.iter().enumerate() {
+        if let Some(f) = run.evals.last().and_then(|e| e.1.fig14.as_ref()) {
+            for (v, t) in f.iter() {
+                let _ = writeln!(s, "{r},{v:e},{t:e}");
+            }
+        }
+    }
+    s
 }
 
 impl Task for TtTask {
@@ -348,7 +558,16 @@ impl Task for TtTask {
             }
             _ => reconstruct_serve(&self.tt, &st).map_err(tt_err)?,
         };
-        self.outcome(&serve, meta)
+        let o = self.outcome(&serve, meta)?;
+        self.steps += o.info.steps;
+        Ok(o)
+    }
+    /// The simulation steps of every episode and evaluation so far ([`TtOutcome::steps`]).
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+    fn begin_episode(&mut self, _episode: u64, episodes: u64) {
+        self.episodes = episodes;
     }
     fn eval_points(&self, episodes: u64) -> Vec<u64> {
         every_points(episodes, self.eval_every)
@@ -356,19 +575,32 @@ impl Task for TtTask {
     fn evaluate(&mut self, policy: &mut dyn Learner, episode: u64) -> Result<TtEval, LearnError> {
         let mut meta = [0.0; META_DIM];
         let (mut hits, mut returns, mut cost) = (0usize, 0usize, 0.0);
+        let mut steps = 0;
         for (serve, st) in &self.test {
             policy.predict(st, &mut meta)?;
             let o = self.outcome(serve, &meta)?;
+            steps += o.info.steps;
             hits += usize::from(o.info.hit);
             returns += usize::from(o.info.returned);
             cost += o.cost;
         }
+        self.steps += steps;
         let n = self.test.len().max(1) as f64;
+        let (fig14, fig12) = if episode == self.episodes {
+            (
+                Some(std::sync::Arc::new(self.fig14(policy)?)),
+                Some(std::sync::Arc::new(self.fig12(policy)?)),
+            )
+        } else {
+            (None, None)
+        };
         Ok(TtEval {
             episode,
             hit_rate: hits as f64 / n,
             return_rate: returns as f64 / n,
             mean_cost_m: cost / n,
+            fig14,
+            fig12,
         })
     }
     fn summary(&self, st: &StudyRecord<TtEval>) -> Value {
@@ -390,7 +622,7 @@ pub fn summary_json(task: &TtTask, st: &StudyRecord<TtEval>) -> Value {
     let ends: Vec<(TtEval, TtEval)> = st
         .runs
         .iter()
-        .filter_map(|r| Some((r.evals.first()?.1, r.evals.last()?.1)))
+        .filter_map(|r| Some((r.evals.first()?.1.clone(), r.evals.last()?.1.clone())))
         .collect();
     let to90: Vec<Option<u64>> = st
         .runs
@@ -459,23 +691,7 @@ mod tests {
     #[ignore]
     fn serve_spread_report() {
         let tt = TableTennis::new(TtConfig::default()).unwrap();
-        let mut rng = Rng::new(99);
-        let v: Vec<[f64; 6]> = (0..2000)
-            .map(|_| *tt.draw_serve(&mut rng).unwrap().at_net())
-            .collect();
-        for i in 0..6 {
-            let m = v.iter().map(|s| s[i]).sum::<f64>() / v.len() as f64;
-            let sd = (v.iter().map(|s| (s[i] - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
-            let noise = if i < 3 {
-                OBS_SIGMA_POS_M
-            } else {
-                OBS_SIGMA_VEL_M_S
-            };
-            println!(
-                "dim {i}: mean {m:.4} sd {sd:.4} with noise {:.4}",
-                sd.hypot(noise)
-            );
-        }
+        println!("{:?}", measured_spread(&tt, 2000));
     }
 
     #[test]
@@ -552,6 +768,15 @@ mod tests {
         println!("hit rate, mean cost: {all:?}");
         assert!(last >= first + 0.08, "{all:?}");
         assert!(cost(n - 1) <= 0.85 * cost(0), "{all:?}");
+        // Fig. 14's shape: a faster ball is met sooner (only the last evaluation has it).
+        for r in &st.runs {
+            assert!(r.evals[..n - 1].iter().all(|e| e.1.fig14.is_none()));
+            let f = r.evals[n - 1].1.fig14.as_ref().expect("fig14 at the end");
+            assert_eq!(f.len(), FIG14_POINTS);
+            println!("fig14: {f:?}");
+            assert!(f[0].0 < f[FIG14_POINTS - 1].0);
+            assert!(f[0].1 > f[FIG14_POINTS - 1].1, "{f:?}");
+        }
     }
 }
 /// The probes behind [`BANDWIDTHS`] and [`EXPLORATION`]: `GE=0.06 VE=0.3 TE=0.02 BW=2 EP=600
@@ -572,7 +797,14 @@ mod tuning {
                 .unwrap_or(d)
         };
         let (ge, ve, te, bw) = (f("GE", 0.06), f("VE", 0.3), f("TE", 0.02), f("BW", 2.0));
-        let tt = TableTennis::new(TtConfig::default()).unwrap();
+        let gun = super::super::serve::Gun::default().scaled(f("GUN", 1.0));
+        let tt = TableTennis::new(TtConfig {
+            gun,
+            ..TtConfig::default()
+        })
+        .unwrap();
+        let spread = measured_spread(&tt, 1000);
+        println!("gun {gun:?}\nspread {spread:?}");
         let seed = 5;
         let make_task = move |_r: u64| -> Result<TtTask, LearnError> {
             TtTask::new(tt.clone(), seed, 100)
@@ -590,7 +822,7 @@ mod tuning {
         }
         for (i, b) in l.crkr.bandwidths.iter_mut().enumerate() {
             if i != 1 {
-                *b = bw * STATE_SPREAD[i];
+                *b = bw * spread[i];
             }
         }
         let spec = StudySpec {
@@ -603,6 +835,12 @@ mod tuning {
         let learners = in_process(seed, &make_task);
         let st = run_study(&spec, &make_task, &learners, &|_| {}).unwrap();
         for r in &st.runs {
+            let e0 = &r.evals[0].1;
+            println!(
+                "start: miss rate {:.2}, mean cost {:.3} m",
+                1.0 - e0.hit_rate,
+                e0.mean_cost_m
+            );
             let v: Vec<String> = r
                 .evals
                 .iter()

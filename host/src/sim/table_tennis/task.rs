@@ -95,6 +95,11 @@ pub struct TtOutcome {
     pub contact: Option<Contact>,
     /// Where the hit ball first touched the table (`x, y`), if it did.
     pub landing: Option<[f64; 2]>,
+    /// Simulation steps of the episode: the (at most 1 ms) steps of the stroke and the ball
+    /// from the launch to the end of the contact window ([`CONTACT_WINDOW_S`] after t_hit);
+    /// a returned ball's further flight (a report only) and a trace's extra steps are not
+    /// counted, so a traced run reports the same number.
+    pub steps: u64,
 }
 
 /// One sample of an episode's trace (for the figures).
@@ -201,6 +206,7 @@ pub fn run_episode(
         t_contact_end
     };
     let mut t = t_l;
+    let mut steps = 0u64;
     let record = |trace: &mut Option<&mut Vec<TraceSample>>, t, q: &[f64; DOF], pad, b: &[f64]| {
         if let Some(tr) = trace.as_deref_mut() {
             tr.push(TraceSample {
@@ -218,6 +224,7 @@ pub fn run_episode(
             t1 = t_hit;
         }
         let h = t1 - t;
+        steps += u64::from(t1 <= t_contact_end);
         let b0 = served.state;
         let live0 = !served.ended;
         served.advance(h, |_| {});
@@ -277,6 +284,7 @@ pub fn run_episode(
         clamped,
         contact,
         landing: landing_xy,
+        steps,
     })
 }
 
