@@ -32,9 +32,61 @@ fn bad_input_exits_2_with_a_message() {
         vec!["throw-game", "--seed", "x"],
     ];
     assert_bad_input(&cases, "");
-    let o = metaprim(&["throw-game", "--robot", "biorob"]);
+    for robot in ["sim", "biorob"] {
+        let bad = [
+            vec!["throw-game", "--robot", robot, "--games", "0"],
+            vec!["throw-game", "--robot", robot, "--miss-model", "guess"],
+            vec!["throw-game", "--robot", robot, "--bandwidth", "-0.1"],
+            vec!["throw-game", "--robot", robot, "--capacity", "100000"],
+        ];
+        assert_bad_input(&bad, "");
+    }
+}
+
+/// Results already in --out are refused without --force, with the path in the message.
+#[test]
+fn existing_results_need_force() {
+    let d = tmp("tg-force");
+    run_to(&d, &["--seed", "2"]);
+    let o = metaprim(&[
+        "throw-game",
+        "--runs",
+        "1",
+        "--games",
+        "1",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not implemented yet"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+    run_to(&d, &["--seed", "2", "--force"]);
+}
+
+/// `--robot biorob` runs (one run, one game of the rapier arm) and writes the same files.
+#[test]
+fn biorob_runs_and_writes_the_files() {
+    let d = tmp("tg-bio");
+    let s = d.to_str().unwrap();
+    let o = metaprim(&[
+        "throw-game",
+        "--robot",
+        "biorob",
+        "--runs",
+        "1",
+        "--games",
+        "1",
+        "--seed",
+        "3",
+        "--out",
+        s,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in FILES {
+        assert!(d.join(f).exists(), "{f}");
+    }
+    let sum: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(sum["robot"], "biorob");
 }
 
 fn run_to(dir: &Path, extra: &[&str]) {

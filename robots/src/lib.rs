@@ -17,9 +17,11 @@
 
 use metaprim_core::Real;
 
+pub mod biorob;
 pub mod kinematics;
 pub mod models;
 
+pub use biorob::{BiorobThrower, BIOROB_THROWER};
 pub use kinematics::{fk_chain, JointSpec, KinematicsError, Origin, Pose};
 pub use models::{Robot, RobotModel, BARRETT_WAM, BIOROB, CBI_ARM, KUKA_KR6_R900_SIXX};
 

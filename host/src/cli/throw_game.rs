@@ -19,8 +19,10 @@
 use super::args::{with_threads, StudyArgs};
 use crate::learn::{derive_seed, stream};
 use crate::report;
+use crate::sim::throw_game::biorob::BiorobSim;
+use crate::sim::throw_game::game::Thrower;
 use crate::sim::throw_game::game::{
-    CrkrBehaviour, CrkrBehaviourOptions, GameRecord, Player, PlayerConfig, ThrowRecord,
+    CrkrBehaviour, CrkrBehaviourOptions, GameRecord, MissModel, Player, PlayerConfig, ThrowRecord,
 };
 use crate::sim::throw_game::ThrowGameSim;
 use clap::{Args, ValueEnum};
@@ -39,8 +41,17 @@ pub const MAX_MISS_WINDOW: usize = 10_000;
 pub enum ThrowRobot {
     /// The point-mass simulation of sec. 3.4.3.
     Sim,
-    /// The BioRob arm of sec. 3.4.4 (not implemented yet).
+    /// The BioRob arm of sec. 3.4.4 (rapier2d, with its reproducibility noise).
     Biorob,
+}
+
+/// `--miss-model`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MissArg {
+    /// [`MissModel::Importance`].
+    Importance,
+    /// [`MissModel::Laplace`].
+    Laplace,
 }
 
 /// Options of `metaprim throw-game`.
@@ -55,9 +66,16 @@ pub struct ThrowGameArgs {
     /// Games per run.
     #[arg(long, default_value_t = 10)]
     pub games: usize,
-    /// A behaviour's most recent throws its miss rate is estimated from [default: the player's].
+    /// Recent throws the miss rate is estimated from [default: the player's].
     #[arg(long)]
     pub miss_window: Option<usize>,
+    /// The miss-rate estimator: importance (every behaviour's throws, weighed by the current
+    /// policy) or laplace (a behaviour's own throws).
+    #[arg(long, value_enum, default_value = "importance")]
+    pub miss_model: MissArg,
+    /// Do not give a throw that hit another target to that target's behaviour.
+    #[arg(long)]
+    pub no_relabel: bool,
     /// CrKR kernel bandwidth on the target centre, in m [default: the behaviour level's].
     #[arg(long)]
     pub bandwidth: Option<f64>,
@@ -83,7 +101,10 @@ struct RunResult {
 
 /// The behaviour level's options: its defaults, overridden by the flags given.
 pub fn behaviour_options(a: &ThrowGameArgs) -> Result<CrkrBehaviourOptions, String> {
-    let mut o = CrkrBehaviourOptions::default();
+    let mut o = match a.robot {
+        ThrowRobot::Sim => CrkrBehaviourOptions::default(),
+        ThrowRobot::Biorob => CrkrBehaviourOptions::biorob(),
+    };
     let pos = |name: &str, v: f64| {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -115,12 +136,6 @@ pub fn behaviour_options(a: &ThrowGameArgs) -> Result<CrkrBehaviourOptions, Stri
 /// Validates the options; returns the player's configuration.
 pub fn check(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
     a.study.check()?;
-    if a.robot == ThrowRobot::Biorob {
-        return Err(
-            "--robot biorob: the BioRob arm (paper sec. 3.4.4) is not implemented yet; use --robot sim"
-                .into(),
-        );
-    }
     if !(1..=MAX_GAMES).contains(&a.games) {
         return Err(format!(
             "--games must be between 1 and {MAX_GAMES}, got {}",
@@ -136,11 +151,29 @@ pub fn check(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
         }
         cfg.miss_window = w;
     }
+    cfg.miss_model = match a.miss_model {
+        MissArg::Importance => MissModel::Importance,
+        MissArg::Laplace => MissModel::Laplace,
+    };
+    cfg.relabel_hits = !a.no_relabel;
     Ok(cfg)
 }
 
+/// Seed stream of the BioRob's reproducibility noise, per run (beside [`stream`]'s; a number
+/// of its own so it can never coincide with theirs).
+const ROBOT_NOISE: u64 = 101;
+
+/// Run `r`'s robot: the deterministic simulation, or the BioRob with its noise seeded by
+/// `derive_seed(seed, ROBOT_NOISE, r)`.
+fn robot_for(robot: ThrowRobot, seed: u64, r: u64) -> Box<dyn Thrower> {
+    match robot {
+        ThrowRobot::Sim => Box::new(ThrowGameSim::new()),
+        ThrowRobot::Biorob => Box::new(BiorobSim::new(derive_seed(seed, ROBOT_NOISE, r))),
+    }
+}
+
 fn play_run(
-    sim: &ThrowGameSim,
+    robot: ThrowRobot,
     cfg: PlayerConfig,
     opts: &CrkrBehaviourOptions,
     seed: u64,
@@ -148,20 +181,21 @@ fn play_run(
     games: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<RunResult, String> {
-    let mut learner = CrkrBehaviour::new(sim, opts, derive_seed(seed, stream::LEARNER, r))
+    let mut sim = robot_for(robot, seed, r);
+    let mut learner = CrkrBehaviour::new(&*sim, opts, derive_seed(seed, stream::LEARNER, r))
         .map_err(|e| e.to_string())?;
     let mut player = Player::new(cfg).map_err(|e| e.to_string())?;
     let mut out = Vec::with_capacity(games);
     for _ in 0..games {
         out.push(
             player
-                .play_game(sim, &mut learner)
+                .play_game(&mut *sim, &mut learner)
                 .map_err(|e| format!("run {r}: {e}"))?,
         );
         progress();
     }
     let p = player
-        .transitions(sim, &mut learner)
+        .transitions(&*sim, &mut learner)
         .map_err(|e| e.to_string())?;
     Ok(RunResult {
         games: out,
@@ -274,7 +308,7 @@ fn summary(
     let busts = games_from(0, &|x| f64::from(u8::from(x.busted)));
     json!({
         "task": "throw-game",
-        "robot": "sim",
+        "robot": match a.robot { ThrowRobot::Sim => "sim", ThrowRobot::Biorob => "biorob" },
         "seed": a.study.seed,
         "parameters": {
             "runs": a.study.runs,
@@ -282,6 +316,8 @@ fn summary(
             "player": {
                 "quadrature_order": cfg.quadrature_order,
                 "miss_window": cfg.miss_window,
+                "miss_model": format!("{:?}", cfg.miss_model),
+                "relabel_hits": cfg.relabel_hits,
                 "discount": cfg.discount,
                 "max_throws": cfg.max_throws,
             },
@@ -311,14 +347,14 @@ fn summary(
 pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
     let cfg = check(a)?;
     let opts = behaviour_options(a)?;
-    let sim = ThrowGameSim::new();
-    let (runs, seed, games) = (a.study.runs, a.study.seed, a.games);
+    report::check_out(&a.out, a.study.force, true)?;
+    let (runs, seed, games, robot) = (a.study.runs, a.study.seed, a.games, a.robot);
     let pb = report::progress_bar((runs * games) as u64, "games", "throw-game".into())?;
     let tick = || pb.inc(1);
     let results: Vec<RunResult> = with_threads(a.study.threads, || {
         (0..runs as u64)
             .into_par_iter()
-            .map(|r| play_run(&sim, cfg, &opts, seed, r, games, &tick))
+            .map(|r| play_run(robot, cfg, &opts, seed, r, games, &tick))
             .collect::<Result<Vec<_>, String>>()
     })??;
     pb.finish_and_clear();
@@ -379,10 +415,20 @@ mod tests {
     /// P(intended) over the three behaviours rise from the first game to the last.
     #[test]
     fn reduced_study_learns() {
-        let sim = ThrowGameSim::new();
         let opts = CrkrBehaviourOptions::default();
         let runs: Vec<RunResult> = (0..4)
-            .map(|r| play_run(&sim, PlayerConfig::default(), &opts, 3, r, 6, &|| {}).unwrap())
+            .map(|r| {
+                play_run(
+                    ThrowRobot::Sim,
+                    PlayerConfig::default(),
+                    &opts,
+                    3,
+                    r,
+                    6,
+                    &|| {},
+                )
+                .unwrap()
+            })
             .collect();
         let first_p = mean(runs.iter().flat_map(|r| {
             let t = &r.games[0].1[0];

@@ -11,6 +11,7 @@
 
 pub mod plot;
 pub mod plot_darts;
+pub mod plot_game;
 
 use crate::sim::{Evaluation, Task};
 use crate::study::{curve_csv, StudyRecord};

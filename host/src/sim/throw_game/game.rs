@@ -77,6 +77,53 @@ impl From<CrkrError> for GameError {
     }
 }
 
+/// The behaviour level's robot as the game's driver sees it: a state per target, limits, a
+/// throw, and what a throw would have cost had it been aimed at another target. The point-mass
+/// simulation ([`ThrowGameSim`]) and the BioRob arm ([`super::biorob::BiorobSim`]) implement it.
+pub trait Thrower {
+    /// The behaviour level's state of aiming at `target` (0..3).
+    fn state(&self, target: usize) -> Result<f64, GameError>;
+    /// The initial meta-parameters γ⁰ and their cost aimed at target 0 (the demonstration CrKR
+    /// starts from; noise-free, so it does not depend on a seed).
+    fn demonstration(&self) -> Result<([f64; 2], f64), GameError>;
+    /// `meta` clamped into the robot's limits.
+    fn clamp_meta(&self, meta: [f64; 2]) -> [f64; 2];
+    /// One throw aimed at `target` with (clamped) meta-parameters `meta`.
+    fn throw(&mut self, target: usize, meta: [f64; 2]) -> Result<ThrowOutcome, GameError>;
+    /// The cost `outcome` (of a throw with `meta`) would have had aimed at `target`: the same
+    /// effort and landing, the distance term against `target`'s state.
+    fn cost_for(
+        &self,
+        target: usize,
+        meta: [f64; 2],
+        outcome: &ThrowOutcome,
+    ) -> Result<f64, GameError>;
+}
+
+impl Thrower for ThrowGameSim {
+    fn state(&self, target: usize) -> Result<f64, GameError> {
+        Ok(ThrowGameSim::state(self, target)?)
+    }
+    fn demonstration(&self) -> Result<([f64; 2], f64), GameError> {
+        let g0 = self.initial_meta();
+        Ok((g0, self.run(0, &g0)?.cost))
+    }
+    fn clamp_meta(&self, meta: [f64; 2]) -> [f64; 2] {
+        ThrowGameSim::clamp_meta(self, meta)
+    }
+    fn throw(&mut self, target: usize, meta: [f64; 2]) -> Result<ThrowOutcome, GameError> {
+        Ok(self.run(target, &meta)?)
+    }
+    fn cost_for(
+        &self,
+        target: usize,
+        meta: [f64; 2],
+        outcome: &ThrowOutcome,
+    ) -> Result<f64, GameError> {
+        Ok(self.cost(&meta, outcome.landing_x, ThrowGameSim::state(self, target)?))
+    }
+}
+
 /// The behaviour level: one continuous policy per target, at the target's state s_x.
 pub trait BehaviourLearner {
     /// The policy of aiming at `target` (state `state` = its centre in m): mean meta-parameters
@@ -147,6 +194,21 @@ pub struct CrkrBehaviourOptions {
     pub exploration_scale: f64,
 }
 
+impl CrkrBehaviourOptions {
+    /// The options for the BioRob ([`super::biorob`]): the state is a target's height (targets
+    /// 0.3 m apart), so the bandwidth is 0.15 m (neighbouring targets again at kernel value e⁻²,
+    /// as the simulation's 0.5 m for targets 1 m apart); the meta-parameters are in units of their
+    /// limits, so the exploration scale is 0.15 per unit of σ (the simulation's 2 m/s against
+    /// velocities of ~5–9 m/s, scaled to a range of ~1). The rest as [`Default`].
+    pub fn biorob() -> Self {
+        Self {
+            bandwidth_m: 0.15,
+            exploration_scale: 0.15,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for CrkrBehaviourOptions {
     /// Bandwidth 0.5 m, λ = 1 (not the paper's 0.5: see the last point), capacity 24 with `LocalWorst { k: 8 }` eviction, the box
     /// variance of Algorithm 1, exploration scale 2 m/s.
@@ -198,7 +260,7 @@ pub struct CrkrBehaviour {
 impl CrkrBehaviour {
     /// A learner for `sim` with its own generator seeded by `seed`.
     pub fn new(
-        sim: &ThrowGameSim,
+        sim: &dyn Thrower,
         opts: &CrkrBehaviourOptions,
         seed: u64,
     ) -> Result<Self, GameError> {
@@ -208,7 +270,7 @@ impl CrkrBehaviour {
         let mut cfg = Config::new(&[opts.bandwidth_m], opts.lambda)?;
         cfg.variance = opts.variance;
         cfg.eviction = opts.eviction;
-        let g0 = sim.initial_meta();
+        let (g0, c0) = sim.demonstration()?;
         let mut prior = [0.0; metaprim_core::crkr::MAX_META_DIM];
         prior[..2].copy_from_slice(&g0);
         cfg.prior_mean = Some(prior);
@@ -220,7 +282,6 @@ impl CrkrBehaviour {
         let storage = vec![0.0; Crkr::<f64, Vec<f64>>::storage_len(opts.capacity, 1, 2)];
         let mut crkr = Crkr::new(storage, opts.capacity, 1, 2, cfg)?;
         let s0 = sim.state(0)?;
-        let c0 = sim.run(0, &g0)?.cost;
         crkr.push(&[s0], &g0, c0)?;
         Ok(Self {
             crkr,
@@ -258,18 +319,42 @@ impl BehaviourLearner for CrkrBehaviour {
     }
 }
 
+/// How the strategy level estimates P(miss | b), the outcome the paper's overlap integral does
+/// not contain (see the core's [`metaprim_core::strategy::transition`] docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MissModel {
+    /// Laplace's rule over behaviour b's own last `miss_window` throws among the last
+    /// 3 × `miss_window` of all (the first version). A
+    /// behaviour the strategy rarely chooses keeps m_b ≈ ½ however well its policy has learned,
+    /// and no behaviour gets above 1 − 1/(W + 2) (0.917 at W = 10).
+    Laplace,
+    /// Self-normalized importance sampling over the last `miss_window` throws of *every*
+    /// behaviour: throw i, drawn from N(μ_i, v_i I) for the behaviour it was aimed at, weighs
+    /// w_i = N(γ_i; γ̄_b, σ²_b I) / N(γ_i; μ_i, v_i I) for behaviour b, so m̂_b = Σ w_i miss_i /
+    /// Σ w_i estimates P(miss | γ ~ p^b) with b's *current* policy from every throw that landed
+    /// where b now aims (what hit or missed depends on γ only, whoever threw it). Laplace's rule
+    /// over the effective sample size n = (Σ w)²/Σ w² keeps it off 0 and 1: m_b = (n m̂_b + 1) /
+    /// (n + 2).
+    Importance,
+}
+
 /// Options of the strategy level's player.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlayerConfig {
     /// Gauss–Hermite order per axis of the transition integral (1 to 32; default 16, error
     /// ~1e-4, see the core's transition docs).
     pub quadrature_order: usize,
-    /// Number of a behaviour's most recent throws its miss rate is estimated from (≥ 1; default
-    /// 10).
+    /// The miss-rate estimator (default [`MissModel::Importance`]).
+    pub miss_model: MissModel,
+    /// Number of recent throws the miss rate is estimated from (≥ 1; default 200): a behaviour's
+    /// own for [`MissModel::Laplace`], every behaviour's for [`MissModel::Importance`].
     pub miss_window: usize,
+    /// Whether a throw that hit another target than the aimed one is also given to the behaviour
+    /// level as a throw at the target it hit (default true, see [`Player::play_game`]).
+    pub relabel_hits: bool,
     /// Discount of the MDP, (0, 1]; default 1 (the paper's undiscounted game).
     pub discount: f64,
-    /// Safety cap on the throws of one game (≥ 1; default 200).
+    /// Safety cap on the throws of one game (≥ 1; default 100).
     pub max_throws: usize,
 }
 
@@ -277,7 +362,9 @@ impl Default for PlayerConfig {
     fn default() -> Self {
         Self {
             quadrature_order: 16,
-            miss_window: 10,
+            miss_model: MissModel::Importance,
+            miss_window: 200,
+            relabel_hits: true,
             discount: 1.0,
             max_throws: 100,
         }
@@ -319,12 +406,29 @@ pub struct GameRecord {
     pub capped: bool,
 }
 
-/// The strategy level across games: the quadrature rule and each behaviour's recent hits and
-/// misses.
+/// A past throw as the miss-rate estimators see it.
+#[derive(Clone, Copy, Debug)]
+struct Trial {
+    behaviour: usize,
+    /// Drawn meta-parameters (before clamping: the density they were drawn from is the policy's).
+    drawn: [f64; 2],
+    /// The policy they were drawn from, N(mean, var I).
+    mean: [f64; 2],
+    var: f64,
+    miss: bool,
+}
+
+/// Log of N(x; μ, v I) in 2-D up to the constant −ln 2π.
+fn log_density(x: [f64; 2], mean: [f64; 2], var: f64) -> f64 {
+    let d2 = (x[0] - mean[0]).powi(2) + (x[1] - mean[1]).powi(2);
+    -0.5 * d2 / var - var.ln()
+}
+
+/// The strategy level across games: the quadrature rule and the recent throws.
 pub struct Player {
     cfg: PlayerConfig,
     rule: GaussRule<f64>,
-    recent: [VecDeque<bool>; TARGETS],
+    recent: VecDeque<Trial>,
     total_throws: u64,
 }
 
@@ -341,7 +445,7 @@ impl Player {
         Ok(Self {
             cfg,
             rule,
-            recent: Default::default(),
+            recent: VecDeque::new(),
             total_throws: 0,
         })
     }
@@ -351,38 +455,82 @@ impl Player {
         self.total_throws
     }
 
-    /// The miss rate of behaviour `b` (Laplace over its last `miss_window` throws).
-    pub fn miss_rate(&self, b: usize) -> f64 {
-        let r = &self.recent[b];
-        let misses = r.iter().filter(|&&m| m).count() as u32;
-        laplace_miss_rate(misses, r.len() as u32)
+    /// The miss rate of behaviour `b` whose current policy is N(`mean`, `var` I) (module docs of
+    /// [`MissModel`]).
+    pub fn miss_rate(&self, b: usize, mean: [f64; 2], var: f64) -> f64 {
+        match self.cfg.miss_model {
+            MissModel::Laplace => {
+                let own = self.recent.iter().filter(|t| t.behaviour == b);
+                let (mut n, mut m) = (0u32, 0u32);
+                for t in own.rev().take(self.cfg.miss_window) {
+                    n += 1;
+                    m += u32::from(t.miss);
+                }
+                laplace_miss_rate(m, n)
+            }
+            MissModel::Importance => {
+                let lw: Vec<f64> = self
+                    .recent
+                    .iter()
+                    .map(|t| log_density(t.drawn, mean, var) - log_density(t.drawn, t.mean, t.var))
+                    .collect();
+                let Some(top) = lw.iter().copied().reduce(f64::max) else {
+                    return 0.5;
+                };
+                if !top.is_finite() {
+                    return 0.5;
+                }
+                let (mut sw, mut sw2, mut smiss) = (0.0, 0.0, 0.0);
+                for (t, l) in self.recent.iter().zip(&lw) {
+                    let w = (l - top).exp();
+                    sw += w;
+                    sw2 += w * w;
+                    if t.miss {
+                        smiss += w;
+                    }
+                }
+                let n_eff = sw * sw / sw2;
+                (n_eff * smiss / sw + 1.0) / (n_eff + 2.0)
+            }
+        }
     }
 
     /// The transition probabilities from the learner's current policies and the miss rates.
     pub fn transitions(
         &self,
-        sim: &ThrowGameSim,
+        robot: &dyn Thrower,
         learner: &mut dyn BehaviourLearner,
     ) -> Result<TransitionMatrix<f64>, GameError> {
         let mut means = [0.0; 2 * TARGETS];
         let mut vars = [0.0; TARGETS];
         let mut miss = [0.0; TARGETS];
         for b in 0..TARGETS {
-            let (m, v) = learner.policy(b, sim.state(b)?)?;
+            let (m, v) = learner.policy(b, robot.state(b)?)?;
             if !m.iter().all(|x| x.is_finite()) || !v.is_finite() {
                 return Err(GameError::LearnerNotFinite);
             }
             means[2 * b..2 * b + 2].copy_from_slice(&m);
             vars[b] = v;
-            miss[b] = self.miss_rate(b);
+            miss[b] = if v > 0.0 {
+                self.miss_rate(b, m, v)
+            } else {
+                0.5
+            };
         }
         Ok(transition_matrix(&means, &vars, &miss, 2, &self.rule)?)
     }
 
     /// Plays one game from score 0 (module docs). Returns the game and its throws.
+    ///
+    /// With [`PlayerConfig::relabel_hits`], a throw aimed at b that hit another target o is
+    /// also observed by the behaviour level as a throw at o, with its cost against o
+    /// ([`Thrower::cost_for`]): the landing was observed either way, and it is a real sample of
+    /// meta-parameters that reach o. Without it a behaviour the safe strategy seldom chooses
+    /// (aim at 2: 3 + 3 + 3 + 1 reaches 10 without it) gets almost no samples of its own and
+    /// its policy stays wide (BENCHMARKS, issue 12).
     pub fn play_game(
         &mut self,
-        sim: &ThrowGameSim,
+        robot: &mut dyn Thrower,
         learner: &mut dyn BehaviourLearner,
     ) -> Result<(GameRecord, Vec<ThrowRecord>), GameError> {
         let mut score = 0u8;
@@ -397,7 +545,7 @@ impl Player {
                 };
                 return Ok((game, throws));
             }
-            let probs = self.transitions(sim, learner)?;
+            let probs = self.transitions(robot, learner)?;
             let policy = mdp::policy_iteration(&probs, self.cfg.discount)?;
             let behaviour = policy
                 .behaviour(score)
@@ -411,19 +559,37 @@ impl Player {
                 };
                 return Ok((game, throws));
             };
-            let state = sim.state(b)?;
+            let state = robot.state(b)?;
+            let (mean, var) = learner.policy(b, state)?;
             let drawn = learner.sample(b, state)?;
             if !drawn.iter().all(|x| x.is_finite()) {
                 return Err(GameError::LearnerNotFinite);
             }
-            let meta = sim.clamp_meta(drawn);
-            let outcome = sim.run(b, &meta)?;
+            let meta = robot.clamp_meta(drawn);
+            let outcome = robot.throw(b, meta)?;
             learner.observe(b, state, meta, &outcome)?;
-            let w = &mut self.recent[b];
-            if w.len() == self.cfg.miss_window {
-                w.pop_front();
+            if let Some(o) = outcome.hit.filter(|&o| o != b && self.cfg.relabel_hits) {
+                let as_o = ThrowOutcome {
+                    cost: robot.cost_for(o, meta, &outcome)?,
+                    ..outcome
+                };
+                learner.observe(o, robot.state(o)?, meta, &as_o)?;
             }
-            w.push_back(outcome.hit.is_none());
+            let cap = match self.cfg.miss_model {
+                // Enough to hold the last W of each behaviour in all but lopsided games.
+                MissModel::Laplace => self.cfg.miss_window * TARGETS,
+                MissModel::Importance => self.cfg.miss_window,
+            };
+            if self.recent.len() >= cap {
+                self.recent.pop_front();
+            }
+            self.recent.push_back(Trial {
+                behaviour: b,
+                drawn,
+                mean,
+                var,
+                miss: outcome.hit.is_none(),
+            });
             let score_after = match outcome.hit {
                 Some(o) => mdp::score_after_hit(score, o)?,
                 None => Some(score),
@@ -454,7 +620,6 @@ impl Player {
         }
     }
 }
-
 #[cfg(test)]
 mod tests_access {
     pub(crate) use super::tests::crkr_runs_with as runs;
@@ -477,12 +642,12 @@ mod tests {
 
     #[test]
     fn a_perfect_player_reaches_ten_in_four_throws_once_its_miss_rates_are_known() {
-        let sim = ThrowGameSim::new();
+        let mut sim = ThrowGameSim::new();
         let mut player = Player::new(PlayerConfig::default()).unwrap();
         let mut learner = perfect();
         let mut last = None;
         for _ in 0..6 {
-            let (game, throws) = player.play_game(&sim, &mut learner).unwrap();
+            let (game, throws) = player.play_game(&mut sim, &mut learner).unwrap();
             assert!(!game.busted && !game.capped);
             for t in &throws {
                 assert_eq!(t.outcome.hit, t.behaviour.target(), "a perfect throw hits");
@@ -533,7 +698,7 @@ mod tests {
             }),
             Some(GameError::BadConfig)
         );
-        let sim = ThrowGameSim::new();
+        let mut sim = ThrowGameSim::new();
         let mut player = Player::new(d).unwrap();
         let mut nan = FnLearner {
             policy: |_: usize, _: f64| Ok(([f64::NAN, 0.0], 1.0)),
@@ -541,7 +706,7 @@ mod tests {
             observe: |_: usize, _: f64, _: [f64; 2], _: &ThrowOutcome| Ok(()),
         };
         assert_eq!(
-            player.play_game(&sim, &mut nan).err(),
+            player.play_game(&mut sim, &mut nan).err(),
             Some(GameError::LearnerNotFinite)
         );
         let mut zero_var = FnLearner {
@@ -550,7 +715,7 @@ mod tests {
             observe: |_: usize, _: f64, _: [f64; 2], _: &ThrowOutcome| Ok(()),
         };
         assert_eq!(
-            player.play_game(&sim, &mut zero_var).err(),
+            player.play_game(&mut sim, &mut zero_var).err(),
             Some(GameError::Strategy(StrategyError::NonPositiveVariance))
         );
         let o = CrkrBehaviourOptions {
@@ -575,7 +740,7 @@ mod tests {
         sim: &ThrowGameSim,
         opts: &CrkrBehaviourOptions,
     ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-        let sim = *sim;
+        let mut sim = *sim;
         let mut p_int = vec![0.0; games];
         let mut score = vec![0.0; games];
         let mut nthrows = vec![0.0; games];
@@ -583,7 +748,7 @@ mod tests {
             let mut learner = CrkrBehaviour::new(&sim, opts, seed).unwrap();
             let mut player = Player::new(PlayerConfig::default()).unwrap();
             for g in 0..games {
-                let (game, throws) = player.play_game(&sim, &mut learner).unwrap();
+                let (game, throws) = player.play_game(&mut sim, &mut learner).unwrap();
                 // The probabilities after the game (what the next decision will use).
                 let p = player.transitions(&sim, &mut learner).unwrap();
                 p_int[g] += (0..3).map(|b| p.intended(b)).sum::<f64>() / 3.0;

@@ -33,6 +33,7 @@
 //! (P(intended) 0.65 against 0.51 after 10 games). [`ThrowGameSim::with_velocity_weight`] sets
 //! another weight (1 = the literal formula).
 
+pub mod biorob;
 pub mod game;
 pub mod task;
 
