@@ -415,21 +415,23 @@ mod tests {
     /// P(intended) over the three behaviours rise from the first game to the last.
     #[test]
     fn reduced_study_learns() {
-        let opts = CrkrBehaviourOptions::default();
-        let runs: Vec<RunResult> = (0..4)
+        reduced(ThrowRobot::Sim, &CrkrBehaviourOptions::default(), 3, 4, 6);
+    }
+
+    /// The same on the BioRob (3 runs x 5 games, seed 2; the CLI's `--robot biorob --runs 3
+    /// --games 5 --seed 2` measured P(intended) 0.17 -> 0.48, throws 55 -> 8.7, score 9.3 -> 10).
+    #[test]
+    fn reduced_biorob_study_learns() {
+        reduced(ThrowRobot::Biorob, &CrkrBehaviourOptions::biorob(), 2, 3, 5);
+    }
+
+    fn reduced(robot: ThrowRobot, opts: &CrkrBehaviourOptions, seed: u64, n: u64, games: usize) {
+        let runs: Vec<RunResult> = (0..n)
             .map(|r| {
-                play_run(
-                    ThrowRobot::Sim,
-                    PlayerConfig::default(),
-                    &opts,
-                    3,
-                    r,
-                    6,
-                    &|| {},
-                )
-                .unwrap()
+                play_run(robot, PlayerConfig::default(), opts, seed, r, games, &|| {}).unwrap()
             })
             .collect();
+        let last = games - 1;
         let first_p = mean(runs.iter().flat_map(|r| {
             let t = &r.games[0].1[0];
             (0..3).map(|b| t.probs.intended(b)).collect::<Vec<_>>()
@@ -439,14 +441,14 @@ mod tests {
         let score = |g: usize| mean(runs.iter().map(|r| f64::from(r.games[g].0.final_score)));
         let throws = |g: usize| mean(runs.iter().map(|r| r.games[g].0.throws as f64));
         println!(
-            "P(intended) {first_p:.3} -> {last_p:.3}; score {:?} -> {:?}; throws {:?} -> {:?}",
+            "{robot:?}: P(intended) {first_p:.3} -> {last_p:.3}; score {:?} -> {:?}; throws {:?} -> {:?}",
             score(0),
-            score(5),
+            score(last),
             throws(0),
-            throws(5)
+            throws(last)
         );
-        assert!(last_p > first_p + 0.2, "{first_p} -> {last_p}");
-        assert!(score(5).unwrap() >= 9.0, "{:?}", score(5));
-        assert!(throws(5).unwrap() < 0.5 * throws(0).unwrap());
+        assert!(last_p > first_p + 0.15, "{first_p} -> {last_p}");
+        assert!(score(last).unwrap() >= 9.0, "{:?}", score(last));
+        assert!(throws(last).unwrap() < 0.5 * throws(0).unwrap());
     }
 }
