@@ -773,7 +773,8 @@ mod tests {
         println!("mean P(intended) after each game: {p:.3?}");
         println!("mean final score per game: {s:.2?}");
         println!("mean throws per game: {n:.1?}");
-        // Measured (seeds 1..=5, λ = 1): mean P(intended) after games 1..10 0.317, 0.434, 0.501,
+        // Measured with the first player (Laplace miss rate over a behaviour's own last 10 throws,
+        // no relabelling; seeds 1..=5, λ = 1): mean P(intended) after games 1..10 0.317, 0.434, 0.501,
         // 0.550, 0.566, 0.599, 0.592, 0.574, 0.610, 0.610; mean final score 8.0, 9.6, 9.8, then
         // 10.0 in every game; throws 59.0, 13.8, 6.2, 7.6, 9.0, 8.0, 7.6, 12.0, 7.0, 6.2.
         // (At λ = 0.5: P 0.314 .. 0.560, score 6.0, 9.8, then 10.0; throws 68.4 .. 12.0.)
