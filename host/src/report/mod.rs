@@ -11,6 +11,7 @@
 
 pub mod plot;
 pub mod plot_darts;
+pub mod plot_game;
 pub mod plot_tt;
 
 use crate::sim::{Evaluation, Task};
