@@ -39,6 +39,57 @@ pub struct StudyArgs {
     pub force: bool,
 }
 
+/// Largest `--checkpoint-secs` (a day).
+pub const MAX_CHECKPOINT_SECS: f64 = 86_400.0;
+
+/// Checkpoints of a long study ([`crate::study::checkpoint`]): `--checkpoint-secs`, `--resume`.
+#[derive(Args, Debug, Clone)]
+pub struct CheckpointArgs {
+    /// Seconds between two checkpoints of every run's state (learner, generators, curve so
+    /// far) in --out; one is also written when a run is done and on SIGINT or SIGTERM (then the
+    /// command exits with 128 + the signal: 130, 143). 0: only then. The checkpoint is removed
+    /// when the study is complete.
+    #[arg(long, default_value_t = 60.0, value_name = "SECS")]
+    pub checkpoint_secs: f64,
+    /// Finish the interrupted study whose checkpoint is in DIR (its --out), with the same
+    /// command and options as the interrupted run (anything else is refused); the results go
+    /// to DIR and are byte-identical to an uninterrupted run's.
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    pub resume: Option<std::path::PathBuf>,
+}
+
+impl CheckpointArgs {
+    /// Checks `--checkpoint-secs` and returns the interval (`None` for 0).
+    pub fn interval(&self) -> Result<Option<std::time::Duration>, String> {
+        let s = self.checkpoint_secs;
+        if !(0.0..=MAX_CHECKPOINT_SECS).contains(&s) {
+            return Err(format!(
+                "--checkpoint-secs must be between 0 and {MAX_CHECKPOINT_SECS}, got {s}"
+            ));
+        }
+        Ok((s > 0.0).then(|| std::time::Duration::from_secs_f64(s)))
+    }
+}
+
+/// The options a checkpoint must match on resume, as one string: the program version, the
+/// command and its arguments (`args`, Debug-printed) without those that cannot change a
+/// number (`--out`, `--threads`, `--force`, the checkpoint options: the caller blanks them).
+pub fn checkpoint_key(command: &str, args: &impl std::fmt::Debug) -> String {
+    format!("metaprim {} {command} {args:?}", env!("CARGO_PKG_VERSION"))
+}
+
+impl StudyArgs {
+    /// These options with those that cannot change a number (`--threads`, `--force`) blanked,
+    /// for [`checkpoint_key`].
+    pub fn for_key(&self) -> Self {
+        Self {
+            threads: None,
+            force: false,
+            ..self.clone()
+        }
+    }
+}
+
 /// Largest `--threads`: 4 x the cores `std::thread::available_parallelism` reports (1 if it
 /// cannot tell); more threads than that only add scheduling and stack memory.
 pub fn max_threads() -> usize {

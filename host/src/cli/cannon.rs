@@ -44,15 +44,16 @@
 //! of `--scalar f32` with the same seed, also with `--link-faults RATE`. A loopback board per run
 //! keeps the runs parallel; a port, a socket or QEMU is one board that the runs take in turn.
 
-use super::args::{BoardArgs, LearnerArgs, StudyArgs};
-use super::study::{run_and_write, Learners};
+use super::args::{checkpoint_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::study::{run_and_write, Checkpointing, Learners};
 use crate::learn::crkr::CrkrOptions;
 use crate::learn::fd::FdConfig;
 use crate::learn::rwr::RwrConfig;
 use crate::learn::{Algo, GprOptions, LearnError, LearnerSpec, Scalar};
 use crate::report;
-use crate::sim::cannon::{Cannon, TEST_STATES};
+use crate::sim::cannon::{Cannon, CannonEval, TEST_STATES};
 use crate::sim::Task;
+use crate::study::checkpoint;
 use crate::study::{StudyRecord, StudySpec};
 use clap::Args;
 use std::path::PathBuf;
@@ -87,6 +88,21 @@ pub struct CannonArgs {
     /// Number of test states.
     #[arg(long, default_value_t = TEST_STATES)]
     pub test_states: usize,
+    /// Checkpoints (`--checkpoint-secs`, `--resume`).
+    #[command(flatten)]
+    pub checkpoint: CheckpointArgs,
+}
+
+/// The options a checkpoint of this command must match ([`checkpoint_key`]).
+fn key(a: &CannonArgs) -> String {
+    let mut k = a.clone();
+    k.out = PathBuf::new();
+    k.study = a.study.for_key();
+    k.checkpoint = CheckpointArgs {
+        checkpoint_secs: 0.0,
+        resume: None,
+    };
+    checkpoint_key("cannon", &k)
 }
 
 /// The cannon's tuned learner defaults (see the module docs and BENCHMARKS.md "Toy cannon").
@@ -137,7 +153,7 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<StudySpec, String> {
     })
 }
 
-fn report_line(st: &StudyRecord<crate::sim::cannon::CannonEval>, s: &serde_json::Value, secs: f64) {
+fn report_line(st: &StudyRecord<CannonEval>, s: &serde_json::Value, secs: f64) {
     let m = &s["median"];
     println!(
         "{}: optimum_mean {:.6}  median final {:.6} ({:+.2}% over optimum)  median shots to 5% {}  to 1% {}",
@@ -162,37 +178,59 @@ fn report_line(st: &StudyRecord<crate::sim::cannon::CannonEval>, s: &serde_json:
 /// Runs `metaprim cannon`.
 pub fn run(a: &CannonArgs) -> Result<(), String> {
     let spec = spec_from_args(a)?;
+    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
     let (seed, n) = (spec.seed, a.test_states);
     let make_task = move |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(seed, n)) };
     if !a.lambda_sweep {
-        let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "shots", &a.out)?;
+        let (st, s, secs) =
+            run_and_write(&spec, &a.board, (&a.study, ck), &make_task, "shots", &a.out)?;
         report_line(&st, &s, secs);
         return Ok(());
     }
-    lambda_sweep(a, &spec, &make_task)
+    lambda_sweep(a, &spec, &make_task, &ck)
 }
 
 /// Fig. 6: CrKR at λ ∈ {0.25, 0.5, 1, 2} into `DIR/lambda-<λ>/`, and the combined curve and
 /// summary (all runs, `median` keyed by `crkr-lambda-<λ>`) into `DIR`.
+///
+/// The sweep is built under a temporary name and renamed whole ([`report::StagedDir`]), so its
+/// checkpoint (the four studies' runs) and partial `summary.json` live beside `DIR`, in
+/// `.NAME.checkpoint/` ([`sweep_checkpoint_dir`]), removed when the sweep is complete.
 fn lambda_sweep(
     a: &CannonArgs,
     spec: &StudySpec,
     make_task: &(dyn Fn(u64) -> Result<Cannon, LearnError> + Sync),
+    ck: &Checkpointing,
 ) -> Result<(), String> {
+    let out = ck.out(&a.out);
+    let ck_dir = sweep_checkpoint_dir(out)?;
     // Checked before anything runs; built under a temporary name and renamed as a whole, so
     // an interrupted sweep never leaves a mix of λ directories from two runs at --out.
-    report::check_out(&a.out, a.study.force, false)?;
-    let staged = report::StagedDir::new(&a.out)?;
+    if ck.resume.is_none() {
+        report::check_out(&a.out, a.study.force, false)?;
+        if !a.study.force && ck_dir.join(checkpoint::FILE).exists() {
+            return Err(format!(
+                "--out {}: an interrupted sweep's checkpoint is in {}: pass --resume {} to finish it, or --force to start over",
+                out.display(),
+                ck_dir.display(),
+                out.display()
+            ));
+        }
+        std::fs::create_dir_all(&ck_dir).map_err(|e| format!("{}: {e}", ck_dir.display()))?;
+    }
+    let lambdas = [0.25, 0.5, 1.0, 2.0];
+    let ckp = ck.open::<CannonEval>(&ck_dir, out, &[spec.runs; 4])?;
+    let staged = report::StagedDir::new(out)?;
     let dir = staged.path().to_path_buf();
     let learners = Learners::new(spec, &a.board, make_task)?;
     let task = make_task(0).map_err(|e| e.to_string())?;
     let studies = super::args::with_threads(learners.threads(a.study.threads), || {
         let mut studies = Vec::new();
-        for lambda in [0.25, 0.5, 1.0, 2.0] {
+        for (i, lambda) in lambdas.into_iter().enumerate() {
             let mut s = spec.clone();
             s.learner.crkr.lambda = lambda;
             s.label = Some(format!("crkr-lambda-{lambda}"));
-            let (st, secs) = learners.run(&s, make_task, "shots")?;
+            let (st, secs) = learners.run_checkpointed(&s, make_task, "shots", &ckp, i)?;
             report::write_study(&dir.join(format!("lambda-{lambda}")), &task, &st)?;
             report_line(&st, &task.summary(&st), secs);
             studies.push(st);
@@ -228,8 +266,27 @@ fn lambda_sweep(
         "lambda_sweep": all,
     });
     let p = dir.join("summary.json");
-    report::write_json(&p, &v).map_err(|e| format!("{}: {e}", p.display()))?;
+    report::write_json(&p, &report::complete(v)).map_err(|e| format!("{}: {e}", p.display()))?;
     staged.commit()?;
+    ckp.finish()?;
+    let s = ck_dir.join("summary.json");
+    std::fs::remove_file(&s).map_err(|e| format!("{}: {e}", s.display()))?;
+    std::fs::remove_dir(&ck_dir).map_err(|e| format!("{}: {e}", ck_dir.display()))?;
     learners.report_link(spec.episodes);
     Ok(())
+}
+
+/// Where a λ sweep into `out` keeps its checkpoint: `.NAME.checkpoint/` beside `out`.
+pub fn sweep_checkpoint_dir(out: &std::path::Path) -> Result<PathBuf, String> {
+    let name = out
+        .file_name()
+        .ok_or_else(|| format!("--out {}: not a directory name", out.display()))?;
+    let mut n = std::ffi::OsString::from(".");
+    n.push(name);
+    n.push(".checkpoint");
+    Ok(out
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."))
+        .join(n))
 }

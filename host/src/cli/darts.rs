@@ -5,8 +5,8 @@
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 
-use super::args::{BoardArgs, LearnerArgs, StudyArgs};
-use super::study::run_and_write;
+use super::args::{checkpoint_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::study::{run_and_write, Checkpointing};
 use crate::learn::LearnError;
 use crate::report;
 use crate::sim::darts::study::{learner_defaults, study_task};
@@ -53,6 +53,21 @@ pub struct DartsArgs {
     /// the built-in model's throwing joints].
     #[arg(long, value_delimiter = ',', requires = "robot_urdf")]
     pub throwing_joints: Option<Vec<String>>,
+    /// Checkpoints (`--checkpoint-secs`, `--resume`).
+    #[command(flatten)]
+    pub checkpoint: CheckpointArgs,
+}
+
+/// The options a checkpoint of this command must match ([`checkpoint_key`]).
+fn key(a: &DartsArgs) -> String {
+    let mut k = a.clone();
+    k.out = PathBuf::new();
+    k.study = a.study.for_key();
+    k.checkpoint = CheckpointArgs {
+        checkpoint_secs: 0.0,
+        resume: None,
+    };
+    checkpoint_key("darts", &k)
 }
 
 /// The set-up: the built-in robot's, or its arm replaced by a URDF's.
@@ -133,7 +148,15 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
         study_task(setup.clone(), seed, r, every)
             .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
     };
-    let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "rollouts", &a.out)?;
+    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
+    let (st, s, secs) = run_and_write(
+        &spec,
+        &a.board,
+        (&a.study, ck),
+        &make_task,
+        "rollouts",
+        &a.out,
+    )?;
     println!(
         "{} {}: mean game cost first 100 {:.3}, last 100 {:.3}; median rollouts until every field hit {}, until all within 10 cm {}",
         s["robot"].as_str().unwrap_or("?"),

@@ -1,13 +1,17 @@
 //! What every task command does around the study runner: the learners in process or on a board
 //! behind a link, the thread pool, the progress bar, the result files and the closing lines.
 
-use super::args::{with_threads, BoardArgs, StudyArgs};
+use super::args::{with_threads, BoardArgs, CheckpointArgs, StudyArgs};
 use crate::learn::remote::{self, Boards};
+use crate::learn::LearnError;
 use crate::link::Via;
 use crate::report;
 use crate::sim::Task;
+use crate::study::checkpoint::{self, Checkpointer};
 use crate::study::{self, LearnerFactory, StudyRecord, StudySpec, TaskFactory};
-use std::path::Path;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -71,6 +75,47 @@ impl<'a> Learners<'a> {
         Ok((st, secs))
     }
 
+    /// [`Learners::run`] as study `index` of the checkpoint `ck` ([`study::run_study_checkpointed`]).
+    /// Stopped by a signal, it marks the process as interrupted ([`checkpoint::mark_interrupted`])
+    /// and says where the checkpoint is.
+    pub fn run_checkpointed<T: Task>(
+        &self,
+        spec: &StudySpec,
+        make_task: &TaskFactory<'_, T>,
+        unit: &str,
+        ck: &Checkpointer<T::Eval>,
+        index: usize,
+    ) -> Result<(StudyRecord<T::Eval>, f64), String>
+    where
+        T::Eval: Serialize + DeserializeOwned,
+    {
+        let label = spec.label.clone().unwrap_or_else(|| spec.learner.label());
+        let pb = report::progress_bar(spec.runs as u64 * spec.episodes, unit, label)?;
+        let t0 = Instant::now();
+        let r = study::run_study_checkpointed(
+            spec,
+            make_task,
+            self.make.as_ref(),
+            &|n| pb.inc(n),
+            ck,
+            index,
+        );
+        let secs = t0.elapsed().as_secs_f64();
+        pb.finish_and_clear();
+        match r {
+            Ok(st) => Ok((st, secs)),
+            Err(LearnError::Interrupted(sig)) => {
+                checkpoint::mark_interrupted(sig);
+                Err(format!(
+                    "stopped by signal {sig}: the checkpoint {} is up to date; finish the study with the same command and options and --resume {}",
+                    ck.dir().join(checkpoint::FILE).display(),
+                    ck.results().display()
+                ))
+            }
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
     /// Prints the board link's traffic (stderr), if the policy lived on boards.
     pub fn report_link(&self, episodes: u64) {
         if let Some(b) = &self.boards {
@@ -90,14 +135,58 @@ impl<'a> Learners<'a> {
     }
 }
 
-/// How [`run_and_write`] runs a study and treats `--out`: the worker threads, and whether
-/// results already in `--out` may be replaced.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// How [`run_and_write`] runs a study and treats `--out`: the worker threads, whether
+/// results already in `--out` may be replaced, and its checkpoints.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RunOpts {
     /// Worker threads (`None`: all cores).
     pub threads: Option<usize>,
     /// Replace results already in `--out` (`--force`).
     pub force: bool,
+    /// Checkpoint the study (`None`: no checkpoint, a signal ends it at once).
+    pub checkpoint: Option<Checkpointing>,
+}
+
+/// A study's checkpoints ([`crate::study::checkpoint`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Checkpointing {
+    /// Time between periodic checkpoints (`None`: only when a run is done and on a signal).
+    pub interval: Option<Duration>,
+    /// `--resume DIR`: finish the study checkpointed in DIR, which replaces `--out`.
+    pub resume: Option<PathBuf>,
+    /// What the checkpoint must have been made by ([`super::args::checkpoint_key`]).
+    pub key: String,
+}
+
+impl Checkpointing {
+    /// From `--checkpoint-secs` and `--resume`, for a command whose options give `key`.
+    pub fn new(a: &CheckpointArgs, key: String) -> Result<Self, String> {
+        Ok(Self {
+            interval: a.interval()?,
+            resume: a.resume.clone(),
+            key,
+        })
+    }
+
+    /// The results directory: `--resume DIR`'s, else `out`.
+    pub fn out<'p>(&'p self, out: &'p Path) -> &'p Path {
+        self.resume.as_deref().unwrap_or(out)
+    }
+
+    /// The checkpoint in `dir` for studies of `runs` runs each: read back with `--resume`
+    /// (`dir` must then be a directory), else fresh.
+    pub fn open<E: Serialize + DeserializeOwned + Clone>(
+        &self,
+        dir: &Path,
+        results: &Path,
+        runs: &[usize],
+    ) -> Result<Checkpointer<E>, String> {
+        if self.resume.is_some() {
+            Checkpointer::resume(dir, results, &self.key, runs, self.interval)
+        } else {
+            Checkpointer::new(dir, results, &self.key, runs, self.interval)
+        }
+    }
 }
 
 impl From<&StudyArgs> for RunOpts {
@@ -105,6 +194,16 @@ impl From<&StudyArgs> for RunOpts {
         Self {
             threads: a.threads,
             force: a.force,
+            checkpoint: None,
+        }
+    }
+}
+
+impl From<(&StudyArgs, Checkpointing)> for RunOpts {
+    fn from((a, c): (&StudyArgs, Checkpointing)) -> Self {
+        Self {
+            checkpoint: Some(c),
+            ..Self::from(a)
         }
     }
 }
@@ -115,6 +214,7 @@ impl From<Option<usize>> for RunOpts {
         Self {
             threads,
             force: false,
+            checkpoint: None,
         }
     }
 }
@@ -124,7 +224,10 @@ impl From<Option<usize>> for RunOpts {
 ///
 /// Before anything runs (no board is contacted), `out` is checked and created
 /// ([`report::check_out`]): a file, a path that cannot be created, or results already there
-/// without `--force` are an error naming the path. Pass `&args.study` as `opts`.
+/// without `--force` are an error naming the path. Pass `&args.study` as `opts`, or
+/// `(&args.study, checkpointing)` for a checkpointed study: its checkpoint and partial
+/// `summary.json` live in `out` (with `--resume DIR`, in DIR, which replaces `out`) and the
+/// checkpoint is removed once the results are written.
 pub fn run_and_write<T: Task>(
     spec: &StudySpec,
     board: &BoardArgs,
@@ -132,15 +235,34 @@ pub fn run_and_write<T: Task>(
     make_task: &TaskFactory<'_, T>,
     unit: &str,
     out: &Path,
-) -> Result<(StudyRecord<T::Eval>, serde_json::Value, f64), String> {
-    let RunOpts { threads, force } = opts.into();
-    report::check_out(out, force, true)?;
+) -> Result<(StudyRecord<T::Eval>, serde_json::Value, f64), String>
+where
+    T::Eval: Serialize + DeserializeOwned,
+{
+    let RunOpts {
+        threads,
+        force,
+        checkpoint,
+    } = opts.into();
+    let out = checkpoint.as_ref().map_or(out, |c| c.out(out));
+    let resuming = checkpoint.as_ref().is_some_and(|c| c.resume.is_some());
+    if !resuming {
+        report::check_out(out, force, true)?;
+    }
+    let ck = match &checkpoint {
+        Some(c) => Some(c.open::<T::Eval>(out, out, &[spec.runs])?),
+        None => None,
+    };
     let learners = Learners::new(spec, board, make_task)?;
-    let (st, secs) = with_threads(learners.threads(threads), || {
-        learners.run(spec, make_task, unit)
+    let (st, secs) = with_threads(learners.threads(threads), || match &ck {
+        Some(ck) => learners.run_checkpointed(spec, make_task, unit, ck, 0),
+        None => learners.run(spec, make_task, unit),
     })??;
     let task = make_task(0).map_err(|e| e.to_string())?;
     report::write_study(out, &task, &st)?;
+    if let Some(ck) = ck {
+        ck.finish()?;
+    }
     learners.report_link(spec.episodes);
     let summary = task.summary(&st);
     Ok((st, summary, secs))

@@ -6,8 +6,8 @@
 //! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the
 //! firmware's largest configuration); the files are those of `--scalar f32`.
 
-use super::args::{BoardArgs, LearnerArgs, StudyArgs};
-use super::study::run_and_write;
+use super::args::{checkpoint_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::study::{run_and_write, Checkpointing};
 use crate::learn::{Algo, LearnError};
 use crate::sim::table_tennis::study::{learner_defaults, TtTask, EVAL_EVERY};
 use crate::sim::table_tennis::{TableTennis, TtConfig, META_DIM, STATE_DIM};
@@ -37,6 +37,21 @@ pub struct TableTennisArgs {
     /// Output directory.
     #[arg(long, default_value = "table-tennis-out")]
     pub out: PathBuf,
+    /// Checkpoints (`--checkpoint-secs`, `--resume`).
+    #[command(flatten)]
+    pub checkpoint: CheckpointArgs,
+}
+
+/// The options a checkpoint of this command must match ([`checkpoint_key`]).
+fn key(a: &TableTennisArgs) -> String {
+    let mut k = a.clone();
+    k.out = PathBuf::new();
+    k.study = a.study.for_key();
+    k.checkpoint = CheckpointArgs {
+        checkpoint_secs: 0.0,
+        resume: None,
+    };
+    checkpoint_key("table-tennis", &k)
 }
 
 /// Validates the options and builds the study spec.
@@ -74,7 +89,15 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
         TtTask::new(tt.clone(), seed, EVAL_EVERY)
             .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
     };
-    let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "episodes", &a.out)?;
+    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
+    let (st, s, secs) = run_and_write(
+        &spec,
+        &a.board,
+        (&a.study, ck),
+        &make_task,
+        "episodes",
+        &a.out,
+    )?;
     let m = &s["median"];
     println!(
         "{}: median hit rate first {:.2}, final {:.2}; median mean cost first {:.3} m, final {:.3} m; median episodes to 90 % hits {}",

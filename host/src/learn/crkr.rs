@@ -268,6 +268,49 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         }
         Ok(())
     }
+    /// The core's snapshot words ([`Crkr::raw_storage`]: samples, factor, the forgetting
+    /// window's stamps and clock), the number of samples and the generator, postcard-encoded.
+    /// The words are kept at full precision (an f32 word widens to f64 exactly), unlike the
+    /// board's f32 snapshot format. The core's eviction and rejection counters are not kept
+    /// (nothing in a study's files reads them).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let snap = CrkrSnapshot {
+            len: u32::try_from(self.crkr.len()).ok()?,
+            words: self.crkr.raw_storage().iter().map(|w| w.to_f64()).collect(),
+            rng: self.rng.clone(),
+        };
+        postcard::to_stdvec(&snap).ok()
+    }
+    /// Rebuilds the core learner from a [`Learner::snapshot`] with this learner's own
+    /// configuration, capacity and dimensions ([`Crkr::from_raw`] validates the words).
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), LearnError> {
+        let bad = |m: &str| LearnError::Checkpoint(format!("CrKR snapshot: {m}"));
+        let snap: CrkrSnapshot = postcard::from_bytes(snapshot).map_err(|e| bad(&e.to_string()))?;
+        let (cap, ds, dg) = (
+            self.crkr.capacity(),
+            self.crkr.state_dim(),
+            self.crkr.meta_dim(),
+        );
+        let mut storage = vec![T::from_f64(0.0); Crkr::<T, Vec<T>>::storage_len(cap, ds, dg)];
+        if snap.words.len() != self.crkr.raw_storage().len() {
+            return Err(bad("its size does not match the learner's"));
+        }
+        for (d, w) in storage.iter_mut().zip(&snap.words) {
+            *d = T::from_f64(*w);
+        }
+        let len = usize::try_from(snap.len).map_err(|_| bad("too many samples"))?;
+        self.crkr = Crkr::from_raw(storage, cap, ds, dg, len, *self.crkr.config())?;
+        self.rng = snap.rng;
+        Ok(())
+    }
+}
+
+/// What [`CrkrLearner`]'s snapshot holds.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CrkrSnapshot {
+    len: u32,
+    words: Vec<f64>,
+    rng: Rng,
 }
 
 /// Chooses kernel bandwidths by leave-one-out cross-validation before a run (paper sec. 3.1:

@@ -247,6 +247,12 @@ pub enum LearnError {
     Config(ConfigError),
     /// The link to the board holding the policy failed.
     Link(LinkError),
+    /// A study's checkpoint could not be written or read back (the message says which file and
+    /// why).
+    Checkpoint(String),
+    /// The study was stopped by a signal (SIGINT or SIGTERM, the number) after its checkpoint
+    /// was brought up to date.
+    Interrupted(i32),
 }
 
 /// Why a learner's or a study's configuration is unusable.
@@ -363,6 +369,8 @@ impl fmt::Display for LearnError {
             Self::Numeric(m) => write!(f, "numerical failure: {m}"),
             Self::Config(e) => write!(f, "bad configuration: {e}"),
             Self::Link(e) => write!(f, "board link: {e}"),
+            Self::Checkpoint(m) => write!(f, "checkpoint: {m}"),
+            Self::Interrupted(sig) => write!(f, "interrupted by signal {sig}"),
         }
     }
 }
@@ -412,6 +420,24 @@ pub trait Learner: Send {
         -> Result<(), LearnError>;
     /// The mean policy γ̄(s) into `meta_out`.
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError>;
+    /// The learner's whole state (what it holds and its generator's position) for a study's
+    /// checkpoint ([`crate::study::checkpoint`]), or `None` (the default) when the learner
+    /// cannot be snapshotted: a study then checkpoints its run only when the run is done, and a
+    /// resumed study restarts an unfinished run from its first episode (same numbers, more
+    /// time). Must not change the learner or consume randomness.
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Puts a [`Learner::snapshot`] back into a learner built as the snapshotted one was (same
+    /// spec, task and seed); afterwards it gives the numbers the snapshotted learner would have
+    /// given. The default refuses ([`LearnError::Checkpoint`]); it is only called with bytes
+    /// the same learner type's `snapshot` produced.
+    fn restore(&mut self, _snapshot: &[u8]) -> Result<(), LearnError> {
+        Err(LearnError::Checkpoint(format!(
+            "{} cannot restore a snapshot",
+            self.name()
+        )))
+    }
 }
 
 /// Derives an independent 64-bit seed from a user seed, a stream tag and an index (SplitMix64

@@ -19,20 +19,29 @@ use std::path::Path;
 
 /// Writes `text` to `path` atomically: a temporary file beside it, synced, then renamed over it.
 pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    write_atomic_bytes(path, text.as_bytes())
+}
+
+/// The temporary file beside `path` that [`write_atomic_bytes`] writes first: `.NAME.tmp`.
+pub fn tmp_path(path: &Path) -> std::io::Result<std::path::PathBuf> {
     let name = path
         .file_name()
         .ok_or_else(|| std::io::Error::other("not a file path"))?;
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
     tmp_name.push(".tmp");
-    let tmp = match dir {
+    Ok(match path.parent().filter(|d| !d.as_os_str().is_empty()) {
         Some(d) => d.join(&tmp_name),
         None => Path::new(&tmp_name).to_path_buf(),
-    };
+    })
+}
+
+/// [`write_atomic`] for bytes (a study's checkpoint).
+pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = tmp_path(path)?;
     let r = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
+        f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();
@@ -64,6 +73,15 @@ pub fn check_out(dir: &Path, force: bool, create: bool) -> Result<(), String> {
             ))
         }
         Ok(_) => {
+            let ck = dir.join(crate::study::checkpoint::FILE);
+            if !force && ck.exists() {
+                return Err(format!(
+                    "--out {}: holds an interrupted study's checkpoint ({}); pass --resume {} with the same options to finish it, or --force to start over",
+                    dir.display(),
+                    ck.display(),
+                    dir.display()
+                ));
+            }
             for f in RESULT_FILES {
                 let p = dir.join(f);
                 if !force && std::fs::symlink_metadata(&p).is_ok() {
@@ -167,7 +185,16 @@ pub fn write_study<T: Task>(dir: &Path, task: &T, st: &StudyRecord<T::Eval>) -> 
     let c = dir.join("curve.csv");
     write_atomic(&c, &curve_csv(&[st])).map_err(|e| at(&c, e))?;
     let s = dir.join("summary.json");
-    write_json(&s, &task.summary(st)).map_err(|e| at(&s, e))
+    write_json(&s, &complete(task.summary(st))).map_err(|e| at(&s, e))
+}
+
+/// A finished study's `summary.json` object with `"complete": true` (a checkpoint's partial
+/// one says `false`, [`crate::study::checkpoint`]).
+pub fn complete(mut summary: serde_json::Value) -> serde_json::Value {
+    if let Some(o) = summary.as_object_mut() {
+        o.insert("complete".into(), true.into());
+    }
+    summary
 }
 
 /// Writes the `curve.csv` of several studies of one task into `path` ([`write_atomic`]).

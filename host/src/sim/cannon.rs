@@ -367,7 +367,7 @@ impl Cannon {
 const BOUNDS: [(f64, f64); 2] = [DIST_RANGE_M, WIND_RANGE_MPS];
 
 /// One evaluation of the cannon's mean policy: a row `algo,run,shots,test_cost` of `curve.csv`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CannonEval {
     /// Shots taken so far.
     pub shots: u64,
@@ -447,6 +447,17 @@ impl Task for Cannon {
     }
     fn summary(&self, st: &StudyRecord<CannonEval>) -> Value {
         summary_json(self, &self.test_optimum(), st)
+    }
+    /// The cannon is a closed form without noise: nothing changes over a run.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        Some(Vec::new())
+    }
+    fn restore_state(&mut self, state: &[u8]) -> Result<(), TaskError> {
+        if state.is_empty() {
+            Ok(())
+        } else {
+            Err(TaskError::Setup)
+        }
     }
 }
 

@@ -175,4 +175,17 @@ pub trait Task: Send {
     ) -> Result<Self::Eval, LearnError>;
     /// The task's `summary.json` of a finished study (the fields its module documents).
     fn summary(&self, study: &StudyRecord<Self::Eval>) -> serde_json::Value;
+    /// Everything of the task that changes over a run (its noise generators, counters, the
+    /// drift, a kept serve), between two learning episodes, for a study's checkpoint
+    /// ([`crate::study::checkpoint`]); `Some(vec![])` for a task with no such state. `None`
+    /// (the default) means the task cannot be checkpointed mid-run: a study then checkpoints
+    /// its run only when the run is done, and a resumed study restarts an unfinished run.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Puts a [`Task::save_state`] back into a task built as the saved one was (the same
+    /// factory call); only called with bytes the same task type saved. Default: refuses.
+    fn restore_state(&mut self, _state: &[u8]) -> Result<(), TaskError> {
+        Err(TaskError::Setup)
+    }
 }

@@ -17,13 +17,18 @@
 //! `gpr-final` runs on its own task with states from `(derive_seed(seed, TEACHER, r), STATES, 0)`.
 //! Runs are independent, so executing them in parallel (rayon) cannot change a number.
 
+pub mod checkpoint;
+
 use crate::learn::crkr::cross_validate_bandwidths;
 use crate::learn::{
     self, derive_seed, stream, ConfigError, LearnError, Learner, LearnerSpec, TaskInfo,
 };
 use crate::sim::{Evaluation, Task};
+use checkpoint::{Checkpointer, PartialRun, RunSlot};
 use metaprim_core::Rng;
 use rayon::prelude::*;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
 
 /// Everything that defines a study besides the task; recorded in `summary.json`.
 #[derive(Clone, Debug, PartialEq)]
@@ -41,7 +46,7 @@ pub struct StudySpec {
 }
 
 /// One run's record.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunRecord<E> {
     /// The evaluations: (learning episodes done, record), in order.
     pub evals: Vec<(u64, E)>,
@@ -134,16 +139,63 @@ pub fn run_one<T: Task>(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<RunRecord<T::Eval>, LearnError> {
     let points = task.eval_points(episodes);
-    let mut out = RunRecord {
+    let out = RunRecord {
         evals: Vec::with_capacity(points.len()),
         episode_costs: Vec::with_capacity(usize::try_from(episodes).unwrap_or(0).min(1 << 24)),
         steps: 0,
     };
-    let mut next = 0usize;
+    run_from(
+        task,
+        learner,
+        state_rng,
+        episodes,
+        out,
+        progress,
+        &mut |_| Ok(()),
+    )
+}
+
+/// A run between two learning episodes, as [`run_from`]'s hook sees it: `record` holds the
+/// evaluations and episode costs so far (`record.episode_costs.len()` episodes done).
+pub struct Boundary<'a, T: Task> {
+    /// The task (its state is that after the episodes done).
+    pub task: &'a T,
+    /// The learner.
+    pub learner: &'a dyn Learner,
+    /// The run's state generator.
+    pub state_rng: &'a Rng,
+    /// The curve so far.
+    pub record: &'a RunRecord<T::Eval>,
+}
+
+/// [`run_one`] continued from `record` (a run with `record.episode_costs.len()` episodes done
+/// and its evaluations up to then; `task`, `learner` and `state_rng` in their state at that
+/// point). Before each further episode (not before the first one of this call) `hook` sees the
+/// run ([`Boundary`]); an error from it stops the run with that error.
+pub fn run_from<T: Task>(
+    task: &mut T,
+    learner: &mut dyn Learner,
+    state_rng: &mut Rng,
+    episodes: u64,
+    mut out: RunRecord<T::Eval>,
+    progress: &(dyn Fn(u64) + Sync),
+    hook: &mut dyn FnMut(Boundary<'_, T>) -> Result<(), LearnError>,
+) -> Result<RunRecord<T::Eval>, LearnError> {
+    let points = task.eval_points(episodes);
+    let start = out.episode_costs.len() as u64;
+    let mut next = out.evals.len();
     let mut state = vec![0.0; task.state_dim()];
     let mut meta = vec![0.0; task.meta_dim()];
     let mut pending = 0u64;
-    for j in 0..=episodes {
+    for j in start..=episodes {
+        if j > start {
+            hook(Boundary {
+                task: &*task,
+                learner: &*learner,
+                state_rng: &*state_rng,
+                record: &out,
+            })?;
+        }
         task.begin_episode(j, episodes);
         if points.get(next) == Some(&j) {
             out.evals.push((j, task.evaluate(learner, j)?));
@@ -188,6 +240,99 @@ pub fn run_study<T: Task>(
     make_learner: &LearnerFactory<'_>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<StudyRecord<T::Eval>, LearnError> {
+    run_study_with(spec, make_task, make_learner, progress, &|_, run| {
+        run(Start {
+            from: None,
+            hook: &|_, _| Ok(()),
+        })
+    })
+}
+
+/// [`run_study`] with the runs checkpointed as study `index` of `ck` ([`checkpoint`]): runs
+/// done there are taken as they are, partial ones continue from their snapshot, the others
+/// start. While a run goes on, its state is put into `ck` whenever a periodic checkpoint is
+/// due, and when it is done. On SIGINT or SIGTERM every run puts its state and stops: the
+/// result is [`LearnError::Interrupted`], with the checkpoint written.
+pub fn run_study_checkpointed<T: Task>(
+    spec: &StudySpec,
+    make_task: &TaskFactory<'_, T>,
+    make_learner: &LearnerFactory<'_>,
+    progress: &(dyn Fn(u64) + Sync),
+    ck: &Checkpointer<T::Eval>,
+    index: usize,
+) -> Result<StudyRecord<T::Eval>, LearnError>
+where
+    T::Eval: Serialize + DeserializeOwned,
+{
+    let episodes = spec.episodes;
+    let r = run_study_with(spec, make_task, make_learner, progress, &|r, run| {
+        let slot = ck.slot(index, r as usize);
+        if let RunSlot::Done(rec) = slot {
+            progress(episodes);
+            return Ok(rec);
+        }
+        if let Some(sig) = ck.signal() {
+            return Err(LearnError::Interrupted(sig));
+        }
+        let rec = run(Start {
+            from: match slot {
+                RunSlot::Partial(p) => Some(p),
+                _ => None,
+            },
+            hook: &|b: Boundary<'_, T>, seen: &mut u64| {
+                let sig = ck.signal();
+                if sig.is_some() || ck.due(seen) {
+                    if let (Some(learner), Some(task)) = (b.learner.snapshot(), b.task.save_state())
+                    {
+                        let p = PartialRun {
+                            episode: b.record.episode_costs.len() as u64,
+                            evals: b.record.evals.clone(),
+                            episode_costs: b.record.episode_costs.clone(),
+                            state_rng: b.state_rng.clone(),
+                            learner,
+                            task,
+                        };
+                        ck.put(index, r as usize, RunSlot::Partial(p))?;
+                    }
+                }
+                sig.map_or(Ok(()), |s| Err(LearnError::Interrupted(s)))
+            },
+        })?;
+        ck.put(index, r as usize, RunSlot::Done(rec.clone()))?;
+        Ok(rec)
+    });
+    if let Err(LearnError::Interrupted(sig)) = r {
+        ck.write()?;
+        return Err(LearnError::Interrupted(sig));
+    }
+    r
+}
+
+/// Where one run of [`run_study_with`] starts, and what it calls between episodes.
+pub struct Start<'a, T: Task> {
+    /// The checkpointed state to continue from (`None`: from the first episode).
+    pub from: Option<PartialRun<T::Eval>>,
+    /// Called between episodes with the run and the periodic checkpoint tick it last saw.
+    #[allow(clippy::type_complexity)]
+    pub hook: &'a (dyn Fn(Boundary<'_, T>, &mut u64) -> Result<(), LearnError> + Sync),
+}
+
+/// Runs one run `r` from a [`Start`].
+pub type RunFn<'a, T> =
+    dyn FnOnce(Start<'_, T>) -> Result<RunRecord<<T as Task>::Eval>, LearnError> + 'a;
+
+/// A checkpoint's say in each run: `wrap(r, run)` decides how run `r` goes (taken from a
+/// checkpoint, or `run` from a [`Start`]).
+pub type RunWrap<'a, T> =
+    dyn Fn(u64, Box<RunFn<'_, T>>) -> Result<RunRecord<<T as Task>::Eval>, LearnError> + Sync + 'a;
+
+fn run_study_with<T: Task>(
+    spec: &StudySpec,
+    make_task: &TaskFactory<'_, T>,
+    make_learner: &LearnerFactory<'_>,
+    progress: &(dyn Fn(u64) + Sync),
+    wrap: &RunWrap<'_, T>,
+) -> Result<StudyRecord<T::Eval>, LearnError> {
     let mut spec = spec.clone();
     if spec.runs == 0 || spec.episodes == 0 {
         return Err(ConfigError::EmptyStudy.into());
@@ -201,19 +346,44 @@ pub fn run_study<T: Task>(
         None
     };
     let label = spec.label.clone().unwrap_or_else(|| spec.learner.label());
+    let spec_ref = &spec;
     let runs: Result<Vec<_>, LearnError> = (0..spec.runs as u64)
         .into_par_iter()
         .map(|r| {
-            let mut task = make_task(r)?;
-            let info = task_info(&task);
-            let mut learner = make_learner(&spec.learner, &info, r)?;
-            let mut rng = Rng::new(derive_seed(spec.seed, stream::STATES, r));
-            run_one(
-                &mut task,
-                learner.as_mut(),
-                &mut rng,
-                spec.episodes,
-                progress,
+            wrap(
+                r,
+                Box::new(move |start: Start<'_, T>| {
+                    let mut task = make_task(r)?;
+                    let info = task_info(&task);
+                    let mut learner = make_learner(&spec_ref.learner, &info, r)?;
+                    let mut rng = Rng::new(derive_seed(spec_ref.seed, stream::STATES, r));
+                    let points = task.eval_points(spec_ref.episodes);
+                    let mut record = RunRecord {
+                        evals: Vec::with_capacity(points.len()),
+                        episode_costs: Vec::with_capacity(
+                            usize::try_from(spec_ref.episodes).unwrap_or(0).min(1 << 24),
+                        ),
+                        steps: 0,
+                    };
+                    if let Some(p) = start.from {
+                        learner.restore(&p.learner)?;
+                        task.restore_state(&p.task)?;
+                        rng = p.state_rng;
+                        record.evals = p.evals;
+                        record.episode_costs = p.episode_costs;
+                        progress(p.episode);
+                    }
+                    let mut seen = 0u64;
+                    run_from(
+                        &mut task,
+                        learner.as_mut(),
+                        &mut rng,
+                        spec_ref.episodes,
+                        record,
+                        progress,
+                        &mut |b| (start.hook)(b, &mut seen),
+                    )
+                }),
             )
         })
         .collect();

@@ -17,7 +17,7 @@ pub const BOARD_RADIUS_M: f64 = 0.170;
 pub const FIELD_CENTRE_RADIUS_M: f64 = 0.5 * (BULL_RADIUS_M + BOARD_RADIUS_M);
 
 /// Where a dart landed on the board.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Field {
     /// Off the scoring area (or short of the wall).
     Miss,

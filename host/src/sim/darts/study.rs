@@ -126,7 +126,7 @@ pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
 }
 
 /// One throw of a game.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GameThrow {
     /// Learning rollouts done before this game.
     pub rollout: u64,
@@ -141,7 +141,7 @@ pub struct GameThrow {
 }
 
 /// One game of Around the Clock: 21 throws, fields in order.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DartGame(pub Vec<GameThrow>);
 
 impl DartGame {

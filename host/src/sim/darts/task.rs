@@ -283,6 +283,36 @@ impl Task for DartTask {
     fn summary(&self, st: &crate::study::StudyRecord<Self::Eval>) -> serde_json::Value {
         super::study::summary_json(self, st)
     }
+    /// The two noise generators, the drift, the target and the step counter.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        postcard::to_stdvec(&DartState {
+            rng: self.rng.clone(),
+            game_rng: self.game_rng.clone(),
+            drift_up_m: self.drift_up_m,
+            target: self.target,
+            steps: self.steps,
+        })
+        .ok()
+    }
+    fn restore_state(&mut self, state: &[u8]) -> Result<(), TaskError> {
+        let s: DartState = postcard::from_bytes(state).map_err(|_| TaskError::Setup)?;
+        self.rng = s.rng;
+        self.game_rng = s.game_rng;
+        self.drift_up_m = s.drift_up_m;
+        self.target = s.target;
+        self.steps = s.steps;
+        Ok(())
+    }
+}
+
+/// What [`DartTask::save_state`] keeps (`last`, the latest throw, is only for pictures).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct DartState {
+    rng: Rng,
+    game_rng: Rng,
+    drift_up_m: f64,
+    target: [f64; 2],
+    steps: u64,
 }
 
 #[cfg(test)]

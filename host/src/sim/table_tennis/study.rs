@@ -142,7 +142,7 @@ pub fn reconstruct_serve(tt: &TableTennis, state: &[f64; STATE_DIM]) -> Result<S
 }
 
 /// One evaluation of the mean policy on the test serves.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TtEval {
     /// Learning episodes done before it.
     pub episode: u64,
@@ -373,6 +373,21 @@ impl Task for TtTask {
     }
     fn summary(&self, st: &StudyRecord<TtEval>) -> Value {
         summary_json(self, st)
+    }
+    /// Nothing to keep between episodes: the simulation draws its noise from the run's state
+    /// generator, and the kept serve (`draw_state`'s) is only read by the `run` of the same
+    /// episode, since the study's CrKR never proposes a state (a resumed task has none kept,
+    /// and `run` would rebuild a proposed state's serve). A field that changes over a run must
+    /// be added here.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        Some(Vec::new())
+    }
+    fn restore_state(&mut self, state: &[u8]) -> Result<(), TaskError> {
+        if !state.is_empty() {
+            return Err(TaskError::Setup);
+        }
+        self.last = None;
+        Ok(())
     }
 }
 

@@ -1,0 +1,308 @@
+//! Resumable studies (issue 16, part 2): a study killed at random points (SIGINT, which writes
+//! a checkpoint and exits 130, and SIGKILL, which leaves the last periodic one) and resumed
+//! with `--resume`, as often as it takes, writes byte-identical files to an uninterrupted run.
+//! The kill times are drawn from a seeded generator; whatever they are (before the first
+//! episode, mid-run, after a run is done, after the study finished), the comparison must hold,
+//! so the test cannot be flaky. A resume with other options, or of a directory without a
+//! checkpoint, is refused with exit 2.
+
+mod common;
+
+use common::{assert_bad_input, metaprim, tmp};
+use metaprim_core::Rng;
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus};
+use std::time::{Duration, Instant};
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_metaprim"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn metaprim")
+}
+
+/// Waits until `path` exists or the child has exited; returns its status if it exited.
+fn wait_for(child: &mut Child, path: &Path) -> Option<ExitStatus> {
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return Some(s);
+        }
+        if path.exists() {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Runs `args`, and once the checkpoint `ck` exists, after `delay`, sends `sigint` (true) or
+/// SIGKILL; returns the exit status (it may have finished first).
+fn run_and_kill(args: &[&str], ck: &Path, delay: Duration, sigint: bool) -> ExitStatus {
+    let mut child = spawn(args);
+    if let Some(s) = wait_for(&mut child, ck) {
+        return s;
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < delay {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    if sigint {
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    } else {
+        let _ = child.kill();
+    }
+    child.wait().unwrap()
+}
+
+/// Runs the study `base` into `out` and resumes it until it is complete, killing each attempt
+/// after a random delay in `0..max_ms` (the first `kills` attempts; SIGINT and SIGKILL in
+/// turn). `ck` is where the checkpoint lives. Returns how many kills actually stopped a run.
+fn interrupted_study(
+    base: &[&str],
+    out: &Path,
+    ck: &Path,
+    rng: &mut Rng,
+    kills: usize,
+    max_ms: f64,
+) -> usize {
+    let out_s = out.to_str().unwrap();
+    let mut args: Vec<&str> = base.to_vec();
+    args.extend(["--out", out_s, "--checkpoint-secs", "0.05"]);
+    let mut stopped = 0;
+    for attempt in 0.. {
+        let sigint = attempt % 2 == 0;
+        let status = if attempt < kills {
+            let delay = Duration::from_secs_f64(rng.uniform(0.0, max_ms) / 1000.0);
+            run_and_kill(&args, ck, delay, sigint)
+        } else {
+            spawn(&args).wait().unwrap()
+        };
+        if status.success() {
+            assert!(!ck.exists(), "the checkpoint is left after success");
+            return stopped;
+        }
+        stopped += 1;
+        if attempt < kills && sigint {
+            assert_eq!(status.code(), Some(130), "SIGINT: exit 130");
+            let s: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(ck.with_file_name("summary.json")).unwrap())
+                    .unwrap();
+            assert_eq!(s["complete"], false, "the partial summary: {s}");
+        }
+        assert!(ck.exists(), "attempt {attempt}: no checkpoint after a kill");
+        args = base.to_vec();
+        args.extend(["--resume", out_s, "--checkpoint-secs", "0.05"]);
+    }
+    unreachable!()
+}
+
+fn assert_same(a: &Path, b: &Path, files: &[&str]) {
+    for f in files {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} of {} and {} differ",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn cannon_base() -> Vec<&'static str> {
+    vec![
+        "cannon",
+        "--runs",
+        "3",
+        "--shots",
+        "1500",
+        "--seed",
+        "11",
+        "--bandwidths",
+        "0.5,1.2",
+        "--threads",
+        "2",
+    ]
+}
+
+/// `base` with the value `from` replaced by `to`.
+fn replaced<'a>(base: &[&'a str], from: &str, to: &'a str) -> Vec<&'a str> {
+    base.iter()
+        .map(|a| if *a == from { to } else { a })
+        .collect()
+}
+
+/// The cannon's CrKR study, killed six times at random points (three SIGINT, three SIGKILL),
+/// resumed each time: byte-identical files, nothing else left in --out, and every kill that
+/// landed mid-run was resumed from its checkpoint.
+#[test]
+fn cannon_killed_and_resumed_gives_the_same_files() {
+    let root = tmp("resume-cannon");
+    let base = cannon_base();
+    let reference = root.join("ref");
+    let mut args = base.clone();
+    args.extend(["--out", reference.to_str().unwrap()]);
+    let o = metaprim(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(reference.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["complete"], true);
+    let t0 = Instant::now();
+    // The reference's wall time bounds the kill delays, so kills land all over the study.
+    let o = metaprim(&args_with(
+        &base,
+        &["--out", root.join("timing").to_str().unwrap()],
+    ));
+    assert!(o.status.success());
+    let wall_ms = t0.elapsed().as_secs_f64() * 1000.0;
+    let mut rng = Rng::new(16);
+    let mut stopped = 0;
+    for k in 0..2 {
+        let out = root.join(format!("killed-{k}"));
+        stopped += interrupted_study(
+            &base,
+            &out,
+            &out.join("checkpoint.bin"),
+            &mut rng,
+            3,
+            wall_ms,
+        );
+        assert_same(&reference, &out, &["curve.csv", "summary.json"]);
+        assert_eq!(names(&out), vec!["curve.csv", "summary.json"]);
+    }
+    assert!(stopped > 0, "no kill landed before the study finished");
+}
+
+fn args_with<'a>(base: &[&'a str], more: &[&'a str]) -> Vec<&'a str> {
+    let mut v = base.to_vec();
+    v.extend_from_slice(more);
+    v
+}
+
+/// Darts (the in-process CrKR learner on the WAM, a rapier simulation with its own noise
+/// generators) killed at random points and resumed: byte-identical files.
+#[test]
+fn darts_killed_and_resumed_gives_the_same_files() {
+    let root = tmp("resume-darts");
+    let base = vec![
+        "darts",
+        "--runs",
+        "2",
+        "--rollouts",
+        "60",
+        "--eval-every",
+        "20",
+        "--seed",
+        "4",
+        "--threads",
+        "2",
+    ];
+    let reference = root.join("ref");
+    let t0 = Instant::now();
+    let o = metaprim(&args_with(&base, &["--out", reference.to_str().unwrap()]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let wall_ms = t0.elapsed().as_secs_f64() * 1000.0;
+    let mut rng = Rng::new(17);
+    let out = root.join("killed");
+    interrupted_study(
+        &base,
+        &out,
+        &out.join("checkpoint.bin"),
+        &mut rng,
+        4,
+        wall_ms,
+    );
+    assert_same(&reference, &out, &["curve.csv", "summary.json"]);
+}
+
+/// The λ sweep (four studies, staged under a temporary name) killed and resumed: every file of
+/// the sweep is byte-identical and the checkpoint beside --out is gone.
+#[test]
+fn lambda_sweep_killed_and_resumed_gives_the_same_files() {
+    let root = tmp("resume-sweep");
+    let base = vec![
+        "cannon",
+        "--lambda-sweep",
+        "--runs",
+        "2",
+        "--shots",
+        "1500",
+        "--seed",
+        "3",
+        "--bandwidths",
+        "0.5,1.2",
+        "--threads",
+        "2",
+    ];
+    let reference = root.join("ref");
+    let t0 = Instant::now();
+    let o = metaprim(&args_with(&base, &["--out", reference.to_str().unwrap()]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let wall_ms = t0.elapsed().as_secs_f64() * 1000.0;
+    let mut rng = Rng::new(18);
+    let parent = root.join("k");
+    let out = parent.join("sweep");
+    let ck = parent.join(".sweep.checkpoint/checkpoint.bin");
+    interrupted_study(&base, &out, &ck, &mut rng, 4, wall_ms);
+    let mut files = vec!["curve.csv".to_string(), "summary.json".to_string()];
+    for l in ["0.25", "0.5", "1", "2"] {
+        files.push(format!("lambda-{l}/curve.csv"));
+        files.push(format!("lambda-{l}/summary.json"));
+    }
+    let files: Vec<&str> = files.iter().map(String::as_str).collect();
+    assert_same(&reference, &out, &files);
+    assert_eq!(names(&parent), vec!["sweep"]);
+}
+
+/// A resume is refused (exit 2, a message naming the cause) for a directory without a
+/// checkpoint and for other options than the checkpoint's; a fresh run into a directory with
+/// a checkpoint asks for --resume or --force. The checkpoint survives the refusals and the
+/// right resume finishes the study.
+#[test]
+fn resume_refuses_other_options() {
+    let root = tmp("resume-refuse");
+    let out = root.join("o");
+    let o_s = out.to_str().unwrap();
+    let base = cannon_base();
+    let st = run_and_kill(
+        &args_with(&base, &["--out", o_s, "--checkpoint-secs", "0"]),
+        &out.join("checkpoint.bin"),
+        Duration::ZERO,
+        true,
+    );
+    assert!(!st.success(), "the study finished before the signal");
+    let empty = root.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let other_seed = replaced(&base, "11", "12");
+    assert_bad_input(
+        &[
+            args_with(&base, &["--resume", empty.to_str().unwrap()]),
+            args_with(&other_seed, &["--resume", o_s]),
+            args_with(&replaced(&base, "1500", "1501"), &["--resume", o_s]),
+            args_with(&base, &["--checkpoint-secs", "-1", "--resume", o_s]),
+        ],
+        "",
+    );
+    let o = metaprim(&args_with(&other_seed, &["--resume", o_s]));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("another seed"));
+    let o = metaprim(&args_with(&base, &["--out", o_s]));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    // The threads may differ: they cannot change a number.
+    let o = metaprim(&args_with(&replaced(&base, "2", "1"), &["--resume", o_s]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.join("checkpoint.bin").exists());
+}
