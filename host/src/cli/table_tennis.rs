@@ -8,8 +8,8 @@
 //! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the
 //! firmware's largest configuration); the files are those of `--scalar f32`.
 
-use super::args::{BoardArgs, LearnerArgs, StudyArgs};
-use super::study::run_and_write;
+use super::args::{checkpoint_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::study::{run_and_write, Checkpointing};
 use crate::learn::{Algo, LearnError};
 use crate::sim::table_tennis::study::{fig12_csv, fig14_csv, learner_defaults, TtTask, EVAL_EVERY};
 use crate::sim::table_tennis::{TableTennis, TtConfig, META_DIM, STATE_DIM};
@@ -48,6 +48,21 @@ pub struct TableTennisArgs {
     /// Output directory.
     #[arg(long, default_value = "table-tennis-out")]
     pub out: PathBuf,
+    /// Checkpoints (`--checkpoint-secs`, `--resume`).
+    #[command(flatten)]
+    pub checkpoint: CheckpointArgs,
+}
+
+/// The options a checkpoint of this command must match ([`checkpoint_key`]).
+fn key(a: &TableTennisArgs) -> String {
+    let mut k = a.clone();
+    k.out = PathBuf::new();
+    k.study = a.study.for_key();
+    k.checkpoint = CheckpointArgs {
+        checkpoint_secs: 0.0,
+        resume: None,
+    };
+    checkpoint_key("table-tennis", &k)
 }
 
 /// Validates the options and builds the study spec.
@@ -85,9 +100,18 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
         TtTask::new(tt.clone(), seed, EVAL_EVERY)
             .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
     };
-    let (st, s, secs) = run_and_write(&spec, &a.board, &a.study, &make_task, "episodes", &a.out)?;
+    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
+    let out = ck.out(&a.out).to_path_buf();
+    let (st, s, secs) = run_and_write(
+        &spec,
+        &a.board,
+        (&a.study, ck),
+        &make_task,
+        "episodes",
+        &a.out,
+    )?;
     for (name, text) in [(FIG14_FILE, fig14_csv(&st)), (FIG12_FILE, fig12_csv(&st))] {
-        let path = a.out.join(name);
+        let path = out.join(name);
         crate::report::write_atomic(&path, &text)
             .map_err(|e| format!("{}: {e}", path.display()))?;
     }

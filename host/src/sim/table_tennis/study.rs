@@ -200,7 +200,7 @@ pub type Fig14 = Vec<(f64, f64)>;
 pub const FIG12_STROKES: usize = 4;
 
 /// One learned forehand of the Fig. 12 picture: the arm at t_hit and the ball's path.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fig12Stroke {
     /// The arm's points at the 1 ms sample nearest t_hit ([`super::robot::arm_points`]: base,
     /// J1..J7, flange, paddle centre), m.
@@ -214,7 +214,7 @@ pub struct Fig12Stroke {
 }
 
 /// One evaluation of the mean policy on the test serves.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TtEval {
     /// Learning episodes done before it.
     pub episode: u64,
@@ -605,6 +605,21 @@ impl Task for TtTask {
     }
     fn summary(&self, st: &StudyRecord<TtEval>) -> Value {
         summary_json(self, st)
+    }
+    /// Nothing to keep between episodes: the simulation draws its noise from the run's state
+    /// generator, and the kept serve (`draw_state`'s) is only read by the `run` of the same
+    /// episode, since the study's CrKR never proposes a state (a resumed task has none kept,
+    /// and `run` would rebuild a proposed state's serve). A field that changes over a run must
+    /// be added here.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        Some(Vec::new())
+    }
+    fn restore_state(&mut self, state: &[u8]) -> Result<(), TaskError> {
+        if !state.is_empty() {
+            return Err(TaskError::Setup);
+        }
+        self.last = None;
+        Ok(())
     }
 }
 
