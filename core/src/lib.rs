@@ -19,12 +19,20 @@
 //!   probabilities from the behaviour level's CrKR policies (a Gauss–Hermite integral) and exact
 //!   policy iteration on the game's score MDP.
 //!
+//! - [`linalg`] (feature `nalgebra`): nalgebra's `SVector`/`SMatrix` at the API boundary.
+//!
+//! Features (all off by default): `nalgebra` (above); `fast-math`, micromath's approximations
+//! of exp, ln and sqrt in the CrKR kernel and the f32 Gaussian sampler (measured in BENCHMARKS.md,
+//! issue 14; it gives up host/board bit-identity with libm).
+//!
 //! Nothing here allocates; memory is fixed by const generics or by storage the caller provides.
 #![no_std]
 #![deny(missing_docs)]
 
 pub mod crkr;
 pub mod dmp;
+#[cfg(feature = "nalgebra")]
+pub mod linalg;
 pub mod protocol;
 pub mod real;
 pub mod rng;
@@ -53,13 +61,17 @@ pub fn guard_entry(seed: u32) -> u32 {
 /// The CrKR path for the guard: a small `Crkr<f32, [f32; N]>` on the stack, insert (with
 /// eviction), remove, sample, refactorize.
 fn guard_crkr(rng: &mut Rng) -> u32 {
-    use crkr::{Config, Crkr};
+    use crkr::{storage_len, Config, Crkr, Dims};
     const CAP: usize = 8;
-    const LEN: usize = Crkr::<f32, [f32; 0]>::storage_len(CAP, 2, 2);
+    const DIMS: Dims = Dims {
+        capacity: CAP,
+        state_dim: 2,
+        meta_dim: 2,
+    };
     let Ok(cfg) = Config::new(&[0.5f32, 0.5], 0.5) else {
         return 1;
     };
-    let Ok(mut c) = Crkr::new([0.0f32; LEN], CAP, 2, 2, cfg) else {
+    let Ok(mut c) = Crkr::new([0.0f32; storage_len(DIMS)], DIMS, cfg) else {
         return 2;
     };
     let mut acc = 0u32;

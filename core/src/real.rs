@@ -5,6 +5,22 @@
 //! sequence of operations gives bit-identical results on the host and on the board. That is what
 //! lets an f32 learning run through the firmware equal the host's in-process f32 run.
 
+//!
+//! Write a routine once over `T: Real` and run it at either precision:
+//!
+//! ```
+//! use metaprim_core::Real;
+//!
+//! /// The Gaussian kernel exp(−(a − b)²/(2h²)) at any precision.
+//! fn kernel<T: Real>(a: T, b: T, h: T) -> T {
+//!     let d = (a - b) / h;
+//!     (-(d * d) / T::from_f64(2.0)).exp()
+//! }
+//! assert_eq!(kernel(1.0f64, 1.0, 0.5), 1.0);
+//! assert!((kernel(0.0f32, 1.0, 1.0) - 0.606_530_6).abs() < 1e-6);
+//! assert_eq!(<f32 as Real>::NAME, "f32");
+//! ```
+
 use core::fmt::{Debug, Display};
 use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -65,6 +81,13 @@ pub trait Real:
     fn powf(self, y: Self) -> Self;
     /// sqrt(x² + y²) without undue overflow.
     fn hypot(self, y: Self) -> Self;
+    /// e^x as the CrKR kernel evaluates it: [`Real::exp`], except for `f32` with the core's
+    /// `fast-math` feature, where it is `micromath`'s approximation (a few ulp to ~1e-4 relative
+    /// error; see BENCHMARKS.md, issue 14). Off by default: host/board bit-identity needs libm.
+    #[inline(always)]
+    fn kernel_exp(self) -> Self {
+        self.exp()
+    }
     /// Neither NaN nor infinite.
     fn is_finite(self) -> bool;
     /// Not a number.
@@ -86,7 +109,7 @@ pub trait Real:
 }
 
 macro_rules! impl_real {
-    ($t:ty, $name:literal, $sqrt:path, $exp:path, $ln:path, $sin:path, $cos:path, $atan2:path,
+    ($t:ty, $name:literal, $sqrt:path, $exp:path, $kexp:path, $ln:path, $sin:path, $cos:path, $atan2:path,
      $pow:path, $hypot:path, $fabs:path) => {
         impl Real for $t {
             const ZERO: Self = 0.0;
@@ -109,6 +132,10 @@ macro_rules! impl_real {
             #[inline(always)]
             fn exp(self) -> Self {
                 $exp(self)
+            }
+            #[inline(always)]
+            fn kernel_exp(self) -> Self {
+                $kexp(self)
             }
             #[inline(always)]
             fn ln(self) -> Self {
@@ -189,11 +216,30 @@ fn sqrt_f32(x: f32) -> f32 {
     }
 }
 
+/// The f32 kernel's e^x: libm's, or with the `fast-math` feature `micromath`'s approximation,
+/// 0 below −87 (where e^x leaves the normal f32 range), so an overflowing distance still gives 0.
+#[inline(always)]
+fn kernel_expf(x: f32) -> f32 {
+    #[cfg(feature = "fast-math")]
+    {
+        if x < -87.0 {
+            0.0
+        } else {
+            micromath::F32Ext::exp(x)
+        }
+    }
+    #[cfg(not(feature = "fast-math"))]
+    {
+        libm::expf(x)
+    }
+}
+
 impl_real!(
     f32,
     "f32",
     sqrt_f32,
     libm::expf,
+    kernel_expf,
     libm::logf,
     libm::sinf,
     libm::cosf,
@@ -206,6 +252,7 @@ impl_real!(
     f64,
     "f64",
     libm::sqrt,
+    libm::exp,
     libm::exp,
     libm::log,
     libm::sin,

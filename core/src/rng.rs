@@ -16,6 +16,18 @@
 //!   in a fixed order (Rust never contracts to FMA), so the f32 stream is bit-identical on the
 //!   host and on the board.
 //!
+//! ```
+//! use metaprim_core::Rng;
+//!
+//! let (mut a, mut b) = (Rng::new(42), Rng::new(42));
+//! let x: f32 = a.gaussian(); // N(0, 1)
+//! assert_eq!(x.to_bits(), b.gaussian::<f32>().to_bits()); // same seed, same bits
+//! let u = a.uniform(-1.0f64, 1.0);
+//! assert!((-1.0..1.0).contains(&u));
+//! let saved = a.clone(); // the whole state: a snapshot continues the stream
+//! assert_eq!(a.next_u64(), saved.clone().next_u64());
+//! ```
+//!
 //! Each call consumes exactly two 64-bit words (no cached second deviate), at either precision,
 //! which keeps the stream position a simple function of the number of draws.
 
@@ -100,7 +112,11 @@ impl Rng {
         // Exact, in (0, 1]; like the f64 path's `1 − u`, so both precisions draw nearly the same
         // deviate from the same words.
         let u1 = ((1u32 << 24) - a) as f32 * SCALE;
+        #[cfg(not(feature = "fast-math"))]
         let r = Real::sqrt(-2.0 * libm::logf(u1));
+        // micromath's ln and sqrt approximations (feature `fast-math`, off by default).
+        #[cfg(feature = "fast-math")]
+        let r = micromath::F32Ext::sqrt(-2.0 * micromath::F32Ext::ln(u1));
         r * cos_turns_24(b)
     }
 

@@ -1,14 +1,23 @@
 //! Every CrKR error path: bad input returns the documented error, never panics, and leaves the
 //! learner unchanged (predictions bit-identical before and after).
 
-use metaprim_core::crkr::{Config, Crkr, CrkrError, Eviction, Insertion};
+use metaprim_core::crkr::{storage_len, Config, Crkr, CrkrError, Dims, Eviction, Insertion};
 use metaprim_core::Rng;
 
 type L = Crkr<f64, Vec<f64>>;
 
+fn dims(capacity: usize, state_dim: usize, meta_dim: usize) -> Dims {
+    Dims {
+        capacity,
+        state_dim,
+        meta_dim,
+    }
+}
+
 fn learner(cap: usize) -> L {
     let cfg = Config::new(&[0.5, 0.5], 0.5).unwrap();
-    let mut c = Crkr::new(vec![0.0; L::storage_len(cap, 2, 1)], cap, 2, 1, cfg).unwrap();
+    let d = dims(cap, 2, 1);
+    let mut c = Crkr::new(vec![0.0; storage_len(d)], d, cfg).unwrap();
     c.push(&[0.0, 0.0], &[1.0], 0.5).unwrap();
     c.push(&[1.0, 0.0], &[2.0], 0.5).unwrap();
     c
@@ -65,7 +74,11 @@ fn bad_queries_and_indices() {
         Err(CrkrError::NotFinite)
     );
     assert_eq!(c.remove(2), Err(CrkrError::IndexOutOfRange));
-    assert!(c.state(5).is_empty() && c.meta(5).is_empty() && c.cost(5).is_nan());
+    assert_eq!((c.state(2), c.meta(2), c.cost(2)), (None, None, None));
+    assert_eq!(
+        (c.state(1), c.meta(1), c.cost(1)),
+        (Some(&[1.0, 0.0][..]), Some(&[2.0][..]), Some(0.5))
+    );
     assert_eq!(
         c.eviction_choice(&[0.0], 1.0),
         Err(CrkrError::DimensionMismatch)
@@ -84,7 +97,7 @@ fn full_buffer_push_and_reported_evictions() {
         Ok(Insertion::Replaced { evicted: 0 })
     );
     assert_eq!(c.evictions(), 1);
-    assert_eq!(c.state(1), &[0.5, 0.5]);
+    assert_eq!(c.state(1), Some(&[0.5, 0.5][..]));
 }
 
 #[test]
@@ -109,8 +122,16 @@ fn bad_configs_and_storage() {
         CrkrError::BadConfig
     );
     let ok = Config::new(&[1.0], 0.5).unwrap();
-    let len = L::storage_len(4, 1, 1);
-    let mk = |cap, ds, dg, cfg, n| Crkr::new(vec![0.0; n], cap, ds, dg, cfg).err();
+    let len = storage_len(dims(4, 1, 1));
+    // The error, and the storage handed back whole.
+    let mk = |cap, ds, dg, cfg, n| {
+        Crkr::new(vec![0.0; n], dims(cap, ds, dg), cfg).err().map(
+            |(e, s): (CrkrError, Vec<f64>)| {
+                assert_eq!(s.len(), n);
+                e
+            },
+        )
+    };
     assert_eq!(mk(0, 1, 1, ok, len), Some(CrkrError::BadConfig));
     assert_eq!(mk(4, 0, 1, ok, len), Some(CrkrError::BadConfig));
     assert_eq!(mk(4, 1, 0, ok, len), Some(CrkrError::BadConfig));
@@ -132,6 +153,26 @@ fn bad_configs_and_storage() {
     let mut bad = ok;
     bad.prior_mean = Some([f64::NAN; 16]);
     assert_eq!(mk(4, 1, 1, bad, len), Some(CrkrError::BadConfig));
+    // A config for other dimensions than the learner's.
+    assert_eq!(mk(4, 2, 1, ok, len * 2), Some(CrkrError::DimensionMismatch));
+    let two = ok.with_prior(&[1.0, 2.0]).unwrap();
+    assert_eq!(mk(4, 1, 1, two, len), Some(CrkrError::DimensionMismatch));
+    assert!(mk(4, 1, 2, two, len * 2).is_none());
+    // The builders check what they are given.
+    assert_eq!(ok.with_prior(&[]).unwrap_err(), CrkrError::BadConfig);
+    assert_eq!(ok.with_prior(&[0.0; 17]).unwrap_err(), CrkrError::BadConfig);
+    assert_eq!(
+        ok.with_prior(&[f64::NAN]).unwrap_err(),
+        CrkrError::NotFinite
+    );
+    assert_eq!(
+        ok.with_exploration_scale(&[-1.0]).unwrap_err(),
+        CrkrError::BadConfig
+    );
+    assert_eq!(
+        two.with_exploration_scale(&[1.0]).unwrap_err(),
+        CrkrError::DimensionMismatch
+    );
     // set_config with a bad config leaves the learner alone.
     let mut c = learner(4);
     let before = snapshot(&mut c);
@@ -150,22 +191,28 @@ fn loss_of_positive_definiteness_is_an_error_and_recoverable() {
     raw[0] = f64::NAN;
     let cfg = *c.config();
     assert_eq!(
-        Crkr::from_raw(raw.clone(), 4, 2, 1, 2, cfg).err(),
+        Crkr::from_raw(raw.clone(), dims(4, 2, 1), 2, cfg)
+            .err()
+            .map(|e| e.0),
         Some(CrkrError::NotFinite)
     );
     raw[0] = -1.0;
     assert_eq!(
-        Crkr::from_raw(raw.clone(), 4, 2, 1, 2, cfg).err(),
+        Crkr::from_raw(raw.clone(), dims(4, 2, 1), 2, cfg)
+            .err()
+            .map(|e| e.0),
         Some(CrkrError::NotPositiveDefinite)
     );
     assert_eq!(
-        Crkr::from_raw(raw.clone(), 4, 2, 1, 5, cfg).err(),
+        Crkr::from_raw(raw.clone(), dims(4, 2, 1), 5, cfg)
+            .err()
+            .map(|e| e.0),
         Some(CrkrError::IndexOutOfRange)
     );
     // ... and a tiny diagonal entry makes the next append's pivot negative: refused, unchanged.
     let mut raw = c.raw_storage().to_vec();
     raw[2] = 1e-3; // L[1][1] far too small: then l'l > k(s,s) + lambda c
-    let mut broken = Crkr::from_raw(raw, 4, 2, 1, 2, cfg).unwrap();
+    let mut broken = Crkr::from_raw(raw, dims(4, 2, 1), 2, cfg).unwrap();
     let before = broken.raw_storage().to_vec();
     assert_eq!(
         broken.push(&[1.0, 0.1], &[0.0], 0.5),
@@ -187,7 +234,7 @@ fn snapshot_restores_bit_identical_predictions() {
     let mut c = learner(4);
     c.push(&[0.4, -0.3], &[0.5], 0.2).unwrap();
     c.remove(0).unwrap();
-    let mut r = Crkr::from_raw(c.raw_storage().to_vec(), 4, 2, 1, c.len(), *c.config()).unwrap();
+    let mut r = Crkr::from_raw(c.raw_storage().to_vec(), c.dims(), c.len(), *c.config()).unwrap();
     let (mut a, mut b) = ([0.0], [0.0]);
     let va = c.predict(&[0.1, 0.9], &mut a).unwrap();
     let vb = r.predict(&[0.1, 0.9], &mut b).unwrap();
@@ -199,12 +246,12 @@ fn snapshot_restores_bit_identical_predictions() {
 
 #[test]
 fn empty_learner_falls_back_to_prior_and_samples_are_seeded() {
-    let mut cfg = Config::new(&[0.5], 0.25).unwrap();
-    let mut p = [0.0; 16];
-    p[0] = 3.0;
-    cfg.prior_mean = Some(p);
-    cfg.exploration_scale[0] = 2.0;
-    let mut c = Crkr::new(vec![0.0; L::storage_len(3, 1, 1)], 3, 1, 1, cfg).unwrap();
+    let cfg = Config::new(&[0.5], 0.25)
+        .and_then(|c| c.with_prior(&[3.0]))
+        .and_then(|c| c.with_exploration_scale(&[2.0]))
+        .unwrap();
+    let d = dims(3, 1, 1);
+    let mut c = Crkr::new(vec![0.0; storage_len(d)], d, cfg).unwrap();
     let mut m = [0.0];
     assert_eq!(c.predict(&[7.0], &mut m), Ok(1.25));
     assert_eq!(m[0], 3.0);

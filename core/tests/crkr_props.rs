@@ -4,7 +4,7 @@
 //! independent sort. And an `#[ignore]`d 10⁵-op f32 drift study (`cargo test -p metaprim-core
 //! --release --test crkr_props -- --ignored --nocapture`).
 
-use metaprim_core::crkr::{Config, Crkr, Eviction, Insertion, VarianceMode};
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction, Insertion, VarianceMode};
 use metaprim_core::{Real, Rng};
 use proptest::prelude::*;
 
@@ -108,14 +108,20 @@ fn dense(samples: &[Sample], q: &[f64; DS]) -> ([f64; DG], f64, f64) {
 
 fn config<T: Real>(eviction: Eviction<T>, mode: VarianceMode) -> Config<T> {
     let h: Vec<T> = H.iter().map(|&v| T::from_f64(v)).collect();
-    let mut c = Config::new(&h, T::from_f64(LAMBDA)).unwrap();
-    let mut p = [T::ZERO; 16];
-    p[0] = T::from_f64(PRIOR[0]);
-    p[1] = T::from_f64(PRIOR[1]);
-    c.prior_mean = Some(p);
-    c.eviction = eviction;
-    c.variance = mode;
-    c
+    let prior = PRIOR.map(T::from_f64);
+    Config::new(&h, T::from_f64(LAMBDA))
+        .and_then(|c| c.with_prior(&prior))
+        .unwrap()
+        .with_eviction(eviction)
+        .with_variance(mode)
+}
+
+fn dims(capacity: usize) -> Dims {
+    Dims {
+        capacity,
+        state_dim: DS,
+        meta_dim: DG,
+    }
 }
 
 /// Expected LocalWorst choice, computed independently by sorting.
@@ -149,10 +155,8 @@ fn local_worst_expected(shadow: &[Sample], s: &[f64; DS], k: usize) -> usize {
 fn run<T: Real>(ops: &[Op], cap: usize, eviction: Eviction<T>, tol: f64) -> (f64, f64) {
     let conv = |v: f64| T::from_f64(v).to_f64();
     let mut c: Crkr<T, Vec<T>> = Crkr::new(
-        vec![T::ZERO; Crkr::<T, Vec<T>>::storage_len(cap, DS, DG)],
-        cap,
-        DS,
-        DG,
+        vec![T::ZERO; storage_len(dims(cap))],
+        dims(cap),
         config(eviction, VarianceMode::Text),
     )
     .unwrap();
@@ -226,15 +230,21 @@ fn run<T: Real>(ops: &[Op], cap: usize, eviction: Eviction<T>, tol: f64) -> (f64
         }
         assert_eq!(c.len(), shadow.len());
         for (i, x) in shadow.iter().enumerate() {
-            assert_eq!(c.state(i)[0].to_f64(), conv(x.s[0]));
-            assert_eq!(c.cost(i).to_f64(), conv(x.c));
+            assert_eq!(c.state(i).unwrap()[0].to_f64(), conv(x.s[0]));
+            assert_eq!(c.cost(i).unwrap().to_f64(), conv(x.c));
         }
         // Reference on the values the learner actually holds (rounded to T).
         let held: Vec<Sample> = (0..c.len())
             .map(|i| Sample {
-                s: [c.state(i)[0].to_f64(), c.state(i)[1].to_f64()],
-                g: [c.meta(i)[0].to_f64(), c.meta(i)[1].to_f64()],
-                c: c.cost(i).to_f64(),
+                s: [
+                    c.state(i).unwrap()[0].to_f64(),
+                    c.state(i).unwrap()[1].to_f64(),
+                ],
+                g: [
+                    c.meta(i).unwrap()[0].to_f64(),
+                    c.meta(i).unwrap()[1].to_f64(),
+                ],
+                c: c.cost(i).unwrap().to_f64(),
             })
             .collect();
         for q in &queries {
@@ -287,10 +297,8 @@ fn f32_drift_over_1e5_ops() {
     let cap = 64;
     let mut rng = Rng::new(7);
     let mut c: Crkr<f32, Vec<f32>> = Crkr::new(
-        vec![0.0; Crkr::<f32, Vec<f32>>::storage_len(cap, DS, DG)],
-        cap,
-        DS,
-        DG,
+        vec![0.0; storage_len(dims(cap))],
+        dims(cap),
         config(Eviction::Oldest, VarianceMode::Text),
     )
     .unwrap();
@@ -309,14 +317,13 @@ fn f32_drift_over_1e5_ops() {
         }
         if op % 1000 == 999 {
             let mut fresh =
-                Crkr::from_raw(c.raw_storage().to_vec(), cap, DS, DG, c.len(), *c.config())
-                    .unwrap();
+                Crkr::from_raw(c.raw_storage().to_vec(), c.dims(), c.len(), *c.config()).unwrap();
             fresh.refactorize().unwrap();
             let held: Vec<Sample> = (0..c.len())
                 .map(|i| Sample {
-                    s: [c.state(i)[0] as f64, c.state(i)[1] as f64],
-                    g: [c.meta(i)[0] as f64, c.meta(i)[1] as f64],
-                    c: c.cost(i) as f64,
+                    s: [c.state(i).unwrap()[0] as f64, c.state(i).unwrap()[1] as f64],
+                    g: [c.meta(i).unwrap()[0] as f64, c.meta(i).unwrap()[1] as f64],
+                    c: c.cost(i).unwrap() as f64,
                 })
                 .collect();
             for q in &queries {
@@ -349,14 +356,7 @@ fn predict_before_insert_changes_no_bits() {
     let mk = || {
         let mut cfg = config::<f32>(Eviction::LocalWorst { k: 3 }, VarianceMode::Text);
         cfg.lambda = 0.3;
-        Crkr::new(
-            vec![0.0f32; Crkr::<f32, Vec<f32>>::storage_len(cap, DS, DG)],
-            cap,
-            DS,
-            DG,
-            cfg,
-        )
-        .unwrap()
+        Crkr::new(vec![0.0f32; storage_len(dims(cap))], dims(cap), cfg).unwrap()
     };
     let (mut a, mut b) = (mk(), mk());
     let mut rng = metaprim_core::Rng::new(3);

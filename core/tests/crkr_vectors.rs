@@ -3,7 +3,7 @@
 //! and the add/remove `sequence` after every op, within the file's stated tolerance:
 //! mean |diff| ≤ 1e-9 (1 + |expected|), variance |diff| ≤ 1e-9.
 
-use metaprim_core::crkr::{Config, Crkr, VarianceMode};
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, VarianceMode};
 use serde_json::Value;
 
 const VECTORS: &str = include_str!(concat!(
@@ -24,9 +24,13 @@ fn mat(v: &Value) -> Vec<Vec<f64>> {
 type Learner = Crkr<f64, Vec<f64>>;
 
 fn learner(cap: usize, h: &[f64], lam: f64, mode: VarianceMode) -> Learner {
-    let mut cfg = Config::new(h, lam).unwrap();
-    cfg.variance = mode;
-    Crkr::new(vec![0.0; Learner::storage_len(cap, 2, 2)], cap, 2, 2, cfg).unwrap()
+    let cfg = Config::new(h, lam).unwrap().with_variance(mode);
+    let dims = Dims {
+        capacity: cap,
+        state_dim: 2,
+        meta_dim: 2,
+    };
+    Crkr::new(vec![0.0; storage_len(dims)], dims, cfg).unwrap()
 }
 
 /// Checks all queries against expected means and variances; returns the worst errors seen.
@@ -108,7 +112,7 @@ fn cases_match_by_appending_and_by_removing_decoys() {
             c.remove(0).unwrap();
             assert_eq!(c.len(), n);
             for i in 0..n {
-                assert_eq!(c.state(i), &s[i][..]);
+                assert_eq!(c.state(i), Some(&s[i][..]));
             }
             check(
                 &mut c,

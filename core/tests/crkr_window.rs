@@ -5,7 +5,9 @@
 //! `Insertion` (its own tests check it); what is checked here is which samples the window
 //! keeps, their stamps, the clock, and that the learner's factor still matches its samples.
 
-use metaprim_core::crkr::{Config, Crkr, CrkrError, Eviction, Insertion, Observed};
+use metaprim_core::crkr::{
+    storage_len, Config, Crkr, CrkrError, Dims, Eviction, Insertion, Observed,
+};
 use proptest::prelude::*;
 
 const DS: usize = 2;
@@ -30,11 +32,16 @@ fn obs_strategy() -> impl Strategy<Value = Obs> {
 }
 
 fn learner(cap: usize, eviction: Eviction<f64>, max_age: Option<u32>) -> Crkr<f64, Vec<f64>> {
-    let mut cfg = Config::new(&[0.4, 0.6], 0.5).unwrap();
-    cfg.eviction = eviction;
-    cfg.max_age = max_age;
-    let len = Crkr::<f64, Vec<f64>>::storage_len(cap, DS, DG);
-    Crkr::new(vec![0.0; len], cap, DS, DG, cfg).unwrap()
+    let cfg = Config::new(&[0.4, 0.6], 0.5)
+        .unwrap()
+        .with_eviction(eviction)
+        .with_max_age(max_age);
+    let dims = Dims {
+        capacity: cap,
+        state_dim: DS,
+        meta_dim: DG,
+    };
+    Crkr::new(vec![0.0; storage_len(dims)], dims, cfg).unwrap()
 }
 
 /// Runs `obs` through a learner and the shadow; checks after every observation.
@@ -75,9 +82,9 @@ fn run(obs: &[Obs], cap: usize, eviction: Eviction<f64>, max_age: Option<u32>) {
         assert_eq!(u64::from(c.clock()), clock);
         assert_eq!(c.len(), shadow.len(), "observation {k}");
         for (i, (s, g, cost, born)) in shadow.iter().enumerate() {
-            assert_eq!(c.state(i), s);
-            assert_eq!(c.meta(i), [*g]);
-            assert_eq!(c.cost(i), *cost);
+            assert_eq!(c.state(i), Some(&s[..]));
+            assert_eq!(c.meta(i), Some(&[*g][..]));
+            assert_eq!(c.cost(i), Some(*cost));
             let b = u64::from(c.birth(i).unwrap());
             match max_age {
                 // A lone survivor older than the window is kept exactly a + 1 old (it may still
@@ -139,7 +146,7 @@ fn unoffered_observations_count_and_one_sample_stays() {
         assert_eq!(c.observe(None).unwrap().forgotten, 0);
     }
     assert_eq!(c.len(), 1);
-    assert_eq!(c.state(0), [0.5, 0.5]);
+    assert_eq!(c.state(0), Some(&[0.5, 0.5][..]));
     assert_eq!(c.clock(), 103);
     assert_eq!(c.birth(0), Some(103 - 3));
 }
@@ -175,7 +182,7 @@ fn raw_storage_carries_the_window() {
             .unwrap();
     }
     let raw = c.raw_storage().to_vec();
-    let r = Crkr::from_raw(raw.clone(), 4, DS, DG, c.len(), *c.config()).unwrap();
+    let r = Crkr::from_raw(raw.clone(), c.dims(), c.len(), *c.config()).unwrap();
     assert_eq!(r.clock(), c.clock());
     for i in 0..c.len() {
         assert_eq!(r.birth(i), c.birth(i));
@@ -185,13 +192,17 @@ fn raw_storage_carries_the_window() {
     let n = bad.len();
     bad[n - 1] = 0.5;
     assert_eq!(
-        Crkr::from_raw(bad, 4, DS, DG, c.len(), *c.config()).err(),
+        Crkr::from_raw(bad, c.dims(), c.len(), *c.config())
+            .err()
+            .map(|e| e.0),
         Some(CrkrError::BadConfig)
     );
     let mut bad = raw;
     bad[n - 2] = 65536.0;
     assert_eq!(
-        Crkr::from_raw(bad, 4, DS, DG, c.len(), *c.config()).err(),
+        Crkr::from_raw(bad, c.dims(), c.len(), *c.config())
+            .err()
+            .map(|e| e.0),
         Some(CrkrError::BadConfig)
     );
 }

@@ -3,7 +3,7 @@
 
 use cortex_m_semihosting::hprintln;
 
-use metaprim_core::crkr::{Config, Crkr, Eviction};
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction};
 
 use crate::board::{cycles, stack};
 
@@ -115,7 +115,12 @@ fn sqrt_check() {
 const CAP: usize = 128;
 const DS: usize = 6;
 const DG: usize = 15;
-const WORDS: usize = Crkr::<f32, &mut [f32]>::storage_len(CAP, DS, DG);
+const DIMS: Dims = Dims {
+    capacity: CAP,
+    state_dim: DS,
+    meta_dim: DG,
+};
+const WORDS: usize = storage_len(DIMS);
 
 /// The learner's storage for the benchmark (a `static`, never on the stack).
 static mut BENCH_STORAGE: [f32; WORDS] = [0.0; WORDS];
@@ -137,11 +142,10 @@ fn crkr_episode() {
     let mut storage = Some(storage);
     for (name, eviction) in policies {
         let Some(st) = storage.take() else { return };
-        let Ok(mut config) = Config::new(&[0.5f32; DS], 0.5) else {
+        let Ok(config) = Config::new(&[0.5f32; DS], 0.5) else {
             return;
         };
-        config.eviction = eviction;
-        let Ok(mut learner) = Crkr::new(st, CAP, DS, DG, config) else {
+        let Ok(mut learner) = Crkr::new(st, DIMS, config.with_eviction(eviction)) else {
             return;
         };
         let mut rng = Rng::new(7);

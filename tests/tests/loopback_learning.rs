@@ -19,14 +19,17 @@ const CAPACITY: u16 = 32;
 
 /// The same loop with the core's learner in-process (f32), no link.
 fn learn_in_process(seed: u64) -> (Vec<f32>, Vec<f32>, u64) {
-    let mut cfg = crkr::Config::new(&[0.4f32, 0.3], 0.5).unwrap();
-    let mut prior = [0.0f32; crkr::MAX_META_DIM];
-    prior[..2].copy_from_slice(&[1.0, 10.0]);
-    cfg.prior_mean = Some(prior);
-    cfg.eviction = crkr::Eviction::LocalWorst { k: 4 };
-    let cap = CAPACITY as usize;
-    let storage = vec![0.0f32; Crkr::<f32, Vec<f32>>::storage_len(cap, 2, 2)];
-    let mut l = Crkr::new(storage, cap, 2, 2, cfg).unwrap();
+    let cfg = crkr::Config::new(&[0.4f32, 0.3], 0.5)
+        .and_then(|c| c.with_prior(&[1.0, 10.0]))
+        .unwrap()
+        .with_eviction(crkr::Eviction::LocalWorst { k: 4 });
+    let dims = crkr::Dims {
+        capacity: CAPACITY as usize,
+        state_dim: 2,
+        meta_dim: 2,
+    };
+    let storage = vec![0.0f32; crkr::storage_len(dims)];
+    let mut l = Crkr::new(storage, dims, cfg).unwrap();
     let mut rng = Rng::new(seed);
     let mut costs = Vec::new();
     for _ in 0..EPISODES {

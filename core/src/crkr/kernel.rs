@@ -25,7 +25,7 @@ pub(crate) fn scaled_sq_dist<T: Real>(a: &[T], b: &[T], h: &[T]) -> T {
 #[inline]
 pub(crate) fn gaussian<T: Real>(a: &[T], b: &[T], h: &[T]) -> T {
     let half = T::from_f64(0.5);
-    (-(half * scaled_sq_dist(a, b, h))).exp()
+    (-(half * scaled_sq_dist(a, b, h))).kernel_exp()
 }
 
 /// The kernel vector out_j = k(states_j, state) for the n = `out.len()` samples stored row-major

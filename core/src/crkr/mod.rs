@@ -1,6 +1,32 @@
 //! Cost-regularized Kernel Regression (paper sec. 2.3, Algorithm 1) with a bounded sample buffer
 //! and an incrementally maintained Cholesky factor. No allocation: the caller provides storage.
 //!
+//! # Algorithm 1 in a few lines
+//! A learner for a 1-D state and a 1-D meta-parameter: draw γ from the policy at the state,
+//! run the episode, turn its reward into a cost, and let the learner observe it.
+//!
+//! ```
+//! use metaprim_core::crkr::{storage_len, Config, Crkr, Dims};
+//! use metaprim_core::Rng;
+//!
+//! let dims = Dims { capacity: 32, state_dim: 1, meta_dim: 1 };
+//! let config = Config::new(&[0.3], 0.5)?.with_prior(&[0.0])?;
+//! let mut crkr = Crkr::new(vec![0.0f64; storage_len(dims)], dims, config)
+//!     .map_err(|(e, _storage)| e)?;
+//! let mut rng = Rng::new(1);
+//! let mut gamma = [0.0];
+//! for _ in 0..200 {
+//!     let s = [rng.uniform(-1.0, 1.0)];
+//!     crkr.sample(&s, &mut rng, &mut gamma)?; // γ ~ N(γ̄(s), σ²(s))
+//!     let reward = (-(gamma[0] - 2.0 * s[0]).powi(2)).exp(); // the task: γ* = 2s
+//!     crkr.observe(Some((&s, &gamma, 1.0 / reward)))?; // cost c = 1/R
+//! }
+//! let mut mean = [0.0];
+//! crkr.predict(&[0.5], &mut mean)?;
+//! assert!((mean[0] - 1.0).abs() < 0.3, "learned γ̄(0.5) = {}", mean[0]);
+//! # Ok::<(), metaprim_core::crkr::CrkrError>(())
+//! ```
+//!
 //! # The model
 //! With samples (sᵢ, γᵢ, cᵢ), kernel matrix K (Gaussian, one bandwidth per state dimension), C = diag(c) and ridge λ,
 //! the policy at state s is N(γ̄(s), σ²(s) I) with (paper sec. 2.3)
@@ -16,7 +42,7 @@
 //! (O((n − i)²)); neither refactorizes. [`Crkr::refactorize`] recomputes from the samples.
 //!
 //! # Memory
-//! [`Crkr::storage_len`]`(cap, ds, dg)` words of `T`:
+//! [`storage_len`]`(`[`Dims`]` { capacity: cap, state_dim: ds, meta_dim: dg })` words of `T`:
 //! cap(cap + 1)/2 (packed L), plus cap·dg (B), cap·ds (states), cap·dg (meta-parameters),
 //! cap (costs), 2·cap (birth stamps of the forgetting window, see below), 3·cap (scratch:
 //! rotation cosines, rotation sines / neighbour distances, and the solution y = L⁻¹k(s) of the
@@ -131,11 +157,17 @@ pub struct Config<T> {
     /// oldest first, keeping at least one. `None` (default, the paper's CrKR): a sample stays
     /// until the eviction policy drops it.
     pub max_age: Option<u32>,
+    /// How many bandwidths [`Config::new`] was given: the learner's state dimension must match.
+    state_len: usize,
+    /// The meta-parameter dimension [`Config::with_prior`] / [`Config::with_exploration_scale`]
+    /// were given, if any: the learner's must match.
+    meta_len: Option<usize>,
 }
 
 impl<T: Real> Config<T> {
-    /// A configuration with the given bandwidths (1 to [`MAX_STATE_DIM`] of them, each finite and
-    /// > 0) and λ (finite, > 0); text variance, no prior, unit exploration scale, LocalWorst(8).
+    /// A configuration with the given bandwidths (1 to [`MAX_STATE_DIM`] of them, each finite
+    /// and positive; their number is the learner's state dimension) and λ (finite, > 0); text
+    /// variance, no prior, unit exploration scale, LocalWorst(8), no forgetting window.
     pub fn new(bandwidths: &[T], lambda: T) -> Result<Self, CrkrError> {
         if bandwidths.is_empty() || bandwidths.len() > MAX_STATE_DIM {
             return Err(CrkrError::BadConfig);
@@ -150,13 +182,80 @@ impl<T: Real> Config<T> {
             exploration_scale: [T::ONE; MAX_META_DIM],
             eviction: Eviction::default(),
             max_age: None,
+            state_len: bandwidths.len(),
+            meta_len: None,
         };
         c.validate(bandwidths.len(), 1)?;
         Ok(c)
     }
 
+    /// Checks a per-meta-dimension slice (1 to [`MAX_META_DIM`] finite values, of the length a
+    /// previous builder gave) and pads it with `fill`.
+    fn meta_slice(&mut self, v: &[T], fill: T) -> Result<[T; MAX_META_DIM], CrkrError> {
+        if v.is_empty() || v.len() > MAX_META_DIM {
+            return Err(CrkrError::BadConfig);
+        }
+        if self.meta_len.is_some_and(|n| n != v.len()) {
+            return Err(CrkrError::DimensionMismatch);
+        }
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(CrkrError::NotFinite);
+        }
+        self.meta_len = Some(v.len());
+        let mut out = [fill; MAX_META_DIM];
+        out[..v.len()].copy_from_slice(v);
+        Ok(out)
+    }
+
+    /// With the prior mean γ̄₀ (one finite value per meta-parameter): far from the data the
+    /// policy falls back to it instead of to zero (see [`Config::prior_mean`]). Errors:
+    /// `BadConfig` for 0 or more than [`MAX_META_DIM`] values, `NotFinite`,
+    /// `DimensionMismatch` if [`Config::with_exploration_scale`] was given another length. The
+    /// learner checks the length against its meta dimension.
+    pub fn with_prior(mut self, prior: &[T]) -> Result<Self, CrkrError> {
+        self.prior_mean = Some(self.meta_slice(prior, T::ZERO)?);
+        Ok(self)
+    }
+
+    /// With the per-meta-parameter multiplier of σ when sampling (finite, ≥ 0; see
+    /// [`Config::exploration_scale`]). Errors as [`Config::with_prior`], and `BadConfig` for a
+    /// negative value.
+    pub fn with_exploration_scale(mut self, scale: &[T]) -> Result<Self, CrkrError> {
+        if scale.iter().any(|&x| x < T::ZERO) {
+            return Err(CrkrError::BadConfig);
+        }
+        self.exploration_scale = self.meta_slice(scale, T::ONE)?;
+        Ok(self)
+    }
+
+    /// With the given predictive variance.
+    pub fn with_variance(mut self, variance: VarianceMode) -> Self {
+        self.variance = variance;
+        self
+    }
+
+    /// With the given eviction policy (checked by the learner).
+    pub fn with_eviction(mut self, eviction: Eviction<T>) -> Self {
+        self.eviction = eviction;
+        self
+    }
+
+    /// With the forgetting window (see [`Config::max_age`]).
+    pub fn with_max_age(mut self, max_age: Option<u32>) -> Self {
+        self.max_age = max_age;
+        self
+    }
+
+    /// The state dimension this configuration is for (the number of bandwidths).
+    pub fn state_dim(&self) -> usize {
+        self.state_len
+    }
+
     /// Checks the parts used at dimensions (ds, dg).
     fn validate(&self, ds: usize, dg: usize) -> Result<(), CrkrError> {
+        if ds != self.state_len || self.meta_len.is_some_and(|n| n != dg) {
+            return Err(CrkrError::DimensionMismatch);
+        }
         let pos = |v: T| v.is_finite() && v > T::ZERO;
         if !self.bandwidths[..ds].iter().all(|&h| pos(h)) || !pos(self.lambda) {
             return Err(CrkrError::BadConfig);
@@ -189,7 +288,8 @@ pub enum CrkrError {
     NonPositiveCost,
     /// A state, meta-parameter or cost is NaN or infinite, or a result overflowed.
     NotFinite,
-    /// A slice has the wrong length for the learner's dimensions.
+    /// A slice has the wrong length for the learner's dimensions (also: a [`Config`] built for
+    /// other dimensions than the learner's [`Dims`]).
     DimensionMismatch,
     /// `push` on a full buffer.
     Full,
@@ -201,7 +301,7 @@ pub enum CrkrError {
     NotPositiveDefinite,
     /// Bad configuration or dimensions (bandwidth/λ not finite > 0, dims 0 or > 16, k = 0, ...).
     BadConfig,
-    /// The storage is shorter than [`Crkr::storage_len`].
+    /// The storage is shorter than [`storage_len`].
     StorageTooSmall,
 }
 
@@ -215,7 +315,7 @@ impl fmt::Display for CrkrError {
             CrkrError::IndexOutOfRange => "sample index out of range",
             CrkrError::NotPositiveDefinite => "K + lambda C is not numerically positive definite",
             CrkrError::BadConfig => "invalid CrKR configuration or dimensions",
-            CrkrError::StorageTooSmall => "storage shorter than Crkr::storage_len",
+            CrkrError::StorageTooSmall => "storage shorter than crkr::storage_len",
         })
     }
 }
@@ -244,6 +344,42 @@ pub struct Observed {
     pub forgotten: usize,
     /// How the offered sample entered the buffer; `None` when no sample was offered.
     pub insertion: Option<Insertion>,
+}
+
+/// The sizes of a learner: sample capacity, state dimension ds and meta-parameter dimension dg.
+/// Named fields, so the three numbers cannot be swapped silently.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Dims {
+    /// Maximum number of samples (> 0).
+    pub capacity: usize,
+    /// State dimension ds, 1 to [`MAX_STATE_DIM`].
+    pub state_dim: usize,
+    /// Meta-parameter dimension dg, 1 to [`MAX_META_DIM`].
+    pub meta_dim: usize,
+}
+
+/// Words of `T` a learner of `dims` needs (see the module docs, "Memory"):
+/// cap(cap + 1)/2 + cap·(ds + 2·dg + 6) + 2, saturating. A `const fn`, so a board can size a
+/// `static` array with it:
+///
+/// ```
+/// use metaprim_core::crkr::{storage_len, Dims};
+/// const DIMS: Dims = Dims { capacity: 64, state_dim: 2, meta_dim: 2 };
+/// static mut STORAGE: [f32; storage_len(DIMS)] = [0.0; storage_len(DIMS)];
+/// assert_eq!(storage_len(DIMS), 2850);
+/// ```
+pub const fn storage_len(dims: Dims) -> usize {
+    let Dims {
+        capacity,
+        state_dim,
+        meta_dim,
+    } = dims;
+    let tri = capacity.saturating_mul(capacity.saturating_add(1)) / 2;
+    let per = state_dim
+        .saturating_add(meta_dim.saturating_mul(2))
+        .saturating_add(4 + U32_WORDS);
+    tri.saturating_add(capacity.saturating_mul(per))
+        .saturating_add(U32_WORDS)
 }
 
 /// Words of `T` per `u32` kept in the storage (16 bits each, exact in f32 and f64).
@@ -350,7 +486,7 @@ fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
 /// The CrKR learner (paper sec. 2.3, Algorithm 1).
 ///
 /// `S` is the storage: `Vec<T>` on the host, `&'static mut [T]` or `[T; N]` on the board
-/// (anything `AsRef<[T]> + AsMut<[T]>`). Length needed: [`Crkr::storage_len`]. Samples keep
+/// (anything `AsRef<[T]> + AsMut<[T]>`). Length needed: [`storage_len`]. Samples keep
 /// insertion order; removing one shifts the later ones down.
 pub struct Crkr<T: Real, S: AsRef<[T]> + AsMut<[T]>> {
     storage: S,
@@ -369,39 +505,43 @@ pub struct Crkr<T: Real, S: AsRef<[T]> + AsMut<[T]>> {
 }
 
 impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
-    /// Words of `T` the storage must hold: cap(cap+1)/2 + cap·(ds + 2·dg + 6) + 2 (saturating).
-    pub const fn storage_len(capacity: usize, state_dim: usize, meta_dim: usize) -> usize {
-        let tri = capacity.saturating_mul(capacity.saturating_add(1)) / 2;
-        let per = state_dim
-            .saturating_add(meta_dim.saturating_mul(2))
-            .saturating_add(4 + U32_WORDS);
-        tri.saturating_add(capacity.saturating_mul(per))
-            .saturating_add(U32_WORDS)
-    }
-
-    /// An empty learner over `storage` (its contents are ignored; the clock starts at 0).
-    /// Errors: `BadConfig` for capacity 0, dims 0 or > 16, or an invalid config;
-    /// `StorageTooSmall`.
-    pub fn new(
-        storage: S,
-        capacity: usize,
-        state_dim: usize,
-        meta_dim: usize,
-        config: Config<T>,
-    ) -> Result<Self, CrkrError> {
-        let mut me = Self::over(storage, capacity, state_dim, meta_dim, config)?;
+    /// An empty learner of `dims` over `storage` (at least [`storage_len`]`(dims)` words; its
+    /// contents are ignored; the clock starts at 0). Errors, with the storage handed back:
+    /// `BadConfig` for capacity 0, dims 0 or > 16, or an invalid config; `DimensionMismatch`
+    /// for a config built for other dimensions; `StorageTooSmall`.
+    pub fn new(storage: S, dims: Dims, config: Config<T>) -> Result<Self, (CrkrError, S)> {
+        let mut me = Self::over(storage, dims, config)?;
         me.set_clock(0);
         Ok(me)
     }
 
     /// [`Crkr::new`] without touching the storage (the clock words keep what they hold).
-    fn over(
-        storage: S,
-        capacity: usize,
-        state_dim: usize,
-        meta_dim: usize,
-        config: Config<T>,
-    ) -> Result<Self, CrkrError> {
+    fn over(storage: S, dims: Dims, config: Config<T>) -> Result<Self, (CrkrError, S)> {
+        match Self::check_dims(storage.as_ref().len(), dims, &config) {
+            Ok(lay) => Ok(Crkr {
+                storage,
+                lay,
+                cap: dims.capacity,
+                ds: dims.state_dim,
+                dg: dims.meta_dim,
+                len: 0,
+                config,
+                factor_ok: true,
+                memo: None,
+                evictions: 0,
+                rejections: 0,
+            }),
+            Err(e) => Err((e, storage)),
+        }
+    }
+
+    /// The layout of `dims` if a storage of `words` and `config` fit them.
+    fn check_dims(words: usize, dims: Dims, config: &Config<T>) -> Result<Layout, CrkrError> {
+        let Dims {
+            capacity,
+            state_dim,
+            meta_dim,
+        } = dims;
         if capacity == 0
             || state_dim == 0
             || state_dim > MAX_STATE_DIM
@@ -412,22 +552,10 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         }
         config.validate(state_dim, meta_dim)?;
         let lay = Layout::new(capacity, state_dim, meta_dim).ok_or(CrkrError::StorageTooSmall)?;
-        if storage.as_ref().len() < lay.end {
+        if words < lay.end {
             return Err(CrkrError::StorageTooSmall);
         }
-        Ok(Crkr {
-            storage,
-            lay,
-            cap: capacity,
-            ds: state_dim,
-            dg: meta_dim,
-            len: 0,
-            config,
-            factor_ok: true,
-            memo: None,
-            evictions: 0,
-            rejections: 0,
-        })
+        Ok(lay)
     }
 
     /// Observations so far: the forgetting window's clock (wrapping at 2³²), advanced by
@@ -474,6 +602,14 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     pub fn meta_dim(&self) -> usize {
         self.dg
     }
+    /// Capacity and dimensions, as given to [`Crkr::new`].
+    pub fn dims(&self) -> Dims {
+        Dims {
+            capacity: self.cap,
+            state_dim: self.ds,
+            meta_dim: self.dg,
+        }
+    }
     /// The configuration in use.
     pub fn config(&self) -> &Config<T> {
         &self.config
@@ -496,28 +632,19 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         }
     }
 
-    /// State of sample `i` (len ds); an empty slice if `i >= len()` (never panics).
-    pub fn state(&self, i: usize) -> &[T] {
-        if i >= self.len {
-            return &[];
-        }
+    /// State of sample `i` (len ds); `None` if `i >= len()`.
+    pub fn state(&self, i: usize) -> Option<&[T]> {
         let o = self.lay.states + i * self.ds;
-        &self.storage.as_ref()[o..o + self.ds]
+        (i < self.len).then(|| &self.storage.as_ref()[o..o + self.ds])
     }
-    /// Meta-parameters of sample `i` (len dg); an empty slice if `i >= len()`.
-    pub fn meta(&self, i: usize) -> &[T] {
-        if i >= self.len {
-            return &[];
-        }
+    /// Meta-parameters of sample `i` (len dg); `None` if `i >= len()`.
+    pub fn meta(&self, i: usize) -> Option<&[T]> {
         let o = self.lay.metas + i * self.dg;
-        &self.storage.as_ref()[o..o + self.dg]
+        (i < self.len).then(|| &self.storage.as_ref()[o..o + self.dg])
     }
-    /// Cost of sample `i`; NaN if `i >= len()` (never panics).
-    pub fn cost(&self, i: usize) -> T {
-        if i >= self.len {
-            return T::from_f64(f64::NAN);
-        }
-        self.storage.as_ref()[self.lay.costs + i]
+    /// Cost of sample `i`; `None` if `i >= len()`.
+    pub fn cost(&self, i: usize) -> Option<T> {
+        (i < self.len).then(|| self.storage.as_ref()[self.lay.costs + i])
     }
 
     fn check_state(&self, state: &[T]) -> Result<(), CrkrError> {
@@ -779,7 +906,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         self.rejections
     }
 
-    /// Whole learner state for snapshots: the first `storage_len(cap, ds, dg)` words (samples,
+    /// Whole learner state for snapshots: the first [`storage_len`]`(dims)` words (samples,
     /// factor, B, the window's birth stamps and clock; scratch included, it does not matter).
     /// With the same config, capacity, dims and `len`, [`Crkr::from_raw`] restores
     /// bit-identical predictions and the same forgetting. The eviction/rejection counters are
@@ -788,25 +915,34 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         &self.storage.as_ref()[..self.lay.end]
     }
 
-    /// Rebuilds a learner from storage holding a `raw_storage` image with `len` samples.
-    /// Validates dimensions, config, finiteness of the used parts, costs > 0, a positive
+    /// Rebuilds a learner of `dims` from storage holding a `raw_storage` image with `len`
+    /// samples; on error the storage is handed back. Validates dimensions, config, finiteness of the used parts, costs > 0, a positive
     /// factor diagonal, and that the clock and the used stamps are words [`Crkr::observe`]
     /// writes (`BadConfig` otherwise); it does not re-check that L matches the samples
     /// (`refactorize` does).
     pub fn from_raw(
         storage: S,
-        capacity: usize,
-        state_dim: usize,
-        meta_dim: usize,
+        dims: Dims,
         len: usize,
         config: Config<T>,
-    ) -> Result<Self, CrkrError> {
-        let mut me = Self::over(storage, capacity, state_dim, meta_dim, config)?;
-        if len > capacity {
+    ) -> Result<Self, (CrkrError, S)> {
+        let mut me = Self::over(storage, dims, config)?;
+        match me.check_raw(len) {
+            Ok(()) => {
+                me.len = len;
+                Ok(me)
+            }
+            Err(e) => Err((e, me.storage)),
+        }
+    }
+
+    /// The checks of [`Crkr::from_raw`] on an image of `len` samples.
+    fn check_raw(&mut self, len: usize) -> Result<(), CrkrError> {
+        if len > self.cap {
             return Err(CrkrError::IndexOutOfRange);
         }
-        let (ds, dg) = (state_dim, meta_dim);
-        let p = split(me.storage.as_mut(), &me.lay);
+        let (ds, dg) = (self.ds, self.dg);
+        let p = split(self.storage.as_mut(), &self.lay);
         let fin = |s: &[T]| s.iter().all(|v| v.is_finite());
         if !fin(&p.l[..cholesky::row_start(len)])
             || !fin(&p.b[..len * dg])
@@ -829,8 +965,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         {
             return Err(CrkrError::BadConfig);
         }
-        me.len = len;
-        Ok(me)
+        Ok(())
     }
 
     /// Gives the storage back.

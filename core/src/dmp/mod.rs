@@ -17,6 +17,31 @@
 //! allocates: a `Dmp<f64, 7, 25>` is 1856 bytes, a `DmpState<f64, 7>` 1120 bytes and a
 //! `Fitter<f64, 7, 25>` 3232 bytes (x86_64; about half at f32), all plain values.
 //!
+//! # Imitate, then replay
+//! Fit a one-DoF primitive to a demonstration ([`Fitter`]), then run it to a new goal ([`Dmp`]):
+//!
+//! ```
+//! use metaprim_core::dmp::{DmpConfig, Fitter, Formulation, Integrator};
+//!
+//! // A minimum-jerk-like demonstration from 0 to 1 in 1 s, sampled at 1 kHz.
+//! let mut fit = Fitter::<f64, 1, 10>::new(DmpConfig::new(Formulation::FixedGoal), 1.0)?;
+//! for i in 0..=1000 {
+//!     let s = f64::from(i) / 1000.0;
+//!     let q = 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+//!     let qd = 30.0 * s * s - 60.0 * s.powi(3) + 30.0 * s.powi(4);
+//!     let qdd = 60.0 * s - 180.0 * s * s + 120.0 * s.powi(3);
+//!     fit.feed(s, &[q], &[qd], &[qdd])?;
+//! }
+//! let (dmp, mut meta) = fit.finish()?;
+//! meta.goal = [2.0]; // a meta-parameter: the new goal
+//! let mut st = dmp.begin(&meta).map_err(metaprim_core::dmp::FitError::from)?;
+//! while !st.is_finished() {
+//!     dmp.step(&mut st, 1e-3, Integrator::Rk4).map_err(metaprim_core::dmp::FitError::from)?;
+//! }
+//! assert!((st.position()[0] - 2.0).abs() < 0.05);
+//! # Ok::<(), metaprim_core::dmp::FitError>(())
+//! ```
+//!
 //! # The equations as implemented
 //!
 //! With progress `s = t/T` (so the phase is `z = exp(-α_z s)`, the exact solution of eq. 1) and

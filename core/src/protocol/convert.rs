@@ -3,7 +3,7 @@
 //! host's remote learner and the host's in-process learner all go through these, so the two
 //! sides cannot map a policy differently.
 
-use super::{Eviction, LearnerConfig, Variance, WireError, MAX_DIM};
+use super::{Eviction, LearnerConfig, Variance, WireError};
 use crate::crkr::{self, CrkrError};
 use crate::Real;
 
@@ -77,12 +77,6 @@ fn finite(v: &[f32]) -> Result<(), WireError> {
     }
 }
 
-fn padded(v: &[f32], fill: f32) -> [f32; MAX_DIM] {
-    let mut out = [fill; MAX_DIM];
-    out[..v.len()].copy_from_slice(v);
-    out
-}
-
 /// The core's CrKR configuration (f32, the board's scalar) of a wire configuration. Checks
 /// what the wire can get wrong: a prior mean of another length than the exploration scale
 /// (`WrongDims`), NaN or infinite values (`NotFinite`), and everything `crkr::Config`
@@ -104,13 +98,26 @@ pub fn to_core_config(c: &LearnerConfig) -> Result<crkr::Config<f32>, WireError>
     if !c.lambda.is_finite() {
         return Err(WireError::NotFinite);
     }
-    let mut cfg = crkr::Config::new(&c.bandwidths, c.lambda).map_err(crkr_error_to_wire)?;
-    cfg.variance = variance_from_wire(c.variance);
-    cfg.prior_mean = c.prior_mean.as_ref().map(|p| padded(p, 0.0));
-    cfg.exploration_scale = padded(&c.exploration_scale, 1.0);
-    cfg.eviction = eviction_from_wire(c.eviction);
-    cfg.max_age = c.max_age;
-    Ok(cfg)
+    let mut cfg = crkr::Config::new(&c.bandwidths, c.lambda)
+        .and_then(|cfg| cfg.with_exploration_scale(&c.exploration_scale))
+        .map_err(crkr_error_to_wire)?;
+    if let Some(p) = &c.prior_mean {
+        cfg = cfg.with_prior(p).map_err(crkr_error_to_wire)?;
+    }
+    Ok(cfg
+        .with_variance(variance_from_wire(c.variance))
+        .with_eviction(eviction_from_wire(c.eviction))
+        .with_max_age(c.max_age))
+}
+
+/// The learner's capacity and dimensions a wire configuration asks for (the dimensions are the
+/// lengths of `bandwidths` and `exploration_scale`).
+pub fn dims_of(c: &LearnerConfig) -> crkr::Dims {
+    crkr::Dims {
+        capacity: usize::from(c.capacity),
+        state_dim: c.state_dim(),
+        meta_dim: c.meta_dim(),
+    }
 }
 
 #[cfg(test)]

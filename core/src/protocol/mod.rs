@@ -16,6 +16,26 @@
 //! - [`convert`]: every mapping between the core's CrKR types and the wire's.
 //! - [`snapshot`]: the header of a learner snapshot and its format number.
 //!
+//! # A frame, both ways
+//! ```
+//! use metaprim_core::protocol::{decode, encode, FrameDecoder, Request, RequestBody, MAX_FRAME, VERSION};
+//!
+//! let hello = Request { seq: 1, body: RequestBody::Hello { version: VERSION } };
+//! let mut frame = [0u8; MAX_FRAME];
+//! let n = encode(&hello, &mut frame)?; // COBS body + CRC, then the 0x00 delimiter
+//! assert_eq!(frame[n - 1], 0);
+//! // A receiver feeds bytes one at a time; a whole frame comes out at the delimiter.
+//! let mut rx = FrameDecoder::new();
+//! let mut got = None;
+//! for &b in &frame[..n] {
+//!     if let Some(body) = rx.push(b) {
+//!         got = Some(decode::<Request>(body?)?);
+//!     }
+//! }
+//! assert_eq!(got, Some(hello));
+//! # Ok::<(), metaprim_core::protocol::FrameError>(())
+//! ```
+//!
 //! The scalar on the wire is `f32` (the board's scalar). Everything here is `no_std` and
 //! allocation-free: bounded vectors are `heapless::Vec`s with the capacities given below.
 //!

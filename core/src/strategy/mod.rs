@@ -9,6 +9,23 @@
 //! - [`mdp`]: the score MDP of sec. 3.4.1/3.4.2 (scores 0..10, bust, stand; aim-1, aim-2, aim-3,
 //!   stand) and exact policy iteration on it.
 //!
+//! With a perfectly accurate thrower (every throw hits the target aimed at), the best play
+//! reaches exactly 10 from any score:
+//!
+//! ```
+//! use metaprim_core::strategy::mdp::{policy_iteration, Behaviour};
+//! use metaprim_core::strategy::transition::TransitionMatrix;
+//!
+//! // Rows [hit 1, hit 2, hit 3, miss] for aiming at targets 1, 2, 3.
+//! let rows = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]];
+//! let p = TransitionMatrix::from_rows(&rows, 1e-12)?;
+//! let policy = policy_iteration(&p, 1.0)?;
+//! assert_eq!(policy.behaviour(9), Some(Behaviour::Aim1));
+//! assert_eq!(policy.behaviour(10), Some(Behaviour::Stand));
+//! assert_eq!(policy.value(4), Some(10.0));
+//! # Ok::<(), metaprim_core::strategy::StrategyError>(())
+//! ```
+//!
 //! Everything is fixed-size and allocation-free, generic over [`Real`](crate::Real), so a board
 //! can plan as well as learn. Bad input (NaN, non-positive variances, wrong lengths, a miss rate
 //! outside [0, 1]) is a [`StrategyError`], never a panic.

@@ -2,7 +2,7 @@
 //! report an observation and tick (the core's `Crkr::observe`, forgetting window included).
 
 use metaprim_core::crkr::{self, Crkr};
-use metaprim_core::protocol::convert::{crkr_error_to_wire as map_crkr, to_core_config};
+use metaprim_core::protocol::convert::{crkr_error_to_wire as map_crkr, dims_of, to_core_config};
 use metaprim_core::protocol::{Insertion, LearnerConfig, Response, Vector, WireError, MAX_DIM};
 use metaprim_core::Rng;
 use metaprim_robots::Limits;
@@ -25,13 +25,8 @@ impl<'a> Handler<'a> {
         self.check_config_dims(&c)?;
         let cfg = to_core_config(&c)?;
         let storage = self.take_storage();
-        let (cap, ds, dg) = (c.capacity as usize, c.state_dim(), c.meta_dim());
-        // Try on a reborrow first: `Crkr::new` consumes its storage even when it fails.
-        if let Err(e) = Crkr::new(&mut storage[..], cap, ds, dg, cfg) {
-            self.slot = Slot::Empty(storage);
-            return Err(map_crkr(e));
-        }
-        match Crkr::new(storage, cap, ds, dg, cfg) {
+        let dg = c.meta_dim();
+        match Crkr::new(storage, dims_of(&c), cfg) {
             Ok(l) => {
                 if self.limits.is_some_and(|(n, _)| n != dg) {
                     self.limits = None;
@@ -39,7 +34,10 @@ impl<'a> Handler<'a> {
                 self.slot = Slot::Ready(l, c);
                 Ok(Response::Ok)
             }
-            Err(e) => Err(map_crkr(e)), // unreachable: the trial above succeeded
+            Err((e, storage)) => {
+                self.slot = Slot::Empty(storage);
+                Err(map_crkr(e))
+            }
         }
     }
 

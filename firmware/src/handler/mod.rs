@@ -113,9 +113,13 @@ pub(super) fn padded(v: &[f32], fill: f32) -> [f32; MAX_DIM] {
 
 impl<'a> Handler<'a> {
     /// Words of f32 storage the handler needs for a board configuration (the learner's buffer,
-    /// factor and scratch: `Crkr::storage_len`).
+    /// factor and scratch: [`crkr::storage_len`] at the largest dimensions).
     pub const fn storage_len(capacity: usize, max_state_dim: usize, max_meta_dim: usize) -> usize {
-        Crkr::<f32, &mut [f32]>::storage_len(capacity, max_state_dim, max_meta_dim)
+        crkr::storage_len(crkr::Dims {
+            capacity,
+            state_dim: max_state_dim,
+            meta_dim: max_meta_dim,
+        })
     }
 
     /// Built in place over caller-provided storage (a `static mut` array on the board), so no

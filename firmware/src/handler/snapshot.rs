@@ -2,8 +2,8 @@
 //! a frozen snapshot is read in chunks; a restore is written in chunks in order and committed
 //! with its CRC-32, after which the format, the header and the learner's words are checked.
 
-use metaprim_core::crkr::Crkr;
-use metaprim_core::protocol::convert::{crkr_error_to_wire as map_crkr, to_core_config};
+use metaprim_core::crkr::{storage_len, Crkr};
+use metaprim_core::protocol::convert::{crkr_error_to_wire as map_crkr, dims_of, to_core_config};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
     snapshot_format, Chunk, Response, SnapshotHeader, WireError, CHUNK_BYTES, SNAPSHOT_FORMAT,
@@ -183,20 +183,13 @@ impl<'a> Handler<'a> {
             postcard::from_bytes(&r.header[..r.header_len]).map_err(|_| WireError::Undecodable)?;
         self.check_config_dims(&header.config)?;
         let cfg = to_core_config(&header.config)?;
-        let c = &header.config;
-        let (cap, ds, dg) = (c.capacity as usize, c.state_dim(), c.meta_dim());
-        let words = Crkr::<f32, &mut [f32]>::storage_len(cap, ds, dg);
-        if body != 4 * words {
+        let dims = dims_of(&header.config);
+        let dg = dims.meta_dim;
+        if body != 4 * storage_len(dims) {
             return Err(WireError::BadRequest);
         }
         let storage = self.take_storage();
-        let len = header.len as usize;
-        // Validate on a reborrow first: `Crkr::from_raw` consumes its storage even when it fails.
-        if let Err(e) = Crkr::from_raw(&mut storage[..], cap, ds, dg, len, cfg) {
-            self.slot = Slot::Empty(storage);
-            return Err(map_crkr(e));
-        }
-        match Crkr::from_raw(storage, cap, ds, dg, len, cfg) {
+        match Crkr::from_raw(storage, dims, header.len as usize, cfg) {
             Ok(l) => {
                 let len = l.len() as u16;
                 if self.limits.is_some_and(|(n, _)| n != dg) {
@@ -206,7 +199,10 @@ impl<'a> Handler<'a> {
                 self.slot = Slot::Ready(l, header.config);
                 Ok(Response::Restored { len })
             }
-            Err(e) => Err(map_crkr(e)), // unreachable: the trial above succeeded
+            Err((e, storage)) => {
+                self.slot = Slot::Empty(storage);
+                Err(map_crkr(e))
+            }
         }
     }
 }

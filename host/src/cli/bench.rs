@@ -10,7 +10,7 @@
 
 use crate::cli::args::MAX_CAPACITY;
 use clap::{Args, Subcommand, ValueEnum};
-use metaprim_core::crkr::{Config, Crkr};
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims};
 use metaprim_core::{Real, Rng};
 use std::hint::black_box;
 use std::time::Instant;
@@ -200,8 +200,13 @@ fn bench_crkr<T: Real>(a: &BenchCrkrArgs) -> Result<(), String> {
     }
     let h = vec![T::from_f64(0.2); ds];
     let cfg = Config::new(&h, T::from_f64(0.5)).map_err(|e| e.to_string())?;
-    let len = Learner::<T>::storage_len(n, ds, dg);
-    let mut inc = Crkr::new(vec![T::ZERO; len], n, ds, dg, cfg).map_err(|e| e.to_string())?;
+    let dims = Dims {
+        capacity: n,
+        state_dim: ds,
+        meta_dim: dg,
+    };
+    let mut inc =
+        Crkr::new(vec![T::ZERO; storage_len(dims)], dims, cfg).map_err(|(e, _)| e.to_string())?;
     let mut rng = Rng::new(a.seed ^ 0x5eed);
     while !inc.is_full() {
         let s = random_state::<T>(&mut rng, ds);
@@ -213,7 +218,7 @@ fn bench_crkr<T: Real>(a: &BenchCrkrArgs) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
     }
     let mut refa =
-        Crkr::from_raw(inc.raw_storage().to_vec(), n, ds, dg, n, cfg).map_err(|e| e.to_string())?;
+        Crkr::from_raw(inc.raw_storage().to_vec(), dims, n, cfg).map_err(|(e, _)| e.to_string())?;
     let x = time_episodes(&mut inc, a.seed, a.episodes, false)?;
     let y = time_episodes(
         &mut refa,

@@ -12,7 +12,9 @@
 //! `MAX_CAPACITY` (4096 samples: ~70 MB, about a second); 100 000 samples would need 40 GB.
 
 use clap::{Args, Subcommand};
-use metaprim_core::crkr::{Config, Crkr, VarianceMode, MAX_META_DIM, MAX_STATE_DIM};
+use metaprim_core::crkr::{
+    storage_len, Config, Crkr, Dims, VarianceMode, MAX_META_DIM, MAX_STATE_DIM,
+};
 use serde::Deserialize;
 use std::path::PathBuf;
 
@@ -149,9 +151,9 @@ pub fn eval_json(text: &str) -> Result<EvalOutput, String> {
                 p.len()
             ));
         }
-        let mut a = [0.0; MAX_META_DIM];
-        a[..dg].copy_from_slice(p);
-        cfg.prior_mean = Some(a);
+        cfg = cfg
+            .with_prior(p)
+            .map_err(|e| format!("\"prior_mean\": {e}"))?;
     }
     if inp.samples.len() > MAX_EVAL_SAMPLES {
         return Err(format!(
@@ -161,9 +163,13 @@ pub fn eval_json(text: &str) -> Result<EvalOutput, String> {
         ));
     }
     let cap = inp.samples.len().max(1);
-    let len = Crkr::<f64, Vec<f64>>::storage_len(cap, ds, dg);
-    let mut c =
-        Crkr::new(vec![0.0; len], cap, ds, dg, cfg).map_err(|e| format!("configuration: {e}"))?;
+    let dims = Dims {
+        capacity: cap,
+        state_dim: ds,
+        meta_dim: dg,
+    };
+    let mut c = Crkr::new(vec![0.0; storage_len(dims)], dims, cfg)
+        .map_err(|(e, _)| format!("configuration: {e}"))?;
     for (i, s) in inp.samples.iter().enumerate() {
         if s.state.len() != ds || s.meta.len() != dg {
             return Err(format!(

@@ -35,7 +35,7 @@
 use super::gp::kernel;
 use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
-use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction, VarianceMode};
 use metaprim_core::protocol::convert;
 use metaprim_core::{Real, Rng};
 use nalgebra::DMatrix;
@@ -171,14 +171,7 @@ impl<T: Real> CrkrLearner<T> {
             }
             .into());
         }
-        let bw: Vec<T> = opts.bandwidths.iter().map(|&h| T::from_f64(h)).collect();
-        let mut cfg = Config::new(&bw, T::from_f64(opts.lambda))?;
-        cfg.variance = opts.variance;
-        cfg.eviction = convert::eviction_to(opts.eviction);
-        for (d, &e) in opts.exploration_scale.iter().enumerate() {
-            cfg.exploration_scale[d] = T::from_f64(e);
-        }
-        cfg.max_age =
+        let max_age =
             opts.max_age
                 .map(u32::try_from)
                 .transpose()
@@ -186,15 +179,22 @@ impl<T: Real> CrkrLearner<T> {
                     learner: "crkr",
                     option: "max_age at most 4294967295",
                 })?;
+        let at_t = |v: &[f64]| v.iter().map(|&x| T::from_f64(x)).collect::<Vec<T>>();
+        let mut cfg = Config::new(&at_t(&opts.bandwidths), T::from_f64(opts.lambda))?
+            .with_exploration_scale(&at_t(&opts.exploration_scale))?
+            .with_variance(opts.variance)
+            .with_eviction(convert::eviction_to(opts.eviction))
+            .with_max_age(max_age);
         if opts.prior == Prior::Initial {
-            let mut p = [T::from_f64(0.0); metaprim_core::crkr::MAX_META_DIM];
-            for (d, &v) in init.meta.iter().enumerate() {
-                p[d] = T::from_f64(v);
-            }
-            cfg.prior_mean = Some(p);
+            cfg = cfg.with_prior(&at_t(&init.meta))?;
         }
-        let storage = vec![T::from_f64(0.0); Crkr::<T, Vec<T>>::storage_len(opts.capacity, ds, dg)];
-        let mut crkr = Crkr::new(storage, opts.capacity, ds, dg, cfg)?;
+        let dims = Dims {
+            capacity: opts.capacity,
+            state_dim: ds,
+            meta_dim: dg,
+        };
+        let storage = vec![T::from_f64(0.0); storage_len(dims)];
+        let mut crkr = Crkr::new(storage, dims, cfg).map_err(|(e, _)| e)?;
         let (mut s, mut g) = (Vec::new(), Vec::new());
         for d in demos {
             to_t(&d.state, &mut s);
@@ -353,7 +353,7 @@ mod tests {
         let c = l.inner();
         assert_eq!(c.len(), 11);
         for (i, s) in seen[seen.len() - 11..].iter().enumerate() {
-            assert_eq!(c.state(i), s);
+            assert_eq!(c.state(i), Some(&s[..]));
         }
     }
 
@@ -366,7 +366,10 @@ mod tests {
         assert!(c.evictions() + c.rejections() > 0);
         let recent = &seen[seen.len() - 9..];
         for i in 0..c.len() {
-            assert!(recent.iter().any(|s| c.state(i) == s), "sample {i} too old");
+            assert!(
+                recent.iter().any(|s| c.state(i) == Some(&s[..])),
+                "sample {i} too old"
+            );
         }
     }
 }

@@ -22,7 +22,7 @@
 //! [`Crkr`]), [`FnLearner`] wraps closures.
 
 use super::{ThrowError, ThrowGameSim, ThrowOutcome};
-use metaprim_core::crkr::{Config, Crkr, CrkrError, Eviction, VarianceMode};
+use metaprim_core::crkr::{storage_len, Config, Crkr, CrkrError, Dims, Eviction, VarianceMode};
 use metaprim_core::strategy::mdp::{self, Behaviour, BUST_REWARD, TARGETS};
 use metaprim_core::strategy::quadrature::GaussRule;
 use metaprim_core::strategy::transition::{laplace_miss_rate, transition_matrix, TransitionMatrix};
@@ -205,20 +205,22 @@ impl CrkrBehaviour {
         if !(opts.exploration_scale.is_finite() && opts.exploration_scale > 0.0) {
             return Err(GameError::BadConfig);
         }
-        let mut cfg = Config::new(&[opts.bandwidth_m], opts.lambda)?;
-        cfg.variance = opts.variance;
-        cfg.eviction = opts.eviction;
         let g0 = sim.initial_meta();
-        let mut prior = [0.0; metaprim_core::crkr::MAX_META_DIM];
-        prior[..2].copy_from_slice(&g0);
-        cfg.prior_mean = Some(prior);
-        cfg.exploration_scale[0] = opts.exploration_scale;
-        cfg.exploration_scale[1] = opts.exploration_scale;
+        let cfg = Config::new(&[opts.bandwidth_m], opts.lambda)?
+            .with_variance(opts.variance)
+            .with_eviction(opts.eviction)
+            .with_prior(&g0)?
+            .with_exploration_scale(&[opts.exploration_scale; 2])?;
         if opts.capacity == 0 || opts.capacity > 1 << 16 {
             return Err(GameError::BadConfig);
         }
-        let storage = vec![0.0; Crkr::<f64, Vec<f64>>::storage_len(opts.capacity, 1, 2)];
-        let mut crkr = Crkr::new(storage, opts.capacity, 1, 2, cfg)?;
+        let dims = Dims {
+            capacity: opts.capacity,
+            state_dim: 1,
+            meta_dim: 2,
+        };
+        let storage = vec![0.0; storage_len(dims)];
+        let mut crkr = Crkr::new(storage, dims, cfg).map_err(|(e, _)| e)?;
         let s0 = sim.state(0)?;
         let c0 = sim.run(0, &g0)?.cost;
         crkr.push(&[s0], &g0, c0)?;
