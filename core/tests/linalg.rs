@@ -30,7 +30,7 @@ fn vectors_match_slices_bit_for_bit() {
         let mut h = [0.0f32; 3];
         b.sample(s.as_slice(), &mut rb, &mut h).unwrap();
         assert_eq!(g.as_slice(), &h);
-        let cost = 0.1 + g.norm();
+        let cost = 0.1 + g[0] * g[0];
         a.observe_vector(Some((&s, &g, cost))).unwrap();
         b.observe(Some((s.as_slice(), &h, cost))).unwrap();
     }
