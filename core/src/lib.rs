@@ -19,7 +19,7 @@
 //!   probabilities from the behaviour level's CrKR policies (a Gauss–Hermite integral) and exact
 //!   policy iteration on the game's score MDP.
 //!
-//! - [`linalg`] (feature `nalgebra`): nalgebra's `SVector`/`SMatrix` at the API boundary.
+//! - `linalg` (feature `nalgebra`): nalgebra's `SVector`/`SMatrix` at the API boundary.
 //!
 //! Features (all off by default): `nalgebra` (above); `fast-math`, micromath's approximations
 //! of exp, ln and sqrt in the CrKR kernel and the f32 Gaussian sampler (measured in BENCHMARKS.md,
