@@ -14,7 +14,7 @@
 //!   scores −10);
 //! - `probs.csv`, the transition matrix each decision used: `run,throw,behaviour,outcome,p` with
 //!   `throw` counted over the run's games, from 0, and `outcome` 1..3 or 0 = miss;
-//! - `summary.json` ([`summary`]).
+//! - `summary.json` (`summary`).
 
 use super::args::{with_threads, StudyArgs};
 use crate::learn::{derive_seed, stream};

@@ -10,7 +10,7 @@
 //! - [`qemu`]: the firmware image booted under `qemu-system-arm` (mps2-an386), its UART0 on a
 //!   local TCP socket: process management, port, waiting for the board's announce frame;
 //! - [`Client`]: requests with sequence numbers, a timeout and retries, typed errors;
-//! - [`serve`]: a simulated board that serves a handler over any `std::io` stream (tests, and
+//! - [`serve`](mod@serve): a simulated board that serves a handler over any `std::io` stream (tests, and
 //!   `metaprim link serve`).
 //!
 //! Transports' `read` returns `Err(TimedOut)` when nothing arrives within their poll interval

@@ -43,7 +43,7 @@ pub enum QemuError {
     Timeout(&'static str),
     /// QEMU exited early; its status and standard error.
     Exited(ExitStatus, String),
-    /// The board's first frame was longer than [`MAX_ANNOUNCE`] bytes without a delimiter.
+    /// The board's first frame was longer than `MAX_ANNOUNCE` bytes without a delimiter.
     BadAnnounce,
 }
 
