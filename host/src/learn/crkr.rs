@@ -35,9 +35,11 @@
 use super::gp::kernel;
 use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
-use metaprim_core::crkr::{Config, Crkr, Eviction, VarianceMode};
+use metaprim_core::crkr::MAX_META_DIM;
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction, VarianceMode};
 use metaprim_core::protocol::convert;
 use metaprim_core::{Real, Rng};
+use metaprim_robots::Limits;
 use nalgebra::DMatrix;
 
 /// The prior mean of the regression.
@@ -118,6 +120,7 @@ pub struct CrkrLearner<T: Real> {
     s: Vec<T>,
     g: Vec<T>,
     label: String,
+    limits: Option<Limits<T, MAX_META_DIM>>,
 }
 
 fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
@@ -171,14 +174,7 @@ impl<T: Real> CrkrLearner<T> {
             }
             .into());
         }
-        let bw: Vec<T> = opts.bandwidths.iter().map(|&h| T::from_f64(h)).collect();
-        let mut cfg = Config::new(&bw, T::from_f64(opts.lambda))?;
-        cfg.variance = opts.variance;
-        cfg.eviction = convert::eviction_to(opts.eviction);
-        for (d, &e) in opts.exploration_scale.iter().enumerate() {
-            cfg.exploration_scale[d] = T::from_f64(e);
-        }
-        cfg.max_age =
+        let max_age =
             opts.max_age
                 .map(u32::try_from)
                 .transpose()
@@ -186,15 +182,22 @@ impl<T: Real> CrkrLearner<T> {
                     learner: "crkr",
                     option: "max_age at most 4294967295",
                 })?;
+        let at_t = |v: &[f64]| v.iter().map(|&x| T::from_f64(x)).collect::<Vec<T>>();
+        let mut cfg = Config::new(&at_t(&opts.bandwidths), T::from_f64(opts.lambda))?
+            .with_exploration_scale(&at_t(&opts.exploration_scale))?
+            .with_variance(opts.variance)
+            .with_eviction(convert::eviction_to(opts.eviction))
+            .with_max_age(max_age);
         if opts.prior == Prior::Initial {
-            let mut p = [T::from_f64(0.0); metaprim_core::crkr::MAX_META_DIM];
-            for (d, &v) in init.meta.iter().enumerate() {
-                p[d] = T::from_f64(v);
-            }
-            cfg.prior_mean = Some(p);
+            cfg = cfg.with_prior(&at_t(&init.meta))?;
         }
-        let storage = vec![T::from_f64(0.0); Crkr::<T, Vec<T>>::storage_len(opts.capacity, ds, dg)];
-        let mut crkr = Crkr::new(storage, opts.capacity, ds, dg, cfg)?;
+        let dims = Dims {
+            capacity: opts.capacity,
+            state_dim: ds,
+            meta_dim: dg,
+        };
+        let storage = vec![T::from_f64(0.0); storage_len(dims)];
+        let mut crkr = Crkr::new(storage, dims, cfg).map_err(|(e, _)| e)?;
         let (mut s, mut g) = (Vec::new(), Vec::new());
         for d in demos {
             to_t(&d.state, &mut s);
@@ -213,7 +216,49 @@ impl<T: Real> CrkrLearner<T> {
             s,
             g,
             label: label.into(),
+            limits: None,
         })
+    }
+
+    /// Clamps every sampled and predicted meta-parameter to the robot's limits `(lo, hi)` (one
+    /// per meta dimension, finite, lo ≤ hi), at the learner's scalar `T`, exactly as a board
+    /// clamps before it hands one out ([`metaprim_robots::Limits::clamp`] over the limits
+    /// converted to `T`). So what the learner later observes, and stores, is what ran on the
+    /// robot: the sample the task's own clamp would have changed is stored clamped, as on a
+    /// board, and `--scalar f32` writes the files of `--via` byte for byte (the table tennis's
+    /// goal velocities do reach their limits; the task clamps again, a no-op). Errors: limits
+    /// of the wrong length, non-finite or inverted.
+    pub fn with_limits(mut self, limits: &[(f64, f64)]) -> Result<Self, LearnError> {
+        let bad = ConfigError::OutOfRange {
+            learner: "crkr",
+            option: "meta-parameter limits: one finite (lo <= hi) per meta-parameter",
+        };
+        if limits.len() != self.crkr.meta_dim() {
+            return Err(bad.into());
+        }
+        let (mut lo, mut hi) = (
+            [T::from_f64(0.0); MAX_META_DIM],
+            [T::from_f64(0.0); MAX_META_DIM],
+        );
+        for (d, &(l, h)) in limits.iter().enumerate() {
+            (lo[d], hi[d]) = (T::from_f64(l), T::from_f64(h));
+        }
+        self.limits = Some(Limits::new(lo, hi).map_err(|_| bad)?);
+        Ok(self)
+    }
+
+    /// `self.g` clamped to the limits, if any, then copied to `out`.
+    fn meta_out(&mut self, out: &mut [f64]) {
+        if let Some(l) = &self.limits {
+            let n = self.g.len();
+            let mut v = [T::from_f64(0.0); MAX_META_DIM];
+            v[..n].copy_from_slice(&self.g);
+            l.clamp(&mut v);
+            self.g.copy_from_slice(&v[..n]);
+        }
+        for (o, v) in out.iter_mut().zip(&self.g) {
+            *o = v.to_f64();
+        }
     }
 
     /// The core learner (samples held, evictions, ...).
@@ -236,9 +281,7 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         to_t(state, &mut self.s);
         self.g.resize(meta_out.len(), T::from_f64(0.0));
         self.crkr.sample(&self.s, &mut self.rng, &mut self.g)?;
-        for (o, v) in meta_out.iter_mut().zip(&self.g) {
-            *o = v.to_f64();
-        }
+        self.meta_out(meta_out);
         Ok(())
     }
     fn observe(
@@ -263,11 +306,48 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         to_t(state, &mut self.s);
         self.g.resize(meta_out.len(), T::from_f64(0.0));
         self.crkr.predict(&self.s, &mut self.g)?;
-        for (o, v) in meta_out.iter_mut().zip(&self.g) {
-            *o = v.to_f64();
-        }
+        self.meta_out(meta_out);
         Ok(())
     }
+    /// The core's snapshot words ([`Crkr::raw_storage`]: samples, factor, the forgetting
+    /// window's stamps and clock), the number of samples and the generator, postcard-encoded.
+    /// The words are kept at full precision (an f32 word widens to f64 exactly), unlike the
+    /// board's f32 snapshot format. The core's eviction and rejection counters are not kept
+    /// (nothing in a study's files reads them).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let snap = CrkrSnapshot {
+            len: u32::try_from(self.crkr.len()).ok()?,
+            words: self.crkr.raw_storage().iter().map(|w| w.to_f64()).collect(),
+            rng: self.rng.clone(),
+        };
+        postcard::to_stdvec(&snap).ok()
+    }
+    /// Rebuilds the core learner from a [`Learner::snapshot`] with this learner's own
+    /// configuration, capacity and dimensions ([`Crkr::from_raw`] validates the words).
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), LearnError> {
+        let bad = |m: &str| LearnError::Checkpoint(format!("CrKR snapshot: {m}"));
+        let snap: CrkrSnapshot = postcard::from_bytes(snapshot).map_err(|e| bad(&e.to_string()))?;
+        let dims = self.crkr.dims();
+        let mut storage = vec![T::from_f64(0.0); storage_len(dims)];
+        if snap.words.len() != self.crkr.raw_storage().len() {
+            return Err(bad("its size does not match the learner's"));
+        }
+        for (d, w) in storage.iter_mut().zip(&snap.words) {
+            *d = T::from_f64(*w);
+        }
+        let len = usize::try_from(snap.len).map_err(|_| bad("too many samples"))?;
+        self.crkr = Crkr::from_raw(storage, dims, len, *self.crkr.config()).map_err(|(e, _)| e)?;
+        self.rng = snap.rng;
+        Ok(())
+    }
+}
+
+/// What [`CrkrLearner`]'s snapshot holds.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CrkrSnapshot {
+    len: u32,
+    words: Vec<f64>,
+    rng: Rng,
 }
 
 /// Chooses kernel bandwidths by leave-one-out cross-validation before a run (paper sec. 3.1:
@@ -353,7 +433,7 @@ mod tests {
         let c = l.inner();
         assert_eq!(c.len(), 11);
         for (i, s) in seen[seen.len() - 11..].iter().enumerate() {
-            assert_eq!(c.state(i), s);
+            assert_eq!(c.state(i), Some(&s[..]));
         }
     }
 
@@ -366,7 +446,10 @@ mod tests {
         assert!(c.evictions() + c.rejections() > 0);
         let recent = &seen[seen.len() - 9..];
         for i in 0..c.len() {
-            assert!(recent.iter().any(|s| c.state(i) == s), "sample {i} too old");
+            assert!(
+                recent.iter().any(|s| c.state(i) == Some(&s[..])),
+                "sample {i} too old"
+            );
         }
     }
 }

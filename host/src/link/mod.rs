@@ -10,9 +10,9 @@
 //! - [`qemu`]: the firmware image booted under `qemu-system-arm` (mps2-an386), its UART0 on a
 //!   local TCP socket: process management, port, waiting for the board's announce frame;
 //! - [`Client`]: requests with sequence numbers, a timeout and retries, typed errors;
-//! - [`serve`]: a simulated board that serves a handler over any `std::io` stream (tests), and
-//!   [`serve_tcp`], `metaprim link serve`: one session at a time, idle and write timeouts, a
-//!   shared token (see its module docs and README "Security of `link serve`").
+//! - [`serve`](mod@serve): a simulated board that serves a handler over any `std::io` stream
+//!   (tests), and [`serve_tcp`], `metaprim link serve`: one session at a time, idle and write
+//!   timeouts, a shared token (see its module docs and README "Security of `link serve`").
 //!
 //! Transports' `read` returns `Err(TimedOut)` when nothing arrives within their poll interval
 //! (at once for the loopback, where nothing can arrive later); the client owns the deadline.
