@@ -112,6 +112,7 @@ fn fault_injector_hits_every_kind() {
         ClientConfig {
             timeout: std::time::Duration::ZERO,
             retries: 500,
+            ..ClientConfig::default()
         },
     );
     for _ in 0..400 {

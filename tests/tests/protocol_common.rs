@@ -37,6 +37,7 @@ pub fn ready_client(capacity: u16, eviction: Eviction) -> Client<Loopback<'stati
         ClientConfig {
             timeout: std::time::Duration::ZERO,
             retries: 10,
+            ..ClientConfig::default()
         },
     );
     c.hello().unwrap();
@@ -102,6 +103,7 @@ pub fn learn<T: Transport>(
         ClientConfig {
             timeout,
             retries: 200,
+            ..ClientConfig::default()
         },
     );
     c.hello().unwrap();

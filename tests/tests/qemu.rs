@@ -147,6 +147,9 @@ fn connect<T: Transport>(link: T, timeout: Duration) -> Client<T> {
         ClientConfig {
             timeout,
             retries: 5,
+            // A fixed timeout: few retries, and an emulated episode can be slow.
+            min_timeout: timeout,
+            ..ClientConfig::default()
         },
     );
     c.hello().expect("hello");
@@ -432,6 +435,8 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
         ClientConfig {
             timeout: Duration::from_secs(10),
             retries: 0,
+            min_timeout: Duration::from_secs(10),
+            ..ClientConfig::default()
         },
     );
     let mut labels: Vec<&'static str> = Vec::new();
