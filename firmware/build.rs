@@ -1,16 +1,29 @@
-//! Adds the board's linker scripts, only when building the bare-metal image
-//! (`CARGO_CFG_TARGET_OS == "none"`), so that host builds of the crate stay ordinary.
+//! Adds the boards' linker scripts, only when building the bare-metal images
+//! (`CARGO_CFG_TARGET_OS == "none"`), so that host builds of the crate stay ordinary. Each image
+//! gets its own memory map: cortex-m-rt's `link.x` includes `memory.x` from the linker search
+//! path, so each binary's `memory.x` sits in a directory of its own, passed to that binary only.
 use std::{env, fs, path::PathBuf};
 
+/// (binary, its memory map in this directory)
+const IMAGES: [(&str, &str); 2] = [
+    ("metaprim-firmware", "memory.x"),
+    ("metaprim-firmware-netduino", "memory-netduino.x"),
+];
+
 fn main() {
-    println!("cargo:rerun-if-changed=memory.x");
     println!("cargo:rerun-if-changed=build.rs");
+    for (_, map) in IMAGES {
+        println!("cargo:rerun-if-changed={map}");
+    }
     if env::var("CARGO_CFG_TARGET_OS").as_deref() != Ok("none") {
         return;
     }
-    // cortex-m-rt's link.x includes memory.x from the linker search path.
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    fs::copy("memory.x", out.join("memory.x")).expect("copy memory.x into OUT_DIR");
-    println!("cargo:rustc-link-search={}", out.display());
-    println!("cargo:rustc-link-arg-bins=-Tlink.x");
+    for (bin, map) in IMAGES {
+        let dir = out.join(bin);
+        fs::create_dir_all(&dir).expect("create the memory map's directory in OUT_DIR");
+        fs::copy(map, dir.join("memory.x")).expect("copy the memory map into OUT_DIR");
+        println!("cargo:rustc-link-arg-bin={bin}=-L{}", dir.display());
+        println!("cargo:rustc-link-arg-bin={bin}=-Tlink.x");
+    }
 }

@@ -146,6 +146,7 @@ pub fn all_results() -> Vec<Result<Response, WireError>> {
                 duplicates: u32::MAX,
                 stale: u32::MAX,
                 rejected: u32::MAX,
+                link: u32::MAX,
             },
         })),
         Ok(Response::SnapshotInfo {

@@ -1,5 +1,6 @@
-//! The firmware image under QEMU (mps2-an386): build it, boot it, talk to it over the emulated
-//! UART, learn the cannon through it, and survive a reset. Every wait has a timeout, so a hung
+//! The firmware images under QEMU, both boards (mps2-an386 and netduinoplus2) through the same
+//! tests: build them, boot one, talk to it over the emulated UART, learn the cannon through it
+//! (equal to the loopback bit for bit), and survive a reset. Every wait has a timeout, so a hung
 //! board fails the test instead of blocking the suite.
 //!
 //! The tests build the image themselves (`cargo build --release -p metaprim-firmware --target
@@ -15,12 +16,32 @@ use metaprim_core::protocol::{
     endpoints, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
 };
 use metaprim_core::Rng;
-use metaprim_host::link::qemu::{self, BuildOptions, QemuBoard, QemuOptions};
+use metaprim_host::link::qemu::{self, BuildOptions, Machine, QemuBoard, QemuOptions};
 use metaprim_host::link::{Client, ClientConfig, ClientError, Loopback, Transport};
 use metaprim_host::sim::{cannon::Cannon, Task};
 
-/// The image, built once per test binary.
-fn image() -> PathBuf {
+/// Runs a test body on each board: `$mps2` on the mps2-an386, `$netduino` on the netduinoplus2.
+macro_rules! on_both_boards {
+    ($(#[$attr:meta])* $body:ident => $mps2:ident, $netduino:ident) => {
+        #[test]
+        $(#[$attr])*
+        fn $mps2() {
+            $body(Machine::Mps2An386)
+        }
+        #[test]
+        $(#[$attr])*
+        fn $netduino() {
+            $body(Machine::NetduinoPlus2)
+        }
+    };
+}
+
+/// `machine`'s image (one build makes both, once per test binary).
+fn image(machine: Machine) -> PathBuf {
+    mps2_image().with_file_name(machine.binary())
+}
+
+fn mps2_image() -> PathBuf {
     static IMAGE: OnceLock<Result<PathBuf, String>> = OnceLock::new();
     IMAGE
         .get_or_init(|| {
@@ -38,8 +59,8 @@ fn image() -> PathBuf {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn boot() -> QemuBoard {
-    let mut opts = QemuOptions::new(image());
+fn boot(machine: Machine) -> QemuBoard {
+    let mut opts = QemuOptions::for_machine(machine, image(machine));
     opts.boot_timeout = Duration::from_secs(30);
     opts.read_timeout = Some(Duration::from_secs(10));
     QemuBoard::boot(&opts).unwrap_or_else(|e| panic!("boot: {e}"))
@@ -60,10 +81,12 @@ fn read_frame(board: &mut QemuBoard) -> Vec<u8> {
     frame
 }
 
-#[test]
-fn boots_announces_and_answers_hello() {
+on_both_boards!(boots_announces_and_answers_hello => boots_announces_and_answers_hello_mps2,
+    boots_announces_and_answers_hello_netduino);
+
+fn boots_announces_and_answers_hello(machine: Machine) {
     use metaprim_core::protocol::{self, Reply, Request, RequestBody, Response, VERSION};
-    let mut board = boot();
+    let mut board = boot(machine);
     let mut announce = board.announce().to_vec();
     assert_eq!(
         announce.last(),
@@ -245,8 +268,8 @@ fn finish<T: Transport>(c: &mut Client<T>, h: HostState) -> End {
 }
 
 /// A QEMU board ready for a client: a short socket poll, so the client's timeout governs.
-fn qemu_link() -> QemuBoard {
-    let board = boot();
+fn qemu_link(machine: Machine) -> QemuBoard {
+    let board = boot(machine);
     board
         .set_read_timeout(Some(Duration::from_millis(20)))
         .unwrap();
@@ -255,10 +278,12 @@ fn qemu_link() -> QemuBoard {
 
 const QEMU_TIMEOUT: Duration = Duration::from_secs(2);
 
-#[test]
-fn cannon_learns_on_the_board_and_equals_the_loopback_bit_for_bit() {
+on_both_boards!(cannon_learns => cannon_learns_on_the_board_and_equals_the_loopback_bit_for_bit,
+    cannon_learns_on_the_netduino_and_equals_the_loopback_bit_for_bit);
+
+fn cannon_learns(machine: Machine) {
     let seed = 31;
-    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    let mut c = connect(qemu_link(machine), QEMU_TIMEOUT);
     start_learner(&mut c);
     let before = test_cost(&mut c);
     let mut h = HostState {
@@ -271,7 +296,9 @@ fn cannon_learns_on_the_board_and_equals_the_loopback_bit_for_bit() {
     }
     let board = finish(&mut c, h);
     let after = f64::from_bits(board.test_cost_bits);
-    eprintln!("cannon on the board: test cost {before:.4} -> {after:.4} after {EPISODES} episodes");
+    eprintln!(
+        "cannon on the {machine}: test cost {before:.4} -> {after:.4} after {EPISODES} episodes"
+    );
     assert!(
         after < 0.5 * before,
         "test cost of the mean policy fell: {before} -> {after}"
@@ -304,11 +331,14 @@ fn cannon_learns_on_the_board_and_equals_the_loopback_bit_for_bit() {
     );
 }
 
-#[test]
-fn killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing() {
+on_both_boards!(survive_a_reset =>
+    killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing,
+    killing_the_netduino_mid_run_and_restoring_the_kept_snapshot_loses_nothing);
+
+fn survive_a_reset(machine: Machine) {
     let seed = 32;
     // Uninterrupted, on the emulated board.
-    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    let mut c = connect(qemu_link(machine), QEMU_TIMEOUT);
     start_learner(&mut c);
     let mut h = HostState {
         episode: 0,
@@ -324,7 +354,7 @@ fn killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing() {
     // Interrupted: the host keeps a snapshot (and its own position) every SNAPSHOT_EVERY
     // episodes; QEMU is killed in the middle of episode 25, between the board's sample and the
     // host's report, then booted again and given the kept snapshot.
-    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    let mut c = connect(qemu_link(machine), QEMU_TIMEOUT);
     start_learner(&mut c);
     let mut h = HostState {
         episode: 0,
@@ -352,7 +382,7 @@ fn killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing() {
 
     let (snapshot, mut h) = kept;
     assert_eq!(h.episode, 20);
-    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    let mut c = connect(qemu_link(machine), QEMU_TIMEOUT);
     assert_eq!(
         c.call(RequestBody::Stats)
             .map(|r| match r {
@@ -384,40 +414,50 @@ fn killing_the_board_mid_run_and_restoring_the_kept_snapshot_loses_nothing() {
 
 /// Boots the `diag` image with `-icount shift=0` and drives the board configuration through the
 /// handler: fill a 128-sample buffer (ds 6, dg 15), then sample-and-report episodes at the full
-/// buffer, a prediction, a snapshot and a restore. Prints the instructions (40 per SysTick tick,
-/// calibrated by the image) of every kind of request and the serving path's stack peak.
-#[test]
-#[ignore = "measurement: prints board instruction counts and the stack peak"]
-fn measure_board_requests_under_icount() {
-    measure_board(Eviction::LocalWorst { k: 8 }, 5, true);
+/// buffer, a prediction, a snapshot and a restore. Prints the instructions (SysTick ticks times
+/// the image's calibration: 40 per tick on the mps2-an386, 5.95 on the netduinoplus2) of every
+/// kind of request and the serving path's stack peak.
+fn measure_requests(machine: Machine) {
+    measure_board(machine, Eviction::LocalWorst { k: 8 }, 5, true);
 }
+
+on_both_boards!(
+    #[ignore = "measurement: prints board instruction counts and the stack peak"]
+    measure_requests => measure_board_requests_under_icount,
+        measure_board_requests_under_icount_netduino
+);
 
 /// The sample-and-report episode at the full buffer for every eviction policy, 40 episodes each,
 /// each with a cost below all earlier ones (so every policy evicts and appends: the expensive
 /// path). Prints min / mean / max instructions per policy.
-#[test]
-#[ignore = "measurement: prints board episode instruction counts per eviction policy"]
-fn measure_board_episodes_per_policy() {
+fn measure_policies(machine: Machine) {
     for policy in [
         Eviction::Oldest,
         Eviction::WorstCost,
         Eviction::LocalWorst { k: 8 },
         Eviction::Cell { width: 1.0 },
     ] {
-        measure_board(policy, 40, false);
+        measure_board(machine, policy, 40, false);
     }
 }
 
-/// Drives the `diag` image: configure with `eviction`, fill 128 samples, `episodes`
+on_both_boards!(
+    #[ignore = "measurement: prints board episode instruction counts per eviction policy"]
+    measure_policies => measure_board_episodes_per_policy,
+        measure_board_episodes_per_policy_netduino
+);
+
+/// Drives `machine`'s `diag` image: configure with `eviction`, fill 128 samples, `episodes`
 /// sample-and-report episodes; with `extras` also predict, stats, snapshot and restore.
-fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
+fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: bool) {
     assert!(qemu::qemu_available(), "qemu-system-arm is not installed");
     let opts = BuildOptions {
         features: vec!["diag".into()],
         target_dir: Some(qemu::workspace_root().join("target").join("fw-diag")),
+        machine,
     };
     let diag_image = qemu::build_image(&opts).unwrap_or_else(|e| panic!("{e}"));
-    let mut q = QemuOptions::new(diag_image);
+    let mut q = QemuOptions::for_machine(machine, diag_image);
     q.extra_args = vec!["-icount".into(), "shift=0".into()];
     q.boot_timeout = Duration::from_secs(120);
     let board = QemuBoard::boot(&q).unwrap_or_else(|e| panic!("boot: {e}"));
@@ -525,6 +565,17 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
     // The board prints a request's line after sending its reply: give the last one time.
     std::thread::sleep(Duration::from_millis(500));
     let out = c.into_inner().shutdown();
+    println!("board {machine}");
+    // The image's calibration: a loop of 2N + 1 instructions took T ticks.
+    let per_tick = out
+        .lines()
+        .find_map(|l| {
+            let rest = l.strip_prefix("diag calib iterations=")?;
+            let (n, t) = rest.split_once(" ticks=")?;
+            Some((2.0 * n.parse::<f64>().ok()? + 1.0) / t.trim().parse::<f64>().ok()?)
+        })
+        .expect("the diag image prints its calibration");
+    let instr = |ticks: u32| (f64::from(ticks) * per_tick).round() as u64;
     let mut reqs: Vec<(u32, usize)> = Vec::new();
     for line in out.lines() {
         if line.starts_with("diag req=") {
@@ -557,8 +608,8 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
         println!(
             "request {kind:14} n={:4} ticks min {min:6} max {max:6} = instructions {:7} .. {:7}",
             t.len(),
-            min * 40,
-            max * 40
+            instr(*min),
+            instr(*max)
         );
     }
     let episodes: Vec<u32> = labels
@@ -574,9 +625,9 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
     println!(
         "episode {eviction:?} (Sample + Report request at the full buffer) n={} instructions min {} mean {:.0} max {}{}",
         episodes.len(),
-        episodes.iter().min().unwrap() * 40,
-        mean * 40.0,
-        episodes.iter().max().unwrap() * 40,
+        instr(*episodes.iter().min().unwrap()),
+        mean * per_tick,
+        instr(*episodes.iter().max().unwrap()),
         if episodes.len() <= 10 { format!(" (ticks {episodes:?})") } else { String::new() }
     );
     println!(
@@ -590,7 +641,7 @@ fn measure_board(eviction: Eviction, episodes: usize, extras: bool) {
 #[test]
 #[ignore = "measurement: prints the round-trip latency"]
 fn measure_round_trip_latency() {
-    let mut c = connect(qemu_link(), QEMU_TIMEOUT);
+    let mut c = connect(qemu_link(machine), QEMU_TIMEOUT);
     let mut t: Vec<f64> = (0..1000)
         .map(|_| {
             let t0 = std::time::Instant::now();

@@ -456,6 +456,10 @@ pub struct ErrorCounts {
     pub stale: u32,
     /// Requests answered with any other error.
     pub rejected: u32,
+    /// Errors the board's byte link itself reported (a UART's overrun, framing, parity or noise
+    /// error, a failed write), counted by the firmware's board loop (`metaprim_firmware::serve`),
+    /// which drops the damaged frame and resynchronises on the next delimiter.
+    pub link: u32,
 }
 
 /// The board's counters.

@@ -1,20 +1,32 @@
-//! Board support for the image: everything that differs between boards sits behind this module.
+//! Board support of the mps2-an386 image: everything that differs from the netduinoplus2 image
+//! sits behind this module.
 //!
-//! Layers, bottom up:
-//! - [`uart`]: the byte link to the host, a CMSDK APB UART implementing `embedded-io` 0.7
-//!   `Read`/`Write` (a real board swaps this driver for its HAL's UART, which implements the same
-//!   traits, and `memory.x` for its memory map; nothing else changes);
-//! - [`stack`]: the stack's high-water mark (cortex-m-rt paints the stack at reset);
-//! - [`cycles`]: a free-running SysTick counter that times a piece of work.
+//! [`uart`]: the byte link to the host, a CMSDK APB UART implementing `embedded-io` 0.7
+//! `Read`/`Write` (a real board swaps this driver for its HAL's UART, as the netduinoplus2
+//! image does, and `memory.x` for its memory map; nothing else changes).
 //!
 //! The board here is QEMU's `mps2-an386` (Cortex-M4 with single-precision FPU, 25 MHz system
 //! clock, UART0 at 0x4000_4000 on IRQ 0).
 
-#[cfg(feature = "diag")]
-pub mod cycles;
-#[cfg(feature = "diag")]
-pub mod stack;
 pub mod uart;
+
+/// Number of the mps2-an386's external interrupt lines this image gives vectors (UART0 RX is 0).
+const VECTORS: usize = 32;
+
+extern "C" {
+    /// cortex-m-rt's default exception handler.
+    fn DefaultHandler();
+}
+
+/// The interrupt vectors of the mps2-an386, all the default handler: the image runs no interrupt
+/// handler (it only wakes from `wfi` on a pending line, with PRIMASK set). cortex-m-rt expects a
+/// device crate to provide this table once any crate of the build enables its `device` feature,
+/// and the netduinoplus2 image's PAC (`stm32f4`, through `stm32f4xx-hal`) does: both images are
+/// binaries of one package, so they share cortex-m-rt's features.
+#[used]
+#[no_mangle]
+#[link_section = ".vector_table.interrupts"]
+static __INTERRUPTS: [unsafe extern "C" fn(); VECTORS] = [DefaultHandler; VECTORS];
 
 /// Base address of the mps2-an386's UART0 (CMSDK APB UART).
 pub const UART0_BASE: usize = 0x4000_4000;

@@ -405,7 +405,8 @@ impl LearnerArgs {
 /// The board link: where the CrKR policy lives.
 #[derive(Args, Debug, Clone)]
 pub struct BoardArgs {
-    /// Run the CrKR policy on a board: `loopback`, `serial:PATH[@BAUD]`, `tcp:HOST:PORT` or `qemu`.
+    /// Run the CrKR policy on a board: `loopback`, `serial:PATH[@BAUD]`, `tcp:HOST:PORT` or
+    /// `qemu[:MACHINE]` (MACHINE `mps2-an386`, the default, or `netduinoplus2`).
     #[arg(long)]
     pub via: Option<Via>,
     /// With --via: fraction of frames the link drops, duplicates, truncates or corrupts, in each

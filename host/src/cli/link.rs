@@ -27,7 +27,7 @@ pub struct LinkArgs {
 pub enum LinkCommand {
     /// Handshake with a board, print its capabilities and the round-trip latency.
     Check {
-        /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu
+        /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu[:mps2-an386|:netduinoplus2]
         #[arg(long)]
         via: Via,
         /// Round trips to time (Stats requests), at least 1.

@@ -1,18 +1,21 @@
-//! `metaprim qemu`: boot the firmware image under QEMU (mps2-an386), connect to its UART and
-//! print what the board says about itself.
+//! `metaprim qemu`: boot the firmware image under QEMU (`--machine mps2-an386`, the default, or
+//! `netduinoplus2`), connect to its UART and print what the board says about itself.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Args;
 
-use crate::link::qemu::{self, BuildOptions, QemuBoard, QemuOptions};
+use crate::link::qemu::{self, BuildOptions, Machine, QemuBoard, QemuOptions};
 
 /// Options of `metaprim qemu`.
 #[derive(Args, Debug)]
 pub struct QemuArgs {
-    /// The firmware ELF image; default: build it (`cargo build --release -p metaprim-firmware
-    /// --target thumbv7em-none-eabihf`) and use the result.
+    /// The board QEMU emulates: `mps2-an386` (UART0) or `netduinoplus2` (STM32F405, USART1).
+    #[arg(long, default_value_t = Machine::Mps2An386)]
+    pub machine: Machine,
+    /// The firmware ELF image (built for --machine); default: build both images (`cargo build
+    /// --release -p metaprim-firmware --target thumbv7em-none-eabihf`) and use --machine's.
     #[arg(long)]
     pub image: Option<PathBuf>,
     /// Longest wait for the board to boot and announce itself, in seconds.
@@ -29,26 +32,34 @@ pub struct QemuArgs {
     pub rtt: usize,
 }
 
-/// The image to boot: `--image`, or a freshly built one.
-pub fn image_or_build(image: Option<PathBuf>) -> Result<PathBuf, String> {
+/// The image to boot: `--image`, or a freshly built one for `machine`.
+pub fn image_or_build(image: Option<PathBuf>, machine: Machine) -> Result<PathBuf, String> {
     match image {
         Some(p) if p.is_file() => Ok(p),
         Some(p) => Err(format!("no firmware image at {}", p.display())),
         None => {
-            eprintln!("building the firmware image (thumbv7em-none-eabihf) ...");
-            qemu::build_image(&BuildOptions::default()).map_err(|e| e.to_string())
+            eprintln!("building the firmware images (thumbv7em-none-eabihf) ...");
+            let opts = BuildOptions {
+                machine,
+                ..BuildOptions::default()
+            };
+            qemu::build_image(&opts).map_err(|e| e.to_string())
         }
     }
 }
 
 /// Boot options from a timeout in seconds (checked: finite, positive).
-pub fn boot_options(image: PathBuf, boot_timeout_s: f64) -> Result<QemuOptions, String> {
+pub fn boot_options(
+    machine: Machine,
+    image: PathBuf,
+    boot_timeout_s: f64,
+) -> Result<QemuOptions, String> {
     if !(boot_timeout_s.is_finite() && boot_timeout_s > 0.0 && boot_timeout_s < 1e6) {
         return Err(format!(
             "--boot-timeout-s must be a positive number of seconds, got {boot_timeout_s}"
         ));
     }
-    let mut opts = QemuOptions::new(image);
+    let mut opts = QemuOptions::for_machine(machine, image);
     opts.boot_timeout = Duration::from_secs_f64(boot_timeout_s);
     Ok(opts)
 }
@@ -67,19 +78,21 @@ pub fn run(args: QemuArgs) -> Result<(), String> {
         let opts = BuildOptions {
             features: vec!["diag".into()],
             target_dir: Some(qemu::workspace_root().join("target").join("fw-diag")),
+            machine: args.machine,
         };
         qemu::build_image(&opts).map_err(|e| e.to_string())?
     } else {
-        image_or_build(args.image)?
+        image_or_build(args.image, args.machine)?
     };
-    let mut opts = boot_options(image.clone(), args.boot_timeout_s)?;
+    let mut opts = boot_options(args.machine, image.clone(), args.boot_timeout_s)?;
     if args.diag {
         opts.extra_args = vec!["-icount".into(), "shift=0".into()];
     }
     let mut board = QemuBoard::boot(&opts).map_err(|e| e.to_string())?;
     println!("image: {}", image.display());
     println!(
-        "board: QEMU mps2-an386 (Cortex-M4F), UART0 on 127.0.0.1:{}",
+        "board: {} on 127.0.0.1:{}",
+        args.machine.describe(),
         board.port()
     );
     let frame = board.announce();

@@ -64,8 +64,9 @@ pub enum Via {
         /// `HOST:PORT`.
         addr: String,
     },
-    /// The firmware image booted under QEMU (built first if needed; [`qemu::QemuBoard`]).
-    Qemu,
+    /// The firmware image booted under QEMU (built first if needed; [`qemu::QemuBoard`]):
+    /// `qemu` is the mps2-an386, `qemu:MACHINE` names the board ([`qemu::Machine`]).
+    Qemu(qemu::Machine),
 }
 
 impl std::str::FromStr for Via {
@@ -76,7 +77,13 @@ impl std::str::FromStr for Via {
             return Ok(Via::Loopback);
         }
         if s == "qemu" {
-            return Ok(Via::Qemu);
+            return Ok(Via::Qemu(qemu::Machine::default()));
+        }
+        if let Some(m) = s.strip_prefix("qemu:") {
+            return m
+                .parse()
+                .map(Via::Qemu)
+                .map_err(|e| format!("{e} in --via {s} (want qemu or qemu:MACHINE)"));
         }
         if let Some(rest) = s.strip_prefix("serial:") {
             let (path, baud) = match rest.rsplit_once('@') {
@@ -108,7 +115,7 @@ impl std::str::FromStr for Via {
             });
         }
         Err(format!(
-            "unknown --via '{s}' (want loopback, serial:PATH[@BAUD], tcp:HOST:PORT or qemu)"
+            "unknown --via '{s}' (want loopback, serial:PATH[@BAUD], tcp:HOST:PORT, qemu or qemu:MACHINE)"
         ))
     }
 }
@@ -135,11 +142,14 @@ pub fn open(via: &Via, loopback_capacity: usize, seed: u64) -> Result<Box<dyn Tr
             )
             .map_err(|e| format!("loopback board: {e}"))?,
         )),
-        Via::Qemu => {
-            let image =
-                qemu::build_image(&qemu::BuildOptions::default()).map_err(|e| e.to_string())?;
-            let board =
-                qemu::QemuBoard::boot(&qemu::QemuOptions::new(image)).map_err(|e| e.to_string())?;
+        Via::Qemu(machine) => {
+            let build = qemu::BuildOptions {
+                machine: *machine,
+                ..qemu::BuildOptions::default()
+            };
+            let image = qemu::build_image(&build).map_err(|e| e.to_string())?;
+            let board = qemu::QemuBoard::boot(&qemu::QemuOptions::for_machine(*machine, image))
+                .map_err(|e| e.to_string())?;
             board
                 .set_read_timeout(Some(Duration::from_millis(20)))
                 .map_err(|e| e.to_string())?;
@@ -206,7 +216,18 @@ mod tests {
     #[test]
     fn via_parses() {
         assert_eq!("loopback".parse::<Via>(), Ok(Via::Loopback));
-        assert_eq!("qemu".parse::<Via>(), Ok(Via::Qemu));
+        assert_eq!(
+            "qemu".parse::<Via>(),
+            Ok(Via::Qemu(qemu::Machine::Mps2An386))
+        );
+        assert_eq!(
+            "qemu:netduinoplus2".parse::<Via>(),
+            Ok(Via::Qemu(qemu::Machine::NetduinoPlus2))
+        );
+        assert_eq!(
+            "qemu:mps2-an386".parse::<Via>(),
+            Ok(Via::Qemu(qemu::Machine::Mps2An386))
+        );
         assert_eq!(
             "serial:/dev/ttyUSB0@921600".parse::<Via>(),
             Ok(Via::Serial {
@@ -231,6 +252,7 @@ mod tests {
             "",
             "qemu?",
             "qemu:",
+            "qemu:netduino3",
             "nonsense",
             "serial:",
             "serial:/dev/x@0",

@@ -1,5 +1,7 @@
-//! The firmware image booted under QEMU (`qemu-system-arm -machine mps2-an386`), its UART0 on a
-//! TCP socket: process management, the port, and waiting for the board's announce frame.
+//! The firmware image booted under QEMU, its UART on a TCP socket: process management, the port,
+//! and waiting for the board's announce frame. Two boards ([`Machine`]): `mps2-an386` (the
+//! default, UART0) and `netduinoplus2` (STM32F405, USART1); both images come from one build of
+//! the firmware package.
 //!
 //! The host listens first (port 0, so no fixed port and no race), then starts QEMU with
 //! `-serial tcp:127.0.0.1:PORT,nodelay=on` (without `nodelay` a round trip takes ~48 ms instead of
@@ -23,8 +25,70 @@ pub const QEMU_PROGRAM: &str = "qemu-system-arm";
 /// The rustc target of the image.
 pub const FIRMWARE_TARGET: &str = "thumbv7em-none-eabihf";
 
-/// The firmware package (its binary has the same name).
+/// The firmware package (its mps2-an386 binary has the same name).
 pub const FIRMWARE_PACKAGE: &str = "metaprim-firmware";
+
+/// The emulated boards the firmware has an image for (QEMU 7.2 and later have both machines).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Machine {
+    /// `mps2-an386`: ARM MPS2 with the AN386 Cortex-M4 image, CMSDK UART0, 25 MHz.
+    #[default]
+    Mps2An386,
+    /// `netduinoplus2`: Netduino Plus 2, STM32F405 (Cortex-M4F), USART1 through `stm32f4xx-hal`,
+    /// 168 MHz.
+    NetduinoPlus2,
+}
+
+impl Machine {
+    /// Every machine, the default first.
+    pub const ALL: [Machine; 2] = [Machine::Mps2An386, Machine::NetduinoPlus2];
+
+    /// QEMU's name of the machine (`-machine NAME`).
+    pub fn qemu_name(self) -> &'static str {
+        match self {
+            Machine::Mps2An386 => "mps2-an386",
+            Machine::NetduinoPlus2 => "netduinoplus2",
+        }
+    }
+
+    /// The firmware binary built for it.
+    pub fn binary(self) -> &'static str {
+        match self {
+            Machine::Mps2An386 => FIRMWARE_PACKAGE,
+            Machine::NetduinoPlus2 => "metaprim-firmware-netduino",
+        }
+    }
+
+    /// The board and the UART its first `-serial` is, for messages.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Machine::Mps2An386 => "QEMU mps2-an386 (Cortex-M4F), UART0",
+            Machine::NetduinoPlus2 => "QEMU netduinoplus2 (STM32F405, Cortex-M4F), USART1",
+        }
+    }
+}
+
+impl fmt::Display for Machine {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.qemu_name())
+    }
+}
+
+impl std::str::FromStr for Machine {
+    type Err = String;
+
+    /// QEMU's names, or the short `mps2` / `netduino`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "mps2-an386" | "mps2" => Ok(Machine::Mps2An386),
+            "netduinoplus2" | "netduino" => Ok(Machine::NetduinoPlus2),
+            _ => Err(format!(
+                "unknown QEMU machine '{s}' (want mps2-an386 or netduinoplus2)"
+            )),
+        }
+    }
+}
 
 /// Largest announce frame accepted while booting, in bytes.
 const MAX_ANNOUNCE: usize = 4096;
@@ -101,10 +165,13 @@ pub struct BuildOptions {
     /// Target directory; `None`: `$CARGO_TARGET_DIR` or the workspace's `target/` (the `diag`
     /// image should get its own, so that it does not overwrite the plain image).
     pub target_dir: Option<PathBuf>,
+    /// The board whose image's path is returned (the build makes both).
+    pub machine: Machine,
 }
 
-/// Builds the image with `cargo build --release -p metaprim-firmware --target
-/// thumbv7em-none-eabihf` (cargo skips the work when it is up to date) and returns the ELF's path.
+/// Builds the images with `cargo build --release -p metaprim-firmware --target
+/// thumbv7em-none-eabihf` (cargo skips the work when it is up to date) and returns the ELF's path
+/// for `opts.machine`.
 pub fn build_image(opts: &BuildOptions) -> Result<PathBuf, QemuError> {
     let root = workspace_root();
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
@@ -146,12 +213,14 @@ pub fn build_image(opts: &BuildOptions) -> Result<PathBuf, QemuError> {
     Ok(target_dir
         .join(FIRMWARE_TARGET)
         .join("release")
-        .join(FIRMWARE_PACKAGE))
+        .join(opts.machine.binary()))
 }
 
 /// How to boot the image.
 #[derive(Clone, Debug)]
 pub struct QemuOptions {
+    /// The board to emulate (the image must be built for it).
+    pub machine: Machine,
     /// The ELF image.
     pub image: PathBuf,
     /// Extra QEMU arguments, e.g. `["-icount", "shift=0"]` for repeatable instruction counts.
@@ -163,9 +232,16 @@ pub struct QemuOptions {
 }
 
 impl QemuOptions {
-    /// Defaults for `image`: no extra arguments, 20 s to boot, 10 s read timeout.
+    /// Defaults for `image` on the mps2-an386: no extra arguments, 20 s to boot, 10 s read
+    /// timeout.
     pub fn new(image: impl Into<PathBuf>) -> Self {
+        Self::for_machine(Machine::default(), image)
+    }
+
+    /// Defaults for `image` on `machine`.
+    pub fn for_machine(machine: Machine, image: impl Into<PathBuf>) -> Self {
         Self {
+            machine,
             image: image.into(),
             extra_args: Vec::new(),
             boot_timeout: Duration::from_secs(20),
@@ -177,7 +253,7 @@ impl QemuOptions {
     pub fn command_args(&self, port: u16) -> Vec<String> {
         let mut args: Vec<String> = [
             "-machine",
-            "mps2-an386",
+            self.machine.qemu_name(),
             "-nographic",
             "-monitor",
             "none",

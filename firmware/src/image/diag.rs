@@ -1,15 +1,29 @@
-//! Measurement printouts over semihosting (feature `diag`; QEMU or a debugger only): tick
-//! calibration, the FPU square root check, CrKR and request timings, the stack peak.
+//! Measurement printouts over semihosting (feature `diag`; QEMU or a debugger only), the same on
+//! every board: tick calibration, the FPU square root check, CrKR and request timings, the stack peak.
 
 use cortex_m_semihosting::hprintln;
 
 use metaprim_core::crkr::{Config, Crkr, Eviction};
 
-use crate::board::{cycles, stack};
+use super::{cycles, stack};
 
-/// SysTick and the counters of the measurement run.
+/// SysTick and the counters of the measurement run. As the board loop's observer it times each
+/// read's handling (decode, apply, encode, UART writes) and prints a line for each that replied.
 pub struct Diag {
     requests: u32,
+    t0: u32,
+}
+
+impl metaprim_firmware::serve::Observer for Diag {
+    fn received(&mut self, _bytes: usize) {
+        self.t0 = cycles::now();
+    }
+
+    fn handled(&mut self, bytes: usize, frames: u32) {
+        if frames > 0 {
+            self.report(bytes, self.t0);
+        }
+    }
 }
 
 impl Diag {
@@ -34,7 +48,7 @@ impl Diag {
         // module's semihosting formatting, so an upper bound).
         stack::repaint();
         hprintln!("diag repainted stack_peak={}", stack::peak_bytes());
-        Self { requests: 0 }
+        Self { requests: 0, t0: 0 }
     }
 
     /// Prints the work since `t0`: `diag req=K bytes=B ticks=T stack_peak=S`.

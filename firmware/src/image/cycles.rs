@@ -1,8 +1,9 @@
 //! A free-running SysTick counter to time a piece of work in core clock ticks.
 //!
 //! Under `qemu-system-arm -icount shift=0` every instruction advances virtual time by 1 ns and
-//! SysTick counts the 25 MHz system clock, so one tick is 40 instructions (calibrated at boot by
-//! the `diag` image, see [`calibrate`]); on a real board a tick is one core cycle.
+//! SysTick counts the core clock: 25 MHz on the mps2-an386, so one tick is 40 instructions;
+//! 168 MHz on the netduinoplus2, so one tick is 5.95 instructions (both calibrated at boot by the
+//! `diag` image, see [`calibrate`]). On a real board a tick is one core cycle.
 
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 
