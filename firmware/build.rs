@@ -4,22 +4,31 @@
 //! path, so each binary's `memory.x` sits in a directory of its own, passed to that binary only.
 use std::{env, fs, path::PathBuf};
 
-/// (binary, its memory map in this directory)
-const IMAGES: [(&str, &str); 2] = [
-    ("metaprim-firmware", "memory.x"),
-    ("metaprim-firmware-netduino", "memory-netduino.x"),
+/// (binary, its memory map in this directory, the map of its `diag` measurement image). The
+/// netduino image's map is the project's budget; its `diag` image (a second learner storage for
+/// the boot benchmarks, semihosting formatting) gets the chip's whole memory instead.
+const IMAGES: [(&str, &str, &str); 2] = [
+    ("metaprim-firmware", "memory.x", "memory.x"),
+    (
+        "metaprim-firmware-netduino",
+        "memory-netduino.x",
+        "memory-netduino-full.x",
+    ),
 ];
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
-    for (_, map) in IMAGES {
+    for (_, map, diag_map) in IMAGES {
         println!("cargo:rerun-if-changed={map}");
+        println!("cargo:rerun-if-changed={diag_map}");
     }
     if env::var("CARGO_CFG_TARGET_OS").as_deref() != Ok("none") {
         return;
     }
+    let diag = env::var_os("CARGO_FEATURE_DIAG").is_some();
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    for (bin, map) in IMAGES {
+    for (bin, map, diag_map) in IMAGES {
+        let map = if diag { diag_map } else { map };
         let dir = out.join(bin);
         fs::create_dir_all(&dir).expect("create the memory map's directory in OUT_DIR");
         fs::copy(map, dir.join("memory.x")).expect("copy the memory map into OUT_DIR");
