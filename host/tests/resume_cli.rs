@@ -73,7 +73,7 @@ fn interrupted_study(
     let out_s = out.to_str().unwrap();
     let mut args: Vec<&str> = base.to_vec();
     args.extend(["--out", out_s, "--checkpoint-secs", "0.05"]);
-    let mut stopped = 0;
+    // Every attempt before the one that succeeds was stopped by a kill.
     for attempt in 0.. {
         let sigint = attempt % 2 == 0;
         let status = if attempt < kills {
@@ -84,9 +84,8 @@ fn interrupted_study(
         };
         if status.success() {
             assert!(!ck.exists(), "the checkpoint is left after success");
-            return stopped;
+            return attempt;
         }
-        stopped += 1;
         if attempt < kills && sigint {
             assert_eq!(status.code(), Some(130), "SIGINT: exit 130");
             let s: serde_json::Value =
@@ -127,8 +126,10 @@ fn cannon_base() -> Vec<&'static str> {
         "cannon",
         "--runs",
         "3",
+        // Long enough (about 2 s in the test profile) that kills drawn over the study's wall
+        // time land before it ends, even on a fast machine.
         "--shots",
-        "1500",
+        "6000",
         "--seed",
         "11",
         "--bandwidths",
@@ -291,7 +292,7 @@ fn resume_refuses_other_options() {
         &[
             args_with(&base, &["--resume", empty.to_str().unwrap()]),
             args_with(&other_seed, &["--resume", o_s]),
-            args_with(&replaced(&base, "1500", "1501"), &["--resume", o_s]),
+            args_with(&replaced(&base, "6000", "6001"), &["--resume", o_s]),
             args_with(&base, &["--checkpoint-secs", "-1", "--resume", o_s]),
         ],
         "",

@@ -189,7 +189,7 @@ fn a_board_with_a_forgetting_window_equals_the_in_process_learner() {
     );
     // The board's learner holds the same words: samples, factor, stamps and clock.
     assert_eq!(
-        words(&board.snapshot().unwrap()),
+        words(&board.board_snapshot().unwrap()),
         c.raw_storage()
             .iter()
             .map(|x| x.to_bits())

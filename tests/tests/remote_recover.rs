@@ -63,7 +63,7 @@ fn a_board_reset_mid_run_loses_nothing() {
     let mut a = learner(seed);
     let mut sa = Rng::new(5);
     let costs_a = episodes(&mut a, &mut sa, 150);
-    let snap_a = a.snapshot().unwrap();
+    let snap_a = a.board_snapshot().unwrap();
     assert!(a.board_stats().unwrap().evictions > 0, "the buffer evicted");
 
     // Checkpoint at 60, board lost at 100, recovered on a new board, finished.
@@ -75,7 +75,11 @@ fn a_board_reset_mid_run_loses_nothing() {
     b.recover(fresh_board(), &Via::Loopback).unwrap();
     costs_b.extend(episodes(&mut b, &mut sb, 50));
     assert_eq!(costs_a, costs_b);
-    assert_eq!(snap_a, b.snapshot().unwrap(), "same learner, bit for bit");
+    assert_eq!(
+        snap_a,
+        b.board_snapshot().unwrap(),
+        "same learner, bit for bit"
+    );
 
     // Without a checkpoint the whole journal is replayed.
     let mut c = learner(seed);
@@ -84,7 +88,7 @@ fn a_board_reset_mid_run_loses_nothing() {
     c.recover(fresh_board(), &Via::Loopback).unwrap();
     costs_c.extend(episodes(&mut c, &mut sc, 60));
     assert_eq!(costs_a, costs_c);
-    assert_eq!(snap_a, c.snapshot().unwrap());
+    assert_eq!(snap_a, c.board_snapshot().unwrap());
 
     // A lost board that is not recovered differs (the test can fail).
     let mut d = learner(seed);
@@ -92,5 +96,5 @@ fn a_board_reset_mid_run_loses_nothing() {
     episodes(&mut d, &mut sd, 100);
     let mut fresh = learner(seed);
     episodes(&mut fresh, &mut sd, 50);
-    assert_ne!(snap_a, fresh.snapshot().unwrap());
+    assert_ne!(snap_a, fresh.board_snapshot().unwrap());
 }

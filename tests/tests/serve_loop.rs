@@ -319,12 +319,13 @@ fn a_failed_write_is_counted_and_the_partial_frame_closed() {
     let (r, link) = run(
         vec![
             Rx::Bytes(hello(1)),
-            Rx::Bytes(hello(1)), // the host's resend after its timeout: answered from the cache
+            Rx::Bytes(hello(1)), // the host's resend after its timeout: a Hello is answered afresh
             Rx::Bytes(frame(2, RequestBody::Stats)),
         ],
         vec![(fail_at, Tx::Fail)],
     );
-    // announce, the hello reply cut short and closed by a delimiter, the cached reply, Stats.
+    // announce, the hello reply cut short and closed by a delimiter, the resent hello's reply
+    // (a Hello restarts the numbering, so it is not a duplicate), Stats.
     assert_eq!(r.len(), 4, "{r:?}");
     assert!(
         r[1].is_err(),
@@ -338,7 +339,7 @@ fn a_failed_write_is_counted_and_the_partial_frame_closed() {
         })
     ));
     let s = stats_of(&r[3]);
-    assert_eq!((s.errors.link, s.errors.duplicates), (1, 1));
+    assert_eq!((s.errors.link, s.errors.duplicates), (1, 0));
     assert_eq!((link.write_errors, link.frames_out), (1, 3));
 
     // A write that takes nothing (embedded-io's own write_all would panic): counted, and the

@@ -20,7 +20,7 @@
 //! ```
 //! use metaprim_core::protocol::{decode, encode, FrameDecoder, Request, RequestBody, MAX_FRAME, VERSION};
 //!
-//! let hello = Request { seq: 1, body: RequestBody::Hello { version: VERSION } };
+//! let hello = Request { seq: 1, body: RequestBody::Hello { version: VERSION, token: None } };
 //! let mut frame = [0u8; MAX_FRAME];
 //! let n = encode(&hello, &mut frame)?; // COBS body + CRC, then the 0x00 delimiter
 //! assert_eq!(frame[n - 1], 0);

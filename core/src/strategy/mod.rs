@@ -16,8 +16,13 @@
 //! use metaprim_core::strategy::mdp::{policy_iteration, Behaviour};
 //! use metaprim_core::strategy::transition::TransitionMatrix;
 //!
-//! // Rows [hit 1, hit 2, hit 3, miss] for aiming at targets 1, 2, 3.
-//! let rows = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]];
+//! // Rows [hit 1, hit 2, hit 3, miss] for aiming at targets 1, 2, 3, padded with zeros to
+//! // MAX_OUTCOMES entries.
+//! let rows = [
+//!     [1.0, 0.0, 0.0, 0.0, 0.0],
+//!     [0.0, 1.0, 0.0, 0.0, 0.0],
+//!     [0.0, 0.0, 1.0, 0.0, 0.0],
+//! ];
 //! let p = TransitionMatrix::from_rows(&rows, 1e-12)?;
 //! let policy = policy_iteration(&p, 1.0)?;
 //! assert_eq!(policy.behaviour(9), Some(Behaviour::Aim1));

@@ -234,7 +234,7 @@ impl<'a> Handler<'a> {
 
     /// The link under the handler reported an error (a UART's overrun, framing, parity or noise
     /// error; a failed write): counts it in [`Stats`]' `errors.link` and drops the frame being
-    /// collected, whose bytes may be damaged. The board loop ([`crate::serve`]) calls this and
+    /// collected, whose bytes may be damaged. The board loop ([`crate::serve()`]) calls this and
     /// skips to the next frame delimiter itself.
     pub fn link_error(&mut self) {
         self.errors.link = self.errors.link.wrapping_add(1);

@@ -3,7 +3,7 @@
 //! `-serial`.
 //!
 //! Board glue only, through `stm32f4xx-hal`: the clock tree, the pins and USART1 come from the
-//! HAL; [`usart`] adapts the HAL's USART halves to `embedded-io` 0.7 (the HAL implements 0.6) and
+//! HAL; `usart` adapts the HAL's USART halves to `embedded-io` 0.7 (the HAL implements 0.6) and
 //! sleeps between bytes; the shared image (`src/image/`) does the rest with
 //! `metaprim_firmware::serve`.
 //!

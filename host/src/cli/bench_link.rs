@@ -25,7 +25,7 @@ use crate::sim::Task;
 /// `metaprim bench link` arguments.
 #[derive(Args, Debug)]
 pub struct BenchLinkArgs {
-    /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu[:mps2-an386|:netduinoplus2]
+    /// `loopback`, `serial:PATH[@BAUD]`, `tcp:HOST:PORT`, `qemu` or `qemu:mps2-an386` / `qemu:netduinoplus2`
     #[arg(long, default_value = "loopback")]
     pub via: Via,
     /// Round trips timed per request kind.

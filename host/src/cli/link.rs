@@ -3,7 +3,7 @@
 //! - `serve --listen HOST:PORT`: a simulated board (the firmware handler) on a TCP port, for
 //!   trying `--via tcp:...` without hardware: one session at a time (others get "busy"), idle
 //!   and write timeouts, and a shared token (`--token` or `METAPRIM_TOKEN`) without which only
-//!   loopback addresses are served ([`crate::link::serve`]).
+//!   loopback addresses are served ([`crate::link::serve`](mod@crate::link::serve)).
 
 use std::io::Write as _;
 use std::net::TcpListener;
@@ -41,7 +41,7 @@ pub struct LinkArgs {
 pub enum LinkCommand {
     /// Handshake with a board, print its capabilities and the round-trip latency.
     Check {
-        /// loopback | serial:PATH[@BAUD] | tcp:HOST:PORT | qemu[:mps2-an386|:netduinoplus2]
+        /// `loopback`, `serial:PATH[@BAUD]`, `tcp:HOST:PORT`, `qemu` or `qemu:mps2-an386` / `qemu:netduinoplus2`
         #[arg(long)]
         via: Via,
         /// Round trips to time (Stats requests), at least 1.

@@ -423,13 +423,13 @@ impl RemoteCrkr {
 
     /// The board's learner as snapshot bytes (with their CRC-32, see
     /// [`Client::snapshot`]).
-    pub fn snapshot(&mut self) -> Result<Vec<u8>, LearnError> {
+    pub fn board_snapshot(&mut self) -> Result<Vec<u8>, LearnError> {
         self.client()?.snapshot().map_err(to_learn_error)
     }
 
     /// Takes a snapshot and keeps it (the reports journal starts again from it).
     pub fn checkpoint(&mut self) -> Result<(), LearnError> {
-        let snap = self.snapshot()?;
+        let snap = self.board_snapshot()?;
         self.checkpoint = Some(snap);
         self.journal.clear();
         Ok(())

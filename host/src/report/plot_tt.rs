@@ -173,8 +173,11 @@ pub fn plot_fig14(dirs: &[PathBuf], out: &Path, title: &str) -> Result<(), Strin
     draw_fig14(&lines, out, title).map_err(|e| format!("plot {}: {e}", out.display()))
 }
 
+/// One Fig. 14 line: its label and (velocity, mean t_hit, std) points.
+type Fig14Line = (String, Vec<(f64, f64, f64)>);
+
 fn draw_fig14(
-    lines: &[(String, Vec<(f64, f64, f64)>)],
+    lines: &[Fig14Line],
     out: &Path,
     title: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {

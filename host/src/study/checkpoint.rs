@@ -6,7 +6,7 @@
 //! - `Partial`: the run between two learning episodes: episodes done, its curve so far (the
 //!   evaluations and every episode's cost), the position of its state generator, the learner's
 //!   [`Learner::snapshot`](crate::learn::Learner::snapshot) (samples, factor, forgetting clock,
-//!   its own generator) and the task's [`Task::save_state`] (noise generators, drift, step
+//!   its own generator) and the task's [`Task::save_state`](crate::sim::Task::save_state) (noise generators, drift, step
 //!   counter);
 //! - `Done`: the run's whole record.
 //!

@@ -308,7 +308,7 @@ where
     r
 }
 
-/// Where one run of [`run_study_with`] starts, and what it calls between episodes.
+/// Where one run of `run_study_with` starts, and what it calls between episodes.
 pub struct Start<'a, T: Task> {
     /// The checkpointed state to continue from (`None`: from the first episode).
     pub from: Option<PartialRun<T::Eval>>,

@@ -224,7 +224,7 @@ pub fn run_episode(
             t1 = t_hit;
         }
         let h = t1 - t;
-        steps += u64::from(t1 <= t_contact_end);
+        steps += u64::from(t < t_contact_end);
         let b0 = served.state;
         let live0 = !served.ended;
         served.advance(h, |_| {});
