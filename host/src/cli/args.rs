@@ -78,6 +78,24 @@ pub fn checkpoint_key(command: &str, args: &impl std::fmt::Debug) -> String {
     format!("metaprim {} {command} {args:?}", env!("CARGO_PKG_VERSION"))
 }
 
+/// [`checkpoint_key`] of a study command's arguments `args`, with its `--out`, study options
+/// ([`StudyArgs::for_key`]) and checkpoint options, reached through `fields`, blanked.
+pub fn study_key<A: Clone + std::fmt::Debug>(
+    command: &str,
+    args: &A,
+    fields: impl FnOnce(&mut A) -> (&mut std::path::PathBuf, &mut StudyArgs, &mut CheckpointArgs),
+) -> String {
+    let mut k = args.clone();
+    let (out, study, checkpoint) = fields(&mut k);
+    *out = std::path::PathBuf::new();
+    *study = study.for_key();
+    *checkpoint = CheckpointArgs {
+        checkpoint_secs: 0.0,
+        resume: None,
+    };
+    checkpoint_key(command, &k)
+}
+
 impl StudyArgs {
     /// These options with those that cannot change a number (`--threads`, `--force`) blanked,
     /// for [`checkpoint_key`].

@@ -44,7 +44,7 @@
 //! of `--scalar f32` with the same seed, also with `--link-faults RATE`. A loopback board per run
 //! keeps the runs parallel; a port, a socket or QEMU is one board that the runs take in turn.
 
-use super::args::{checkpoint_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
 use super::study::{run_and_write, Checkpointing, Learners};
 use crate::learn::crkr::CrkrOptions;
 use crate::learn::fd::FdConfig;
@@ -93,16 +93,11 @@ pub struct CannonArgs {
     pub checkpoint: CheckpointArgs,
 }
 
-/// The options a checkpoint of this command must match ([`checkpoint_key`]).
+/// The options a checkpoint of this command must match ([`study_key`]).
 fn key(a: &CannonArgs) -> String {
-    let mut k = a.clone();
-    k.out = PathBuf::new();
-    k.study = a.study.for_key();
-    k.checkpoint = CheckpointArgs {
-        checkpoint_secs: 0.0,
-        resume: None,
-    };
-    checkpoint_key("cannon", &k)
+    study_key("cannon", a, |k| {
+        (&mut k.out, &mut k.study, &mut k.checkpoint)
+    })
 }
 
 /// The cannon's tuned learner defaults (see the module docs and BENCHMARKS.md "Toy cannon").

@@ -5,7 +5,7 @@
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 
-use super::args::{checkpoint_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
 use super::study::{run_and_write, Checkpointing};
 use crate::learn::LearnError;
 use crate::report;
@@ -58,16 +58,11 @@ pub struct DartsArgs {
     pub checkpoint: CheckpointArgs,
 }
 
-/// The options a checkpoint of this command must match ([`checkpoint_key`]).
+/// The options a checkpoint of this command must match ([`study_key`]).
 fn key(a: &DartsArgs) -> String {
-    let mut k = a.clone();
-    k.out = PathBuf::new();
-    k.study = a.study.for_key();
-    k.checkpoint = CheckpointArgs {
-        checkpoint_secs: 0.0,
-        resume: None,
-    };
-    checkpoint_key("darts", &k)
+    study_key("darts", a, |k| {
+        (&mut k.out, &mut k.study, &mut k.checkpoint)
+    })
 }
 
 /// The set-up: the built-in robot's, or its arm replaced by a URDF's.

@@ -8,7 +8,7 @@
 //! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the
 //! firmware's largest configuration); the files are those of `--scalar f32`.
 
-use super::args::{checkpoint_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
 use super::study::{run_and_write, Checkpointing};
 use crate::learn::{Algo, LearnError};
 use crate::sim::table_tennis::study::{fig12_csv, fig14_csv, learner_defaults, TtTask, EVAL_EVERY};
@@ -53,16 +53,11 @@ pub struct TableTennisArgs {
     pub checkpoint: CheckpointArgs,
 }
 
-/// The options a checkpoint of this command must match ([`checkpoint_key`]).
+/// The options a checkpoint of this command must match ([`study_key`]).
 fn key(a: &TableTennisArgs) -> String {
-    let mut k = a.clone();
-    k.out = PathBuf::new();
-    k.study = a.study.for_key();
-    k.checkpoint = CheckpointArgs {
-        checkpoint_secs: 0.0,
-        resume: None,
-    };
-    checkpoint_key("table-tennis", &k)
+    study_key("table-tennis", a, |k| {
+        (&mut k.out, &mut k.study, &mut k.checkpoint)
+    })
 }
 
 /// Validates the options and builds the study spec.
