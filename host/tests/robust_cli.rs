@@ -136,10 +136,68 @@ fn sizes_are_bounded() {
             vec!["qemu", "--rtt", "100000000", "--image", "/nonexistent"],
             "1000000",
         ),
+        // The soak, the server's timeouts and token, the checkpoint interval (issue 16).
+        (
+            vec![
+                "bench",
+                "link",
+                "--via",
+                "tcp:127.0.0.1:1",
+                "--seconds",
+                "0",
+            ],
+            "1..=86400",
+        ),
+        (
+            vec![
+                "bench",
+                "link",
+                "--via",
+                "tcp:127.0.0.1:1",
+                "--seconds",
+                "9",
+                "--clients",
+                "0",
+            ],
+            "1..=64",
+        ),
+        (
+            vec!["link", "serve", "--listen", "127.0.0.1:0", "--idle-ms", "0"],
+            "1..=3600000",
+        ),
+        (
+            vec![
+                "link",
+                "serve",
+                "--listen",
+                "127.0.0.1:0",
+                "--token",
+                LONG_TOKEN,
+            ],
+            "64 bytes",
+        ),
+        (
+            vec![
+                "cannon",
+                "--checkpoint-secs",
+                "nan",
+                "--out",
+                "/nonexistent/x",
+            ],
+            "between 0 and 86400",
+        ),
+        // A board the QEMU link does not know.
+        (
+            vec!["cannon", "--via", "qemu:bogus", "--out", "/nonexistent/x"],
+            "unknown QEMU machine",
+        ),
     ] {
         assert_bad_input(&[args], limit);
     }
 }
+
+/// A token longer than the protocol's 64 bytes.
+const LONG_TOKEN: &str = "xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx";
 
 /// `crkr eval` refuses more samples than the cap (before: 100 000 samples aborted on
 /// allocation), naming the limit.
