@@ -1,8 +1,11 @@
 //! `metaprim plot DIR... --out FILE.png`: the paper's learning-curve figures: Fig. 4, 5, 6 from
 //! directories written by `metaprim cannon` (see [`crate::report::plot`]), Fig. 9 from
-//! directories written by `metaprim darts` (see [`crate::report::plot_darts`]).
+//! directories written by `metaprim darts` (see [`crate::report::plot_darts`]), Fig. 15, 14 and
+//! 12 from directories written by `metaprim table-tennis` (see [`crate::report::plot_tt`];
+//! `--figure 15|14|12`), Fig. 19/22 and Fig. 20 from one directory written by
+//! `metaprim throw-game` (see [`crate::report::plot_game`]; `--figure intended|games`).
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
 /// Options of `metaprim plot`.
@@ -16,13 +19,79 @@ pub struct PlotArgs {
     pub out: PathBuf,
     /// Figure title [default: "Toy cannon: test cost against shots (median, ± std)", or for
     /// `metaprim darts` directories "Darts: cost of a game of Around the Clock (mean ± std over
-    /// runs)"].
+    /// runs)", for `metaprim table-tennis` directories "Table tennis: hit rate and mean cost
+    /// (mean ± std over runs)"].
     #[arg(long)]
     pub title: Option<String>,
+    /// Which figure of a directory that has several. `metaprim table-tennis` directories: 15
+    /// (hit rate and mean cost over episodes, from curve.csv; the default), 14 (the learned
+    /// t_hit against the ball's velocity towards the robot, from fig14.csv) or 12 (the learned
+    /// forehands of the first directory's run 0, from fig12.csv). A `metaprim throw-game`
+    /// directory: `intended` (Fig. 19/22, the probability of the intended outcome per
+    /// behaviour; the default) or `games` (Fig. 20, score and throws per game).
+    #[arg(long, value_enum)]
+    pub figure: Option<Figure>,
+}
+
+/// `--figure`: which figure of a result directory that has several.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Figure {
+    /// Table tennis: a Fig. 12-like picture of learned forehands.
+    #[value(name = "12")]
+    F12,
+    /// Table tennis: Fig. 14, t_hit against the ball's velocity.
+    #[value(name = "14")]
+    F14,
+    /// Table tennis: Fig. 15, hit rate and mean cost.
+    #[value(name = "15")]
+    F15,
+    /// Throwing game: Fig. 19 / 22.
+    Intended,
+    /// Throwing game: Fig. 20.
+    Games,
+}
+
+fn run_game(a: &PlotArgs) -> Result<(), String> {
+    use crate::report::plot_game;
+    let [dir] = a.dirs.as_slice() else {
+        return Err("plot: a throw-game figure takes one result directory".into());
+    };
+    match a.figure.unwrap_or(Figure::Intended) {
+        Figure::Intended => plot_game::plot_intended(
+            dir,
+            &a.out,
+            a.title
+                .as_deref()
+                .unwrap_or("Throwing game: probability of the intended outcome per behaviour"),
+        )?,
+        Figure::Games => plot_game::plot_games(
+            dir,
+            &a.out,
+            a.title
+                .as_deref()
+                .unwrap_or("Throwing game: final score and throws per game"),
+        )?,
+        f => {
+            return Err(format!(
+                "--figure {f:?} does not apply to a throw-game directory (intended or games)"
+            ))
+        }
+    }
+    println!("wrote {}", a.out.display());
+    Ok(())
 }
 
 /// Runs `metaprim plot`.
 pub fn run(a: &PlotArgs) -> Result<(), String> {
+    if a.dirs
+        .iter()
+        .any(|d| crate::report::plot_game::is_game_dir(d))
+    {
+        return run_game(a);
+    }
+    if matches!(a.figure, Some(Figure::Intended | Figure::Games)) {
+        return Err("--figure intended|games applies only to a throw-game result directory".into());
+    }
     if a.dirs
         .iter()
         .all(|d| crate::report::plot_darts::is_darts_dir(d))
@@ -34,6 +103,33 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
         crate::report::plot_darts::plot(&a.dirs, &a.out, title)?;
         println!("wrote {}", a.out.display());
         return Ok(());
+    }
+    if a.dirs.iter().all(|d| crate::report::plot_tt::is_tt_dir(d)) {
+        if a.figure == Some(Figure::F12) {
+            let title = a
+                .title
+                .as_deref()
+                .unwrap_or("Table tennis: learned forehands (top and side views)");
+            crate::report::plot_tt::plot_fig12(&a.dirs[0], &a.out, title)?;
+        } else if a.figure == Some(Figure::F14) {
+            let title = a.title.as_deref().unwrap_or(
+                "Table tennis: learned t_hit against the ball's velocity (mean of 100 sweeps)",
+            );
+            crate::report::plot_tt::plot_fig14(&a.dirs, &a.out, title)?;
+        } else {
+            let title = a
+                .title
+                .as_deref()
+                .unwrap_or("Table tennis: hit rate and mean cost (mean ± std over runs)");
+            crate::report::plot_tt::plot(&a.dirs, &a.out, title)?;
+        }
+        println!("wrote {}", a.out.display());
+        return Ok(());
+    }
+    if a.figure.is_some() {
+        return Err(
+            "--figure applies only to table-tennis and throw-game result directories".into(),
+        );
     }
     let title = a
         .title

@@ -178,15 +178,22 @@ impl TaskInfo {
 /// Runs a teacher learner for a number of episodes on the study's task (for `gpr-final`).
 pub type Teach<'a> = dyn FnMut(&mut dyn Learner, u64) -> Result<(), LearnError> + 'a;
 
+/// The in-process CrKR learner, clamping what it hands out to the task's limits as a board does
+/// ([`crkr::CrkrLearner::with_limits`]).
 fn make_crkr(
     opts: &crkr::CrkrOptions,
     scalar: Scalar,
-    demos: &[Sample],
+    task: &TaskInfo,
     seed: u64,
 ) -> Result<Box<dyn Learner>, LearnError> {
+    let (demos, limits) = (&task.demonstrations, &task.meta_limits);
     Ok(match scalar {
-        Scalar::F64 => Box::new(crkr::CrkrLearner::<f64>::new(opts, demos, seed)?),
-        Scalar::F32 => Box::new(crkr::CrkrLearner::<f32>::new(opts, demos, seed)?),
+        Scalar::F64 => {
+            Box::new(crkr::CrkrLearner::<f64>::new(opts, demos, seed)?.with_limits(limits)?)
+        }
+        Scalar::F32 => {
+            Box::new(crkr::CrkrLearner::<f32>::new(opts, demos, seed)?.with_limits(limits)?)
+        }
     })
 }
 
@@ -203,7 +210,7 @@ pub fn make_learner(
 ) -> Result<Box<dyn Learner>, LearnError> {
     let init = task.initial()?;
     Ok(match spec.algo {
-        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, seed)?,
+        Algo::Crkr => make_crkr(&spec.crkr, spec.scalar, task, seed)?,
         Algo::Rwr => Box::new(rwr::Rwr::new(
             spec.rwr.clone(),
             &task.state_bounds,
@@ -217,8 +224,7 @@ pub fn make_learner(
             seed,
         )?),
         Algo::GprPrior | Algo::GprFinal => {
-            let mut teacher =
-                make_crkr(&spec.crkr, spec.scalar, &task.demonstrations, teacher_seed)?;
+            let mut teacher = make_crkr(&spec.crkr, spec.scalar, task, teacher_seed)?;
             if spec.algo == Algo::GprFinal {
                 teach(teacher.as_mut(), spec.gpr.teacher_shots)?;
             }
@@ -247,6 +253,12 @@ pub enum LearnError {
     Config(ConfigError),
     /// The link to the board holding the policy failed.
     Link(LinkError),
+    /// A study's checkpoint could not be written or read back (the message says which file and
+    /// why).
+    Checkpoint(String),
+    /// The study was stopped by a signal (SIGINT or SIGTERM, the number) after its checkpoint
+    /// was brought up to date.
+    Interrupted(i32),
 }
 
 /// Why a learner's or a study's configuration is unusable.
@@ -363,6 +375,8 @@ impl fmt::Display for LearnError {
             Self::Numeric(m) => write!(f, "numerical failure: {m}"),
             Self::Config(e) => write!(f, "bad configuration: {e}"),
             Self::Link(e) => write!(f, "board link: {e}"),
+            Self::Checkpoint(m) => write!(f, "checkpoint: {m}"),
+            Self::Interrupted(sig) => write!(f, "interrupted by signal {sig}"),
         }
     }
 }
@@ -412,6 +426,24 @@ pub trait Learner: Send {
         -> Result<(), LearnError>;
     /// The mean policy γ̄(s) into `meta_out`.
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError>;
+    /// The learner's whole state (what it holds and its generator's position) for a study's
+    /// checkpoint ([`crate::study::checkpoint`]), or `None` (the default) when the learner
+    /// cannot be snapshotted: a study then checkpoints its run only when the run is done, and a
+    /// resumed study restarts an unfinished run from its first episode (same numbers, more
+    /// time). Must not change the learner or consume randomness.
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Puts a [`Learner::snapshot`] back into a learner built as the snapshotted one was (same
+    /// spec, task and seed); afterwards it gives the numbers the snapshotted learner would have
+    /// given. The default refuses ([`LearnError::Checkpoint`]); it is only called with bytes
+    /// the same learner type's `snapshot` produced.
+    fn restore(&mut self, _snapshot: &[u8]) -> Result<(), LearnError> {
+        Err(LearnError::Checkpoint(format!(
+            "{} cannot restore a snapshot",
+            self.name()
+        )))
+    }
 }
 
 /// Derives an independent 64-bit seed from a user seed, a stream tag and an index (SplitMix64

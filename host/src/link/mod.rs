@@ -10,8 +10,9 @@
 //! - [`qemu`]: the firmware image booted under `qemu-system-arm` (mps2-an386), its UART0 on a
 //!   local TCP socket: process management, port, waiting for the board's announce frame;
 //! - [`Client`]: requests with sequence numbers, a timeout and retries, typed errors;
-//! - [`serve`]: a simulated board that serves a handler over any `std::io` stream (tests, and
-//!   `metaprim link serve`).
+//! - [`serve`](mod@serve): a simulated board that serves a handler over any `std::io` stream
+//!   (tests), and [`serve_tcp`], `metaprim link serve`: one session at a time, idle and write
+//!   timeouts, a shared token (see its module docs and README "Security of `link serve`").
 //!
 //! Transports' `read` returns `Err(TimedOut)` when nothing arrives within their poll interval
 //! (at once for the loopback, where nothing can arrive later); the client owns the deadline.
@@ -24,11 +25,13 @@ pub mod serial;
 pub mod serve;
 pub mod tcp;
 
-pub use client::{Client, ClientConfig, ClientError, LinkStats};
+pub use client::{
+    env_token, parse_token, Client, ClientConfig, ClientError, LinkStats, Rto, TOKEN_ENV,
+};
 pub use faults::{FaultCounts, Faulty};
 pub use loopback::Loopback;
 pub use serial::SerialLink;
-pub use serve::serve;
+pub use serve::{check_listen, serve, serve_tcp, ServeConfig};
 pub use tcp::TcpLink;
 
 use std::time::Duration;
@@ -64,8 +67,9 @@ pub enum Via {
         /// `HOST:PORT`.
         addr: String,
     },
-    /// The firmware image booted under QEMU (built first if needed; [`qemu::QemuBoard`]).
-    Qemu,
+    /// The firmware image booted under QEMU (built first if needed; [`qemu::QemuBoard`]):
+    /// `qemu` is the mps2-an386, `qemu:MACHINE` names the board ([`qemu::Machine`]).
+    Qemu(qemu::Machine),
 }
 
 impl std::str::FromStr for Via {
@@ -76,7 +80,13 @@ impl std::str::FromStr for Via {
             return Ok(Via::Loopback);
         }
         if s == "qemu" {
-            return Ok(Via::Qemu);
+            return Ok(Via::Qemu(qemu::Machine::default()));
+        }
+        if let Some(m) = s.strip_prefix("qemu:") {
+            return m
+                .parse()
+                .map(Via::Qemu)
+                .map_err(|e| format!("{e} in --via {s} (want qemu or qemu:MACHINE)"));
         }
         if let Some(rest) = s.strip_prefix("serial:") {
             let (path, baud) = match rest.rsplit_once('@') {
@@ -108,7 +118,7 @@ impl std::str::FromStr for Via {
             });
         }
         Err(format!(
-            "unknown --via '{s}' (want loopback, serial:PATH[@BAUD], tcp:HOST:PORT or qemu)"
+            "unknown --via '{s}' (want loopback, serial:PATH[@BAUD], tcp:HOST:PORT, qemu or qemu:MACHINE)"
         ))
     }
 }
@@ -135,11 +145,14 @@ pub fn open(via: &Via, loopback_capacity: usize, seed: u64) -> Result<Box<dyn Tr
             )
             .map_err(|e| format!("loopback board: {e}"))?,
         )),
-        Via::Qemu => {
-            let image =
-                qemu::build_image(&qemu::BuildOptions::default()).map_err(|e| e.to_string())?;
-            let board =
-                qemu::QemuBoard::boot(&qemu::QemuOptions::new(image)).map_err(|e| e.to_string())?;
+        Via::Qemu(machine) => {
+            let build = qemu::BuildOptions {
+                machine: *machine,
+                ..qemu::BuildOptions::default()
+            };
+            let image = qemu::build_image(&build).map_err(|e| e.to_string())?;
+            let board = qemu::QemuBoard::boot(&qemu::QemuOptions::for_machine(*machine, image))
+                .map_err(|e| e.to_string())?;
             board
                 .set_read_timeout(Some(Duration::from_millis(20)))
                 .map_err(|e| e.to_string())?;
@@ -149,8 +162,11 @@ pub fn open(via: &Via, loopback_capacity: usize, seed: u64) -> Result<Box<dyn Tr
             SerialLink::open(path, *baud, Duration::from_millis(20))
                 .map_err(|e| format!("cannot open serial port {path}: {e}"))?,
         )),
+        // A 1 ms poll: the client's adapted timeout can be a few milliseconds over TCP, and a
+        // read returns at once when a reply is there (the poll only paces the wait for a lost
+        // one).
         Via::Tcp { addr } => Ok(Box::new(
-            TcpLink::connect(addr, Duration::from_millis(20))
+            TcpLink::connect(addr, Duration::from_millis(1))
                 .map_err(|e| format!("cannot connect to {addr}: {e}"))?,
         )),
     }
@@ -206,7 +222,18 @@ mod tests {
     #[test]
     fn via_parses() {
         assert_eq!("loopback".parse::<Via>(), Ok(Via::Loopback));
-        assert_eq!("qemu".parse::<Via>(), Ok(Via::Qemu));
+        assert_eq!(
+            "qemu".parse::<Via>(),
+            Ok(Via::Qemu(qemu::Machine::Mps2An386))
+        );
+        assert_eq!(
+            "qemu:netduinoplus2".parse::<Via>(),
+            Ok(Via::Qemu(qemu::Machine::NetduinoPlus2))
+        );
+        assert_eq!(
+            "qemu:mps2-an386".parse::<Via>(),
+            Ok(Via::Qemu(qemu::Machine::Mps2An386))
+        );
         assert_eq!(
             "serial:/dev/ttyUSB0@921600".parse::<Via>(),
             Ok(Via::Serial {
@@ -231,6 +258,7 @@ mod tests {
             "",
             "qemu?",
             "qemu:",
+            "qemu:netduino3",
             "nonsense",
             "serial:",
             "serial:/dev/x@0",

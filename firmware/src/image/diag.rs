@@ -1,15 +1,29 @@
-//! Measurement printouts over semihosting (feature `diag`; QEMU or a debugger only): tick
-//! calibration, the FPU square root check, CrKR and request timings, the stack peak.
+//! Measurement printouts over semihosting (feature `diag`; QEMU or a debugger only), the same on
+//! every board: tick calibration, the FPU square root check, CrKR and request timings, the stack peak.
 
 use cortex_m_semihosting::hprintln;
 
-use metaprim_core::crkr::{Config, Crkr, Eviction};
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction};
 
-use crate::board::{cycles, stack};
+use super::{cycles, stack};
 
-/// SysTick and the counters of the measurement run.
+/// SysTick and the counters of the measurement run. As the board loop's observer it times each
+/// read's handling (decode, apply, encode, UART writes) and prints a line for each that replied.
 pub struct Diag {
     requests: u32,
+    t0: u32,
+}
+
+impl metaprim_firmware::serve::Observer for Diag {
+    fn received(&mut self, _bytes: usize) {
+        self.t0 = cycles::now();
+    }
+
+    fn handled(&mut self, bytes: usize, frames: u32) {
+        if frames > 0 {
+            self.report(bytes, self.t0);
+        }
+    }
 }
 
 impl Diag {
@@ -34,7 +48,7 @@ impl Diag {
         // module's semihosting formatting, so an upper bound).
         stack::repaint();
         hprintln!("diag repainted stack_peak={}", stack::peak_bytes());
-        Self { requests: 0 }
+        Self { requests: 0, t0: 0 }
     }
 
     /// Prints the work since `t0`: `diag req=K bytes=B ticks=T stack_peak=S`.
@@ -115,7 +129,12 @@ fn sqrt_check() {
 const CAP: usize = 128;
 const DS: usize = 6;
 const DG: usize = 15;
-const WORDS: usize = Crkr::<f32, &mut [f32]>::storage_len(CAP, DS, DG);
+const DIMS: Dims = Dims {
+    capacity: CAP,
+    state_dim: DS,
+    meta_dim: DG,
+};
+const WORDS: usize = storage_len(DIMS);
 
 /// The learner's storage for the benchmark (a `static`, never on the stack).
 static mut BENCH_STORAGE: [f32; WORDS] = [0.0; WORDS];
@@ -137,11 +156,10 @@ fn crkr_episode() {
     let mut storage = Some(storage);
     for (name, eviction) in policies {
         let Some(st) = storage.take() else { return };
-        let Ok(mut config) = Config::new(&[0.5f32; DS], 0.5) else {
+        let Ok(config) = Config::new(&[0.5f32; DS], 0.5) else {
             return;
         };
-        config.eviction = eviction;
-        let Ok(mut learner) = Crkr::new(st, CAP, DS, DG, config) else {
+        let Ok(mut learner) = Crkr::new(st, DIMS, config.with_eviction(eviction)) else {
             return;
         };
         let mut rng = Rng::new(7);
