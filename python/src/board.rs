@@ -73,14 +73,21 @@ pub struct PyBoard {
 #[pymethods]
 impl PyBoard {
     #[new]
-    #[pyo3(signature = (via, *, capacity=128, timeout_ms=200, seed=0))]
+    #[pyo3(signature = (via, *, capacity=128, timeout_ms=200, seed=0, token=None))]
     fn new(
         py: Python<'_>,
         via: &str,
         capacity: usize,
         timeout_ms: u64,
         seed: u64,
+        token: Option<&str>,
     ) -> PyResult<Self> {
+        // A networked board's session token (`metaprim link serve --token`); without one, the
+        // client sends METAPRIM_TOKEN if it is set.
+        let token = match token {
+            Some(t) => link::client::parse_token(t).map_err(|e| errors::config(e.to_string()))?,
+            None => None,
+        };
         let v: Via = via
             .parse()
             .map_err(|e: String| errors::config(e.replace("--via ", "via ")))?;
@@ -101,6 +108,9 @@ impl PyBoard {
                     t,
                     link::client_config(&v, Duration::from_millis(timeout_ms)),
                 );
+                if token.is_some() {
+                    c.set_token(token);
+                }
                 let caps = c.hello().map_err(Failure::Client)?;
                 Ok::<_, Failure>((c, caps))
             })

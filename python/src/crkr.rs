@@ -17,7 +17,7 @@
 //! GIL, so other Python threads proceed meanwhile; the learner itself is behind a mutex, so
 //! two threads using one learner take turns.
 
-use metaprim_core::crkr::{Config, Crkr, Eviction, Insertion, VarianceMode};
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction, Insertion, VarianceMode};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::Rng;
 use numpy::{PyArray1, PyArray2};
@@ -324,7 +324,12 @@ impl PyCrkr {
             )
         })()
         .map_err(|e| errors::snapshot(format!("Crkr snapshot with a bad configuration: {e}")))?;
-        let n = Crkr::<f64, Vec<f64>>::storage_len(cap, ds, dg);
+        let dims = Dims {
+            capacity: cap,
+            state_dim: ds,
+            meta_dim: dg,
+        };
+        let n = storage_len(dims);
         if words.len() != n * 8 {
             return Err(bad("storage length does not match its dimensions"));
         }
@@ -333,8 +338,8 @@ impl PyCrkr {
             .map(|c| f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]))
             .collect();
         let crkr = py
-            .detach(|| Crkr::from_raw(storage, cap, ds, dg, len, s.config))
-            .map_err(|e| errors::snapshot(format!("Crkr snapshot refused: {e}")))?;
+            .detach(|| Crkr::from_raw(storage, dims, len, s.config))
+            .map_err(|(e, _)| errors::snapshot(format!("Crkr snapshot refused: {e}")))?;
         Ok(Self::from_parts(crkr, rng, s))
     }
 
@@ -387,11 +392,16 @@ impl PyCrkr {
             exploration_scale,
             max_age,
         )?;
-        let n = Crkr::<f64, Vec<f64>>::storage_len(capacity, state_dim, meta_dim);
+        let dims = Dims {
+            capacity,
+            state_dim,
+            meta_dim,
+        };
+        let n = storage_len(dims);
         let cfg = s.config;
         let crkr = py
-            .detach(|| Crkr::new(vec![0.0; n], capacity, state_dim, meta_dim, cfg))
-            .map_err(|e| errors::crkr(e, "Crkr"))?;
+            .detach(|| Crkr::new(vec![0.0; n], dims, cfg))
+            .map_err(|(e, _)| errors::crkr(e, "Crkr"))?;
         Ok(Self::from_parts(crkr, Rng::new(seed), s))
     }
 
@@ -507,9 +517,10 @@ impl PyCrkr {
             let mut g = Vec::with_capacity(n * self.dg);
             let mut c = Vec::with_capacity(n);
             for i in 0..n {
-                s.extend_from_slice(st.crkr.state(i));
-                g.extend_from_slice(st.crkr.meta(i));
-                c.push(st.crkr.cost(i));
+                // i < len: every accessor is Some.
+                s.extend_from_slice(st.crkr.state(i).unwrap_or_default());
+                g.extend_from_slice(st.crkr.meta(i).unwrap_or_default());
+                c.push(st.crkr.cost(i).unwrap_or(f64::NAN));
             }
             (s, g, c, n)
         })?;
