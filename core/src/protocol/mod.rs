@@ -16,6 +16,26 @@
 //! - [`convert`]: every mapping between the core's CrKR types and the wire's.
 //! - [`snapshot`]: the header of a learner snapshot and its format number.
 //!
+//! # A frame, both ways
+//! ```
+//! use metaprim_core::protocol::{decode, encode, FrameDecoder, Request, RequestBody, MAX_FRAME, VERSION};
+//!
+//! let hello = Request { seq: 1, body: RequestBody::Hello { version: VERSION, token: None } };
+//! let mut frame = [0u8; MAX_FRAME];
+//! let n = encode(&hello, &mut frame)?; // COBS body + CRC, then the 0x00 delimiter
+//! assert_eq!(frame[n - 1], 0);
+//! // A receiver feeds bytes one at a time; a whole frame comes out at the delimiter.
+//! let mut rx = FrameDecoder::new();
+//! let mut got = None;
+//! for &b in &frame[..n] {
+//!     if let Some(body) = rx.push(b) {
+//!         got = Some(decode::<Request>(body?)?);
+//!     }
+//! }
+//! assert_eq!(got, Some(hello));
+//! # Ok::<(), metaprim_core::protocol::FrameError>(())
+//! ```
+//!
 //! The scalar on the wire is `f32` (the board's scalar). Everything here is `no_std` and
 //! allocation-free: bounded vectors are `heapless::Vec`s with the capacities given below.
 //!
@@ -40,7 +60,8 @@ pub use snapshot::{snapshot_format, SnapshotHeader, SNAPSHOT_FORMAT};
 /// `LearnerConfig` gains `max_age` and loses `state_dim`/`meta_dim` (the lengths of
 /// `bandwidths`/`exploration_scale`), `Reported` gains `forgotten`, new `Tick`/`Ticked`, and
 /// snapshots start with a format number ([`SNAPSHOT_FORMAT`], refused otherwise with
-/// [`WireError::IncompatibleSnapshot`]).
+/// [`WireError::IncompatibleSnapshot`]). Still 3 (unreleased): `Hello` gains the session
+/// `token`, `WireError` gains `Busy` and `Unauthorized` (issue 16).
 pub const VERSION: u16 = 3;
 
 /// Largest frame on the wire in bytes, delimiter included. Receivers discard longer frames
@@ -61,6 +82,9 @@ pub const MAX_DOFS: usize = 7;
 
 /// Largest number of basis functions per DoF of a DMP on the wire.
 pub const MAX_BASES: usize = 25;
+
+/// Largest session token in bytes ([`Token`], in [`RequestBody::Hello`]).
+pub const MAX_TOKEN: usize = 64;
 
 /// Bytes of a snapshot or restore chunk.
 pub const CHUNK_BYTES: usize = 128;

@@ -113,9 +113,13 @@ pub(super) fn padded(v: &[f32], fill: f32) -> [f32; MAX_DIM] {
 
 impl<'a> Handler<'a> {
     /// Words of f32 storage the handler needs for a board configuration (the learner's buffer,
-    /// factor and scratch: `Crkr::storage_len`).
+    /// factor and scratch: [`crkr::storage_len`] at the largest dimensions).
     pub const fn storage_len(capacity: usize, max_state_dim: usize, max_meta_dim: usize) -> usize {
-        Crkr::<f32, &mut [f32]>::storage_len(capacity, max_state_dim, max_meta_dim)
+        crkr::storage_len(crkr::Dims {
+            capacity,
+            state_dim: max_state_dim,
+            meta_dim: max_meta_dim,
+        })
     }
 
     /// Built in place over caller-provided storage (a `static mut` array on the board), so no
@@ -187,6 +191,14 @@ impl<'a> Handler<'a> {
         }
     }
 
+    /// Forgets a partial frame collected so far: for a transport whose byte stream restarts
+    /// (a new TCP connection to `metaprim link serve`), so one client's cut-off frame cannot
+    /// corrupt the next client's first one. Nothing else changes (the learner, the limits and
+    /// the sequence window stay; the next `Hello` restarts the numbering).
+    pub fn reset_link(&mut self) {
+        self.decoder.clear();
+    }
+
     /// Consumes any bytes from the link; for each complete frame, writes one encoded reply
     /// frame (COBS, 0x00-terminated) through `tx`.
     pub fn receive(&mut self, bytes: &[u8], tx: &mut impl FnMut(&[u8])) {
@@ -218,6 +230,15 @@ impl<'a> Handler<'a> {
                 }
             }
         }
+    }
+
+    /// The link under the handler reported an error (a UART's overrun, framing, parity or noise
+    /// error; a failed write): counts it in [`Stats`]' `errors.link` and drops the frame being
+    /// collected, whose bytes may be damaged. The board loop ([`crate::serve()`]) calls this and
+    /// skips to the next frame delimiter itself.
+    pub fn link_error(&mut self) {
+        self.errors.link = self.errors.link.wrapping_add(1);
+        self.decoder.clear();
     }
 
     /// Encodes and sends a reply that is not cached.
@@ -304,7 +325,10 @@ impl<'a> Handler<'a> {
             self.restore = None;
         }
         match body {
-            RequestBody::Hello { version } => {
+            // The token is not the handler's business: a board on a serial line has no
+            // network to guard, and `metaprim link serve` checks it before any byte of a
+            // session reaches the handler.
+            RequestBody::Hello { version, .. } => {
                 if version != VERSION {
                     return Err(WireError::UnknownVersion { board: VERSION });
                 }
