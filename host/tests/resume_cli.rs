@@ -181,8 +181,12 @@ fn cannon_killed_and_resumed_gives_the_same_files() {
             3,
             wall_ms,
         );
-        assert_same(&reference, &out, &["curve.csv", "summary.json"]);
-        assert_eq!(names(&out), vec!["curve.csv", "summary.json"]);
+        assert_same(
+            &reference,
+            &out,
+            &["curve.csv", "impact.csv", "summary.json"],
+        );
+        assert_eq!(names(&out), vec!["curve.csv", "impact.csv", "summary.json"]);
     }
     assert!(stopped > 0, "no kill landed before the study finished");
 }

@@ -161,8 +161,8 @@ pub enum RwrSetArg {
 /// `--bandwidths-from` choices: where CrKR's kernel widths come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum BandwidthsFrom {
-    /// The learner's own data: leave-one-out on the accepted samples of a pilot phase of the
-    /// run (`--bandwidth-pilot` episodes, counted in the run's budget).
+    /// The learner's own data: cost-weighted leave-one-out on the samples its buffer holds,
+    /// after `--bandwidth-pilot` episodes and again at twice, four times, ... that count.
     Samples,
     /// The oracle: leave-one-out before the runs against the task's per-state optimum (the
     /// cannon only; kept for comparison).
@@ -206,13 +206,13 @@ pub struct LearnerArgs {
     /// chosen from the learner's own samples, see --bandwidths-from].
     #[arg(long, value_delimiter = ',')]
     pub bandwidths: Option<Vec<f64>>,
-    /// Where CrKR's kernel widths come from: samples (leave-one-out on the run's own pilot
-    /// phase) or optimum (the oracle: the task's per-state optimum, cannon only) [default:
+    /// Where CrKR's kernel widths come from: samples (cost-weighted leave-one-out on the
+    /// learner's own buffer, re-chosen on a doubling schedule) or optimum (the oracle: the task's per-state optimum, cannon only) [default:
     /// samples for the cannon's crkr; the task's fixed widths elsewhere].
     #[arg(long, value_enum, conflicts_with = "bandwidths")]
     pub bandwidths_from: Option<BandwidthsFrom>,
-    /// Episodes of the pilot phase of --bandwidths-from samples, 1 to 1000 (counted in the
-    /// run's budget) [default: 200].
+    /// Episodes before the first choice of --bandwidths-from samples, 1 to 1000; later
+    /// choices at 2x, 4x, ... that count (all within the run's budget) [default: 200].
     #[arg(long)]
     pub bandwidth_pilot: Option<u64>,
     /// CrKR buffer: bounded (the task's capacity and eviction) or paper (keep every accepted

@@ -198,9 +198,11 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
     let (seed, n) = (spec.seed, a.test_states);
     let make_task = move |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(seed, n)) };
     if !a.lambda_sweep {
+        // Where the files go: `--resume DIR` finishes DIR, else `--out`.
+        let dir = ck.out(&a.out).to_path_buf();
         let (st, s, secs) =
             run_and_write(&spec, &a.board, (&a.study, ck), &make_task, "shots", &a.out)?;
-        let p = a.out.join("impact.csv");
+        let p = dir.join("impact.csv");
         report::write_atomic(&p, &impact_csv(&st)).map_err(|e| format!("{}: {e}", p.display()))?;
         report_line(&st, &s, secs);
         return Ok(());

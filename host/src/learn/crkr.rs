@@ -91,9 +91,10 @@ pub struct CrkrOptions {
     /// [`Config::max_age`] (the same code runs on a board), at most `u32::MAX`.
     pub max_age: Option<u64>,
     /// Choose the bandwidths from the learner's own data (`--bandwidths-from samples`): after
-    /// this many episodes of a pilot phase run at `bandwidths`, leave-one-out on the samples
-    /// offered to the buffer so far (see [`CrkrLearner::with_pilot`]). The pilot's episodes are
-    /// episodes of the run: they count in its budget and its curve. `None`: `bandwidths` stay.
+    /// this many episodes run at `bandwidths`, and again at twice, four times, ... that count,
+    /// cost-weighted leave-one-out on the samples the buffer holds (see
+    /// [`CrkrLearner::with_pilot`]). Those episodes are episodes of the run: they count in its
+    /// budget and its curve. `None`: `bandwidths` stay.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bandwidth_pilot: Option<u64>,
 }
@@ -132,27 +133,27 @@ pub struct CrkrLearner<T: Real> {
     limits: Option<Limits<T, MAX_META_DIM>>,
 }
 
-/// The pilot phase of [`CrkrLearner::with_pilot`]: what it has seen so far.
+/// The bandwidth schedule of [`CrkrLearner::with_pilot`]: where it is.
 #[derive(Clone, Debug)]
 struct Pilot {
-    /// Episodes of the phase.
-    episodes: u64,
+    /// Episode count at which the next choice is made (doubles after each choice).
+    next: u64,
     /// Episodes observed so far.
     seen: u64,
     /// Candidate bandwidths.
     candidates: Vec<Vec<f64>>,
-    /// The samples offered to the buffer: the demonstrations, then the accepted episodes.
-    states: Vec<Vec<f64>>,
-    metas: Vec<Vec<f64>>,
-    costs: Vec<f64>,
 }
 
 /// Fewest pilot samples from which [`CrkrLearner::with_pilot`] chooses bandwidths; with fewer,
 /// the given bandwidths stay.
 pub const MIN_PILOT_SAMPLES: usize = 10;
 
-/// Largest pilot phase: the leave-one-out costs O(n³) per candidate on its n samples.
+/// Largest first pilot phase (episodes before the first choice).
 pub const MAX_PILOT: u64 = 1000;
+
+/// Most samples a choice of bandwidths looks at (the lowest-cost ones of the buffer when it
+/// holds more, as `--buffer paper` does): the leave-one-out costs O(n³) per candidate.
+pub const MAX_CV_SAMPLES: usize = 300;
 
 /// Bandwidth factors of the pilot's candidates, in units of each state dimension's range: for
 /// the cannon's distances (range 2 m) 0.1 m to 2 m, for its wind (range 1 m/s) 0.05 to 1 m/s,
@@ -326,57 +327,65 @@ impl<T: Real> CrkrLearner<T> {
         }
     }
 
-    /// Starts a pilot phase of `episodes` episodes over the state box `bounds`
-    /// (`--bandwidths-from samples`): the learner runs at its given bandwidths, and after the
-    /// phase's last observation it chooses new ones from the samples offered to its buffer so
-    /// far (the demonstrations and every accepted episode of the phase; with fewer than
-    /// [`MIN_PILOT_SAMPLES`] the bandwidths stay) and refactorises its buffer with them.
+    /// Chooses the kernel bandwidths from the learner's own samples (`--bandwidths-from
+    /// samples`) over the state box `bounds`: the learner starts at its given bandwidths; after
+    /// `episodes` episodes, and again after 2·`episodes`, 4·`episodes`, ... (a doubling
+    /// schedule, so the choice follows the buffer as it fills with better samples, at a cost that
+    /// stays logarithmic in the run), it chooses new ones from the samples its buffer holds
+    /// and refactorises the buffer with them. With fewer than [`MIN_PILOT_SAMPLES`] held, the
+    /// bandwidths stay.
     ///
-    /// The choice: leave-one-out over [`pilot_candidates`] of the kernel regression of the
-    /// *unweighted* meta-parameter function (paper sec. 2.4: hyper-parameters "can also be
-    /// obtained by approximating the unweighted meta-parameter function"), i.e. γ against s with
-    /// the same noise λ·c̄ on every sample (c̄ the pilot samples' mean cost) instead of CrKR's
-    /// λ·cᵢ ([`cross_validate_bandwidths`] with equal costs). Leave-one-out rather than the GP
-    /// marginal likelihood: its closed form is the one the oracle `--bandwidths-from optimum`
-    /// uses, so the two settings differ only in their data, and it needs no noise model beyond
-    /// CrKR's own λ. Only data a learner has: no optimum, no test set.
+    /// The choice: leave-one-out over [`pilot_candidates`] of CrKR's own mean on the held
+    /// samples (paper sec. 2.4: hyper-parameters "can also be obtained by approximating the
+    /// unweighted meta-parameter function"): each held γᵢ is predicted from the others with
+    /// CrKR's noise λ·cᵢ, and its squared residual counts with weight 1/cᵢ, so the samples
+    /// that are close to the optimum (low cost) say what the meta-parameter function is and
+    /// exploration noise on costly ones says little. Leave-one-out rather than the GP marginal
+    /// likelihood: its closed form is the one the oracle `--bandwidths-from optimum` uses
+    /// ([`cross_validate_bandwidths`]), so the two settings differ only in their data. Only data
+    /// a learner has: no optimum, no test set; no extra shots (the choice runs on the shots the
+    /// run takes anyway).
     pub fn with_pilot(mut self, episodes: u64, bounds: &[(f64, f64)]) -> Self {
-        let c = &self.crkr;
-        let mut p = Pilot {
-            episodes,
+        self.pilot = (episodes > 0).then(|| Pilot {
+            next: episodes,
             seen: 0,
             candidates: pilot_candidates(bounds),
-            states: Vec::new(),
-            metas: Vec::new(),
-            costs: Vec::new(),
-        };
-        for i in 0..c.len() {
-            let (Some(s), Some(g), Some(cost)) = (c.state(i), c.meta(i), c.cost(i)) else {
-                continue;
-            };
-            p.states.push(s.iter().map(|v| v.to_f64()).collect());
-            p.metas.push(g.iter().map(|v| v.to_f64()).collect());
-            p.costs.push(cost.to_f64());
-        }
-        self.pilot = (episodes > 0).then_some(p);
+        });
         self
     }
 
-    /// The bandwidths the pilot phase chose (`None` before its end, or without one, or when it
-    /// kept the given bandwidths).
+    /// The bandwidths the last choice took (`None` before the first, or without a schedule, or
+    /// while every choice kept the given bandwidths).
     pub fn chosen_bandwidths(&self) -> Option<&[f64]> {
         self.chosen.as_deref()
     }
 
-    fn end_pilot(&mut self, p: Pilot) -> Result<(), LearnError> {
-        if p.costs.len() < MIN_PILOT_SAMPLES {
+    fn choose_bandwidths(&mut self, candidates: &[Vec<f64>]) -> Result<(), LearnError> {
+        let c = &self.crkr;
+        let mut held: Vec<(Vec<f64>, Vec<f64>, f64)> = (0..c.len())
+            .filter_map(|i| {
+                let (s, g, cost) = (c.state(i)?, c.meta(i)?, c.cost(i)?);
+                Some((
+                    s.iter().map(|v| v.to_f64()).collect(),
+                    g.iter().map(|v| v.to_f64()).collect(),
+                    cost.to_f64(),
+                ))
+            })
+            .collect();
+        if held.len() < MIN_PILOT_SAMPLES {
             return Ok(());
         }
-        let mean = p.costs.iter().sum::<f64>() / p.costs.len() as f64;
-        let equal = vec![mean; p.costs.len()];
+        if held.len() > MAX_CV_SAMPLES {
+            held.sort_by(|a, b| a.2.total_cmp(&b.2));
+            held.truncate(MAX_CV_SAMPLES);
+        }
+        let states: Vec<Vec<f64>> = held.iter().map(|h| h.0.clone()).collect();
+        let metas: Vec<Vec<f64>> = held.iter().map(|h| h.1.clone()).collect();
+        let costs: Vec<f64> = held.iter().map(|h| h.2).collect();
+        let weights: Vec<f64> = costs.iter().map(|c| 1.0 / c).collect();
         let lambda = self.crkr.config().lambda.to_f64();
         let Ok((h, _)) =
-            cross_validate_bandwidths(&p.states, &p.metas, &equal, lambda, &p.candidates)
+            cross_validate_bandwidths(&states, &metas, &costs, &weights, lambda, candidates)
         else {
             return Ok(());
         };
@@ -389,21 +398,19 @@ impl<T: Real> CrkrLearner<T> {
         Ok(())
     }
 
-    fn pilot_observe(&mut self, sample: Option<(&[f64], &[f64], f64)>) -> Result<(), LearnError> {
+    fn pilot_observe(&mut self) -> Result<(), LearnError> {
         let Some(mut p) = self.pilot.take() else {
             return Ok(());
         };
         p.seen += 1;
-        if let Some((s, g, c)) = sample {
-            p.states.push(s.to_vec());
-            p.metas.push(g.to_vec());
-            p.costs.push(c);
-        }
-        if p.seen >= p.episodes {
-            return self.end_pilot(p);
-        }
+        let r = if p.seen >= p.next {
+            p.next = p.next.saturating_mul(2);
+            self.choose_bandwidths(&p.candidates)
+        } else {
+            Ok(())
+        };
         self.pilot = Some(p);
-        Ok(())
+        r
     }
 
     /// The core learner (samples held, evictions, ...).
@@ -439,13 +446,13 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         // acceptance rule takes are offered to the buffer.
         if self.acceptance == Acceptance::InRange && !outcome.accepted {
             self.crkr.observe(None)?;
-            return self.pilot_observe(None);
+            return self.pilot_observe();
         }
         to_t(state, &mut self.s);
         to_t(meta, &mut self.g);
         let cost = T::from_f64(outcome.cost);
         self.crkr.observe(Some((&self.s, &self.g, cost)))?;
-        self.pilot_observe(Some((state, meta, outcome.cost)))
+        self.pilot_observe()
     }
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         to_t(state, &mut self.s);
@@ -464,6 +471,8 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
             len: u32::try_from(self.crkr.len()).ok()?,
             words: self.crkr.raw_storage().iter().map(|w| w.to_f64()).collect(),
             rng: self.rng.clone(),
+            pilot: self.pilot.as_ref().map(|p| (p.seen, p.next)),
+            chosen: self.chosen.clone(),
         };
         postcard::to_stdvec(&snap).ok()
     }
@@ -481,7 +490,25 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
             *d = T::from_f64(*w);
         }
         let len = usize::try_from(snap.len).map_err(|_| bad("too many samples"))?;
-        self.crkr = Crkr::from_raw(storage, dims, len, *self.crkr.config()).map_err(|(e, _)| e)?;
+        if snap.pilot.is_some() != self.pilot.is_some() {
+            return Err(bad("its bandwidth schedule does not match the learner's"));
+        }
+        let mut cfg = *self.crkr.config();
+        if let Some(h) = &snap.chosen {
+            if h.len() != dims.state_dim || h.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(bad(
+                    "its chosen bandwidths are not one positive width per state",
+                ));
+            }
+            for (d, &v) in h.iter().enumerate() {
+                cfg.bandwidths[d] = T::from_f64(v);
+            }
+        }
+        self.crkr = Crkr::from_raw(storage, dims, len, cfg).map_err(|(e, _)| e)?;
+        if let (Some(p), Some((seen, next))) = (&mut self.pilot, snap.pilot) {
+            (p.seen, p.next) = (seen, next);
+        }
+        self.chosen = snap.chosen;
         self.rng = snap.rng;
         Ok(())
     }
@@ -493,6 +520,10 @@ struct CrkrSnapshot {
     len: u32,
     words: Vec<f64>,
     rng: Rng,
+    /// The bandwidth schedule's position `(seen, next)`, if the learner has one.
+    pilot: Option<(u64, u64)>,
+    /// The bandwidths the schedule chose last, if any (the words were factorised with them).
+    chosen: Option<Vec<f64>>,
 }
 
 /// Chooses kernel bandwidths by leave-one-out cross-validation before a run (paper sec. 3.1:
@@ -503,11 +534,13 @@ struct CrkrSnapshot {
 /// `states` is a separate small set of states and `targets` the meta-parameters to approximate
 /// there (for the cannon, the per-state optimum), `costs` their costs. For each candidate pair
 /// of bandwidths, the closed-form LOO residuals of the CrKR mean (noise λC) are summed over the
-/// meta-parameters; the pair with the smallest total squared residual wins (ties: the first).
+/// meta-parameters, the i-th weighted by `weights[i]` (all 1 for the oracle); the pair with the
+/// smallest total weighted squared residual wins (ties: the first).
 pub fn cross_validate_bandwidths(
     states: &[Vec<f64>],
     targets: &[Vec<f64>],
     costs: &[f64],
+    weights: &[f64],
     lambda: f64,
     candidates: &[Vec<f64>],
 ) -> Result<(Vec<f64>, f64), LearnError> {
@@ -525,7 +558,7 @@ pub fn cross_validate_bandwidths(
             for i in 0..n {
                 let ai: f64 = (0..n).map(|j| inv[(i, j)] * (targets[j][d] - mean)).sum();
                 let r = ai / inv[(i, i)];
-                err += r * r;
+                err += weights[i] * r * r;
             }
         }
         if err.is_finite() && best.as_ref().is_none_or(|b| err < b.1) {

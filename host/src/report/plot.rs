@@ -130,7 +130,7 @@ pub(crate) fn read_csv(
     [run_col, x_col, cost_col]: [usize; 3],
     centre: fn(&[f64]) -> f64,
 ) -> Result<Vec<Line>, String> {
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut it = text.lines();
     if it.next().map(str::trim) != Some(header) {
         return Err(format!("{}: expected header {header}", path.display()));

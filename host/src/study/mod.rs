@@ -510,7 +510,14 @@ pub fn cross_validate<T: Task>(
         costs.push(o.cost);
     }
     let candidates = cv_candidates(task.state_dim());
-    cross_validate_bandwidths(&states, &targets, &costs, lambda, &candidates)
+    cross_validate_bandwidths(
+        &states,
+        &targets,
+        &costs,
+        &vec![1.0; costs.len()],
+        lambda,
+        &candidates,
+    )
 }
 
 #[cfg(test)]
