@@ -196,6 +196,7 @@ impl PyBoard {
             acceptance: Acceptance::All,
             exploration_scale: s.exploration.clone(),
             max_age: max_age.map(u64::from),
+            bandwidth_pilot: None,
         };
         let init = InitialExample {
             state: vec![0.0; state_dim],
