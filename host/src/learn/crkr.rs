@@ -455,11 +455,18 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
         self.pilot_observe()
     }
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        self.predict_with_variance(state, meta_out).map(|_| ())
+    }
+    fn predict_with_variance(
+        &mut self,
+        state: &[f64],
+        meta_out: &mut [f64],
+    ) -> Result<Option<f64>, LearnError> {
         to_t(state, &mut self.s);
         self.g.resize(meta_out.len(), T::from_f64(0.0));
-        self.crkr.predict(&self.s, &mut self.g)?;
+        let var = self.crkr.predict(&self.s, &mut self.g)?;
         self.meta_out(meta_out);
-        Ok(())
+        Ok(Some(var.to_f64()))
     }
     /// The core's snapshot words ([`Crkr::raw_storage`]: samples, factor, the forgetting
     /// window's stamps and clock), the number of samples and the generator, postcard-encoded.

@@ -453,6 +453,18 @@ pub trait Learner: Send {
         -> Result<(), LearnError>;
     /// The mean policy γ̄(s) into `meta_out`.
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError>;
+    /// The mean policy γ̄(s) into `meta_out` and, for a learner that has one, its predictive
+    /// variance σ²(s) (CrKR's, paper eq. 5 and its text, on the board a Predict request): what
+    /// active learning (`--active`) ranks candidate states by and the throwing game's strategy
+    /// weighs. The default is [`Learner::predict`] and `None` (no variance).
+    fn predict_with_variance(
+        &mut self,
+        state: &[f64],
+        meta_out: &mut [f64],
+    ) -> Result<Option<f64>, LearnError> {
+        self.predict(state, meta_out)?;
+        Ok(None)
+    }
     /// The learner's whole state (what it holds and its generator's position) for a study's
     /// checkpoint ([`crate::study::checkpoint`]), or `None` (the default) when the learner
     /// cannot be snapshotted: a study then checkpoints its run only when the run is done, and a

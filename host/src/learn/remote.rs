@@ -511,10 +511,20 @@ impl Learner for RemoteCrkr {
     }
 
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        self.predict_with_variance(state, meta_out).map(|_| ())
+    }
+
+    /// One Predict request: the board's mean (clamped to the limits) and variance.
+    fn predict_with_variance(
+        &mut self,
+        state: &[f64],
+        meta_out: &mut [f64],
+    ) -> Result<Option<f64>, LearnError> {
         let r = self.request(endpoints::Predict {
             state: vector(state)?,
         })?;
-        self.meta_out(&r.mean, r.clamped, meta_out)
+        self.meta_out(&r.mean, r.clamped, meta_out)?;
+        Ok(Some(f64::from(r.variance)))
     }
 }
 
