@@ -197,6 +197,7 @@ impl PyBoard {
             exploration_scale: s.exploration.clone(),
             max_age: max_age.map(u64::from),
             bandwidth_pilot: None,
+            active: None,
         };
         let init = InitialExample {
             state: vec![0.0; state_dim],

@@ -179,6 +179,9 @@ pub enum BufferArg {
     Paper,
 }
 
+/// Most candidate states `--active` takes per episode.
+pub const MAX_ACTIVE: u32 = 1024;
+
 /// Default pilot phase of `--bandwidths-from samples`, episodes.
 pub const DEFAULT_PILOT: u64 = 200;
 
@@ -215,6 +218,11 @@ pub struct LearnerArgs {
     /// choices at 2x, 4x, ... that count (all within the run's budget) [default: 200].
     #[arg(long)]
     pub bandwidth_pilot: Option<u64>,
+    /// Active learning, CrKR only (cannon and darts): each episode's state is the one of this
+    /// many candidates from the task's state distribution with the largest CrKR variance, 2 to
+    /// 1024 (paper sec. 2.4 / 3.4) [default: off, the drawn state].
+    #[arg(long)]
+    pub active: Option<u32>,
     /// CrKR buffer: bounded (the task's capacity and eviction) or paper (keep every accepted
     /// sample) [default: bounded].
     #[arg(long, value_enum)]
@@ -344,8 +352,9 @@ fn positive_list(name: &str, v: &[f64], len: usize, what: &str) -> Result<Vec<f6
 
 impl LearnerArgs {
     /// The options given on the command line, by name, with whether each was given.
-    fn given(&self) -> [(&'static str, bool); 32] {
+    fn given(&self) -> [(&'static str, bool); 33] {
         [
+            ("--active", self.active.is_some()),
             ("--bandwidths-from", self.bandwidths_from.is_some()),
             ("--bandwidth-pilot", self.bandwidth_pilot.is_some()),
             ("--buffer", self.buffer.is_some()),
@@ -390,7 +399,7 @@ impl LearnerArgs {
                 a.uses_crkr() || rwr_buffer
             }
             "--exploration-scale" => a != Algo::Fd,
-            "--bandwidth-pilot" => a == Algo::Crkr,
+            "--bandwidth-pilot" | "--active" => a == Algo::Crkr,
             n if n.starts_with("--rwr-") => a == Algo::Rwr,
             n if n.starts_with("--creps-") => a == Algo::Creps,
             n if n.starts_with("--fd-") => a == Algo::Fd,
@@ -470,6 +479,14 @@ impl LearnerArgs {
                 );
             }
             c.bandwidth_pilot = Some(n);
+        }
+        if let Some(m) = self.active {
+            if !(2..=MAX_ACTIVE).contains(&m) {
+                return Err(format!(
+                    "--active must be between 2 and {MAX_ACTIVE} candidates, got {m}"
+                ));
+            }
+            c.active = Some(m);
         }
         if let Some(p) = self.prior {
             c.prior = p;

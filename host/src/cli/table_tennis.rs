@@ -70,6 +70,11 @@ pub fn spec_from_args(a: &TableTennisArgs) -> Result<StudySpec, String> {
         ));
     }
     let mut learner = a.learner.resolve(learner_defaults(), STATE_DIM, META_DIM)?;
+    if learner.crkr.active.is_some() {
+        // A serve is drawn with its hidden true ball state kept by the task: candidates cannot
+        // be drawn and put back.
+        return Err("--active applies to cannon and darts, not table-tennis".into());
+    }
     if learner.algo != Algo::Crkr {
         return Err(format!(
             "table-tennis runs --algo crkr, not {}",

@@ -97,6 +97,12 @@ pub struct CrkrOptions {
     /// budget and its curve. `None`: `bandwidths` stay.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bandwidth_pilot: Option<u64>,
+    /// Active learning (`--active M`, paper sec. 2.4 and 3.4: "we could choose the next target
+    /// ... by picking states with large variances"): each episode's state is the one of `M`
+    /// candidates, drawn from the task's state distribution, with the largest predictive
+    /// variance σ²(s) (see [`crate::study`]'s episode). `None`: the drawn state, as in the paper.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub active: Option<u32>,
 }
 
 impl Default for CrkrOptions {
@@ -112,6 +118,7 @@ impl Default for CrkrOptions {
             exploration_scale: vec![3.0, 3.0],
             max_age: None,
             bandwidth_pilot: None,
+            active: None,
         }
     }
 }
@@ -128,6 +135,7 @@ pub struct CrkrLearner<T: Real> {
     s: Vec<T>,
     g: Vec<T>,
     label: String,
+    active: Option<u32>,
     pilot: Option<Pilot>,
     chosen: Option<Vec<f64>>,
     limits: Option<Limits<T, MAX_META_DIM>>,
@@ -280,6 +288,7 @@ impl<T: Real> CrkrLearner<T> {
             s,
             g,
             label: label.into(),
+            active: opts.active,
             pilot: None,
             chosen: None,
             limits: None,
@@ -456,6 +465,9 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
     }
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         self.predict_with_variance(state, meta_out).map(|_| ())
+    }
+    fn active_candidates(&self) -> Option<u32> {
+        self.active
     }
     fn predict_with_variance(
         &mut self,

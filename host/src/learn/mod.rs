@@ -336,6 +336,8 @@ pub enum ConfigError {
         /// What the board has.
         board: usize,
     },
+    /// Active learning ranks states by a predictive variance, which this learner does not give.
+    NoVariance,
 }
 
 impl fmt::Display for ConfigError {
@@ -362,6 +364,9 @@ impl fmt::Display for ConfigError {
             Self::BoardTooSmall { what, asked, board } => {
                 write!(f, "the study's {what} {asked} exceeds the board's {board}")
             }
+            Self::NoVariance => f.write_str(
+                "active learning (--active) needs a learner with a predictive variance (crkr)",
+            ),
         }
     }
 }
@@ -453,6 +458,12 @@ pub trait Learner: Send {
         -> Result<(), LearnError>;
     /// The mean policy γ̄(s) into `meta_out`.
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError>;
+    /// Active learning: the number of candidate states per episode from which the runner takes
+    /// the one of largest [`Learner::predict_with_variance`] variance (`--active M`), or `None`
+    /// (the default): the runner draws the state.
+    fn active_candidates(&self) -> Option<u32> {
+        None
+    }
     /// The mean policy γ̄(s) into `meta_out` and, for a learner that has one, its predictive
     /// variance σ²(s) (CrKR's, paper eq. 5 and its text, on the board a Predict request): what
     /// active learning (`--active`) ranks candidate states by and the throwing game's strategy

@@ -279,6 +279,7 @@ pub struct RemoteCrkr {
     rng: Rng,
     acceptance: Acceptance,
     limits: Vec<(f64, f64)>,
+    active: Option<u32>,
     checkpoint: Option<Vec<u8>>,
     journal: Vec<Observation>,
 }
@@ -342,6 +343,7 @@ impl RemoteCrkr {
             rng: Rng::new(seed),
             acceptance: opts.acceptance,
             limits: limits.to_vec(),
+            active: opts.active,
             checkpoint: None,
             journal: Vec::new(),
         };
@@ -512,6 +514,10 @@ impl Learner for RemoteCrkr {
 
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         self.predict_with_variance(state, meta_out).map(|_| ())
+    }
+
+    fn active_candidates(&self) -> Option<u32> {
+        self.active
     }
 
     /// One Predict request: the board's mean (clamped to the limits) and variance.

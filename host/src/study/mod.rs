@@ -121,12 +121,50 @@ fn episode<T: Task>(
     meta: &mut [f64],
 ) -> Result<f64, LearnError> {
     if !learner.propose_state(state) {
-        task.draw_state(state_rng, state);
+        match learner.active_candidates() {
+            Some(m) => choose_active(task, learner, state_rng, m, state, meta)?,
+            None => task.draw_state(state_rng, state),
+        }
     }
     learner.sample(state, meta)?;
     let o = task.run(state, meta)?;
     learner.observe(state, meta, &o.feedback())?;
     Ok(o.cost)
+}
+
+/// Active learning (`--active M`; paper sec. 2.4 and 3.4: "we could choose the next target ...
+/// by picking states with large variances"): draws `m` candidate states from the task's
+/// distribution (`m` draws of the run's state stream) and leaves in `state` the one whose
+/// predictive variance σ²(s) is largest; ties go to the earliest. The largest, not a draw in
+/// proportion to σ²: the candidates already come from the task's distribution, so the arg-max
+/// keeps its support and the choice needs no extra random number (a board run and an
+/// in-process run then draw the same states). Costs `m` predictions per episode (on a board,
+/// `m` Predict requests; `summary.json` records `m` as the learner option `active`).
+fn choose_active<T: Task>(
+    task: &mut T,
+    learner: &mut dyn Learner,
+    state_rng: &mut Rng,
+    m: u32,
+    state: &mut [f64],
+    meta: &mut [f64],
+) -> Result<(), LearnError> {
+    let mut cand = vec![0.0; state.len()];
+    let mut best = f64::NEG_INFINITY;
+    for _ in 0..m.max(1) {
+        task.draw_state(state_rng, &mut cand);
+        let var = learner
+            .predict_with_variance(&cand, meta)?
+            .ok_or(ConfigError::NoVariance)?;
+        if var > best {
+            best = var;
+            state.copy_from_slice(&cand);
+        }
+    }
+    if best == f64::NEG_INFINITY {
+        // Every variance was NaN: keep the last candidate rather than a stale state.
+        state.copy_from_slice(&cand);
+    }
+    Ok(())
 }
 
 /// Runs Algorithm 1 for `episodes` episodes on one task and returns the run's record;
