@@ -11,8 +11,9 @@ use std::path::PathBuf;
 /// Options of `metaprim plot`.
 #[derive(Args, Debug, Clone)]
 pub struct PlotArgs {
-    /// Result directories (each with curve.csv); one line per algorithm and directory.
-    #[arg(required = true)]
+    /// Result directories (each with curve.csv); one line per algorithm and directory. None
+    /// for the illustrations `--figure 3` and `--figure 24`.
+    #[arg(required_unless_present = "figure")]
     pub dirs: Vec<PathBuf>,
     /// Output PNG file.
     #[arg(long)]
@@ -33,7 +34,9 @@ pub struct PlotArgs {
     /// t_hit against the ball's velocity towards the robot, from fig14.csv) or 12 (the learned
     /// forehands of the first directory's run 0, from fig12.csv). A `metaprim throw-game`
     /// directory: `intended` (Fig. 19/22, the probability of the intended outcome per
-    /// behaviour; the default) or `games` (Fig. 20, score and throws per game).
+    /// behaviour; the default) or `games` (Fig. 20, score and throws per game). Without a
+    /// directory: 3 (CrKR against GP regression on 1-D samples with costs) or 24 (the DMP
+    /// meta-parameters' effect on the table tennis's hitting movement).
     #[arg(long, value_enum)]
     pub figure: Option<Figure>,
 }
@@ -41,6 +44,12 @@ pub struct PlotArgs {
 /// `--figure`: which figure of a result directory that has several.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Figure {
+    /// Fig. 3: CrKR against GPR on 1-D samples with costs (no directory).
+    #[value(name = "3")]
+    F3,
+    /// Fig. 24: goal, duration and goal velocity of the hitting DMP (no directory).
+    #[value(name = "24")]
+    F24,
     /// Table tennis: a Fig. 12-like picture of learned forehands.
     #[value(name = "12")]
     F12,
@@ -88,6 +97,31 @@ fn run_game(a: &PlotArgs) -> Result<(), String> {
 
 /// Runs `metaprim plot`.
 pub fn run(a: &PlotArgs) -> Result<(), String> {
+    if let Some(f @ (Figure::F3 | Figure::F24)) = a.figure {
+        use crate::report::plot_illustrate;
+        if !a.dirs.is_empty() {
+            return Err(format!(
+                "--figure {f:?} is drawn from the library itself and takes no result directory"
+            ));
+        }
+        if f == Figure::F3 {
+            plot_illustrate::plot_fig3(
+                &a.out,
+                a.title
+                    .as_deref()
+                    .unwrap_or("Fig. 3: CrKR (red, green ± std) against GP regression (grey)"),
+            )?;
+        } else {
+            plot_illustrate::plot_fig24(
+                &a.out,
+                a.title
+                    .as_deref()
+                    .unwrap_or("Fig. 24: the hitting DMP's goal, duration and goal velocity"),
+            )?;
+        }
+        println!("wrote {}", a.out.display());
+        return Ok(());
+    }
     if a.sq_impact_error {
         let title = a
             .title

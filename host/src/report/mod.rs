@@ -12,6 +12,7 @@
 pub mod plot;
 pub mod plot_darts;
 pub mod plot_game;
+pub mod plot_illustrate;
 pub mod plot_tt;
 
 use crate::sim::{Evaluation, Task};
