@@ -101,14 +101,21 @@ fn same_seed_same_files_and_their_format() {
 }
 
 /// The board runs the f32 learner of `--scalar f32`: the files are the same, byte for byte.
-/// 100 episodes (two evaluations after the demonstrations' one), so that hits are stored and
-/// sampled goal velocities reach the WAM's limits (the demonstrations use up to 90 % of them):
-/// the board hands out and stores the clamped sample, and the in-process learner clamps it the
-/// same way (`CrkrLearner::with_limits`). Before it did, the costs differed at about 1e-11.
+/// 100 episodes (two evaluations after the demonstrations' one), so that hits are stored, and a
+/// goal-velocity exploration of 2 rad/s (the default's 0.3 never reaches the limits on this
+/// gun's serves) so that sampled goal velocities reach the WAM's limits (80 of the board's
+/// samples are clamped): the board hands out and stores the clamped sample, and the in-process
+/// learner clamps it the same way (`CrkrLearner::with_limits`). Before it did, the costs
+/// differed at about 1e-11.
 #[test]
 fn a_loopback_board_learns_as_scalar_f32() {
     let (a, b) = (tmp("tt-via"), tmp("tt-f32"));
-    let n = ["--episodes", "100"];
+    let n = [
+        "--episodes",
+        "100",
+        "--exploration-scale",
+        "0.1,0.1,0.1,0.1,0.1,0.1,0.1,2,2,2,2,2,2,2,0.03",
+    ];
     run_to(
         &a,
         &[&n[..], &["--seed", "2", "--via", "loopback"]].concat(),

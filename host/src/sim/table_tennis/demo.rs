@@ -29,8 +29,10 @@
 //! quintic is exactly the moving goal of the goal-velocity DMP, so the hitting DMP's shape
 //! weights come out near zero: the demonstrated hit *is* the variant's goal trajectory.
 //! Each demonstration is then **replayed through the DMP pipeline** with its own
-//! meta-parameters `(g, ġ, t_hit)` and must be a hit ([`Demonstrations::new`] fails otherwise);
-//! its training sample is (the true state at the net, the meta-parameters, the replay's cost).
+//! meta-parameters `(g, ġ, t_hit)` and must be a hit: a serve whose replay misses is skipped
+//! like an infeasible one (the first stroke, the primitives' own, must hit, or
+//! [`Demonstrations::new`] fails); its training sample is (the true state at the net, the
+//! meta-parameters, the replay's cost). Launches the gun cannot serve are skipped too.
 
 use super::ball::{BallModel, Flight, FlightEvent};
 use super::ik;
@@ -183,7 +185,8 @@ pub struct Demonstrations {
     pub primitives: Primitives,
     /// The demonstrations, each replayed and a hit.
     pub demos: Vec<Demonstration>,
-    /// Serves skipped because their stroke was not feasible (module docs, step 4).
+    /// Serves skipped: unplayable launches, strokes that are not feasible (module docs, step
+    /// 4) and replays that miss (step 5).
     pub skipped: usize,
 }
 
@@ -198,30 +201,43 @@ impl Demonstrations {
     /// [`Demonstrations::new`] for the serves of `gun`.
     pub fn new_from(model: &BallModel, gun: &Gun) -> Result<Self, TtError> {
         let mut rng = Rng::new(DEMO_SEED);
-        let mut metas: Vec<(Serve, HitMeta)> = Vec::new();
+        let mut primitives: Option<Primitives> = None;
+        let mut demos = Vec::with_capacity(N_DEMOS);
         let mut skipped = 0;
         for _ in 0..200 {
-            if metas.len() == N_DEMOS {
+            if demos.len() == N_DEMOS {
                 break;
             }
-            let serve = Serve::draw_from(model, gun, &mut rng)?;
-            match demonstrated_meta(model, &serve) {
-                Ok(m) => metas.push((serve, m)),
-                Err(TtError::IkFailed) => skipped += 1,
+            let serve = match Serve::draw_from(model, gun, &mut rng) {
+                Ok(s) => s,
+                Err(TtError::BadServe) => {
+                    skipped += 1;
+                    continue;
+                }
                 Err(e) => return Err(e),
-            }
-        }
-        if metas.len() < N_DEMOS {
-            return Err(TtError::IkFailed);
-        }
-        let primitives = fit_from(&metas[0].1)?;
-        let mut demos = Vec::with_capacity(N_DEMOS);
-        for (serve, m) in metas {
+            };
+            let m = match demonstrated_meta(model, &serve) {
+                Ok(m) => m,
+                Err(TtError::IkFailed) => {
+                    skipped += 1;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
+            let prims = match &primitives {
+                Some(p) => p,
+                None => primitives.insert(fit_from(&m)?),
+            };
             let (meta, clamped) = clamp_meta(&m.to_array())?;
             let hm = HitMeta::from_slice(&meta)?;
-            let outcome = run_episode(&primitives, model, &serve, &hm, clamped, None)?;
+            let outcome = run_episode(prims, model, &serve, &hm, clamped, None)?;
             if !outcome.hit {
-                return Err(TtError::DemonstrationMissed);
+                if demos.is_empty() {
+                    // The primitives' own stroke must hit: nothing else can.
+                    return Err(TtError::DemonstrationMissed);
+                }
+                skipped += 1;
+                continue;
             }
             demos.push(Demonstration {
                 serve,
@@ -229,6 +245,12 @@ impl Demonstrations {
                 meta,
                 outcome,
             });
+        }
+        let Some(primitives) = primitives else {
+            return Err(TtError::IkFailed);
+        };
+        if demos.len() < N_DEMOS {
+            return Err(TtError::IkFailed);
         }
         Ok(Self {
             primitives,

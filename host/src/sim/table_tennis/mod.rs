@@ -34,20 +34,22 @@
 //! episodes can run on several threads.
 //!
 //! # Measured (see `initial_policy_report` in this file's tests)
-//! `cargo test --release -p metaprim-host --lib sim::table_tennis::tests::initial_policy_report
+//! `cargo test -p metaprim-host --lib sim::table_tennis::tests::initial_policy_report
 //! -- --ignored --nocapture` runs the mean of the five demonstrations' meta-parameters (and,
 //! per serve, the nearest demonstration's) on 200 serves and prints the miss rate, the mean
 //! cost and the time per episode. Measured (200 serves from `Rng::new(2024)`):
 //!
 //! | initial policy | miss rate | return rate | mean cost | median | max |
 //! |---|---|---|---|---|---|
-//! | mean of the 5 demonstrations | 0.780 | 0.220 | 0.142 m | 0.139 m | 0.276 m |
-//! | nearest demonstration (noisy state) | 0.645 | 0.355 | 0.114 m | 0.106 m | 0.280 m |
+//! | mean of the 5 demonstrations | 0.990 | 0.000 | 0.423 m | 0.412 m | 0.747 m |
+//! | nearest demonstration (noisy state) | 0.915 | 0.075 | 0.266 m | 0.263 m | 0.656 m |
 //!
-//! The paper reports about 95 % misses at the start, by about 50 cm (sec. 3.3, Fig. 15): our
-//! gun's distribution is narrower than the paper's (unstated) one, so a fixed stroke misses
-//! less often and by less. Time per episode (release, no trace): 2.7 ms of CPU (11.8 ms wall
-//! on a 2-core machine at load average ≈ 10); most of it is the DMPs' forcing terms.
+//! The paper reports about 95 % misses at the start, by about 50 cm (sec. 3.3, Fig. 15). The
+//! study's start is CrKR's mean over the five demonstrations (a kernel-weighted blend, closer
+//! to the nearest one): 96-100 % misses of the 25 test serves, by about 23 cm on average (see
+//! [`serve`] for the gun's width and why it is not wider). Time per episode (test profile, no
+//! trace): 3.2 ms of CPU (9.7 ms wall on the shared 2-core machine at load average ≈ 3);
+//! most of it is the DMPs' forcing terms.
 
 pub mod ball;
 pub mod demo;
@@ -223,7 +225,7 @@ impl TableTennis {
         &self.config
     }
 
-    /// Draws a serve from the gun ([`serve`]).
+    /// Draws a serve from the gun ([`serve`], [`Serve::draw_from`]).
     pub fn draw_serve(&self, rng: &mut Rng) -> Result<Serve, TtError> {
         Serve::draw_from(&self.config.ball, &self.config.gun, rng)
     }

@@ -3,17 +3,33 @@
 //!
 //! The gun stands behind the opponent's end line and shoots the ball straight over the net (no
 //! bounce on the opponent's half) so that it bounces once on the robot's half and rises into
-//! the robot's forehand. The launch is drawn uniformly and independently per component (a
-//! choice; the paper gives no distribution):
+//! the robot's forehand. The launch is drawn uniformly and independently per component, and a
+//! launch that is not a playable serve (into the net, long, a second bounce before the hitting
+//! plane: about 7 % of them) is drawn again, so the distribution is the box below conditioned
+//! on playability (a choice; the paper gives no distribution):
 //!
 //! | component | range | unit |
 //! |---|---|---|
-//! | x (across, + = robot's forehand) | [0.00, 0.20] | m |
+//! | x (across, + = robot's forehand) | [-0.10, 0.30] | m |
 //! | y (along the table) | 1.60 (fixed: the muzzle's plane, 23 cm behind the end line) | m |
-//! | z (height above the floor) | [1.10, 1.20] | m |
-//! | vx | [0.30, 0.70] | m/s |
-//! | vy (towards the robot) | [-6.4, -5.6] | m/s |
-//! | vz | [1.5, 2.0] | m/s |
+//! | z (height above the floor) | [1.05, 1.25] | m |
+//! | vx | [0.10, 0.90] | m/s |
+//! | vy (towards the robot) | [-7.2, -4.8] | m/s |
+//! | vz | [1.25, 2.25] | m/s |
+//!
+//! **Why this wide.** The paper's five demonstrations alone miss about 95 % of the serves, by
+//! about 50 cm on average (sec. 3.3, Fig. 15): its serves vary far more than five strokes
+//! cover. The first gun here (x [0, 0.2] m, z [1.1, 1.2] m, vx [0.3, 0.7], vy [-6.4, -5.6],
+//! vz [1.5, 2.0] m/s; [`Gun::narrow`]) left only 24-48 % misses by 8-10 cm. This one is that
+//! box twice as wide in x, z, vx and vz and three times in vy: a ball gun whose muzzle
+//! wanders over 40 cm across and 20 cm in height, aiming 0.1-0.9 m/s sideways, with serve
+//! speeds of 4.8-7.2 m/s (slow to medium serves) and 1.25-2.25 m/s of lift. The ball then
+//! crosses the hitting plane over about 0.9 m across and 0.4-1.2 m high, so the five strokes'
+//! timing and reach no longer cover it: they miss 96 % of the 25 test serves (seed 5), by
+//! 23 cm on average. Wider still (the first box three times wider in every range) the five
+//! strokes miss all of them by 24 cm, 17 % of the launches are unplayable and CrKR reaches only
+//! 40-52 % hits in 3 000 episodes (BENCHMARKS.md, issue 11): the paper's 50 cm is not reached
+//! with a gun CrKR can still learn in a few thousand episodes.
 //!
 //! A test checks on 2000 serves that every one clears the net, bounces exactly once on the
 //! robot's half before it reaches the hitting plane [`HIT_PLANE_Y_M`], and crosses that plane
@@ -30,24 +46,27 @@ use metaprim_core::Rng;
 /// `y` of the gun's muzzle, m.
 pub const GUN_Y_M: f64 = 1.60;
 /// Range of the launch `x`, m.
-pub const GUN_X_M: (f64, f64) = (0.0, 0.20);
+pub const GUN_X_M: (f64, f64) = (-0.10, 0.30);
 /// Range of the launch height, m.
-pub const GUN_Z_M: (f64, f64) = (1.10, 1.20);
+pub const GUN_Z_M: (f64, f64) = (1.05, 1.25);
 /// Range of the launch `vx`, m/s.
-pub const GUN_VX_M_S: (f64, f64) = (0.30, 0.70);
+pub const GUN_VX_M_S: (f64, f64) = (0.10, 0.90);
 /// Range of the launch `vy`, m/s.
-pub const GUN_VY_M_S: (f64, f64) = (-6.4, -5.6);
+pub const GUN_VY_M_S: (f64, f64) = (-7.2, -4.8);
 /// Range of the launch `vz`, m/s.
-pub const GUN_VZ_M_S: (f64, f64) = (1.5, 2.0);
+pub const GUN_VZ_M_S: (f64, f64) = (1.25, 2.25);
 
 /// The hitting plane `y`, m: where the demonstrations meet the ball (after Mülling et al.'s
 /// "virtual hitting plane"; a choice: 33 cm behind the robot's end line, where the served balls
 /// are near the top of their bounce).
 pub const HIT_PLANE_Y_M: f64 = ROBOT_END_Y_M - 0.33;
 /// The forehand region's `x` range at the hitting plane, m (what every serve must pass).
-pub const HIT_REGION_X_M: (f64, f64) = (0.10, 0.80);
+pub const HIT_REGION_X_M: (f64, f64) = (-0.10, 0.95);
 /// The forehand region's height range at the hitting plane, m.
-pub const HIT_REGION_Z_M: (f64, f64) = (0.85, 1.35);
+pub const HIT_REGION_Z_M: (f64, f64) = (0.35, 1.30);
+
+/// Launches [`Serve::draw_from`] draws at most for one playable serve.
+pub const MAX_SERVE_DRAWS: usize = 100;
 
 /// Integration step of the serve's analysis, s (the episode uses the same).
 pub const SERVE_STEP_S: f64 = 1e-3;
@@ -108,6 +127,19 @@ impl Gun {
         }
     }
 
+    /// The first, narrower gun (x [0, 0.2] m, z [1.1, 1.2] m, vx [0.3, 0.7] m/s, vy [-6.4,
+    /// -5.6] m/s, vz [1.5, 2.0] m/s; module docs): the five demonstrations alone miss only
+    /// 24-48 % of its serves.
+    pub fn narrow() -> Self {
+        Self {
+            x_m: (0.0, 0.20),
+            z_m: (1.10, 1.20),
+            vx_m_s: (0.30, 0.70),
+            vy_m_s: (-6.4, -5.6),
+            vz_m_s: (1.5, 2.0),
+        }
+    }
+
     /// Whether every range is finite with `lo <= hi`.
     pub fn is_valid(&self) -> bool {
         [self.x_m, self.z_m, self.vx_m_s, self.vy_m_s, self.vz_m_s]
@@ -122,17 +154,27 @@ impl Serve {
         Self::draw_from(model, &Gun::default(), rng)
     }
 
-    /// Draws a launch from `gun`'s distribution and analyses it ([`Serve::from_launch`]).
+    /// Draws a launch from `gun`'s distribution and analyses it ([`Serve::from_launch`]); a
+    /// launch that is not a playable serve is drawn again (the distribution conditioned on
+    /// playability), at most [`MAX_SERVE_DRAWS`] times. Errors: the last launch's, if none of
+    /// them is playable.
     pub fn draw_from(model: &BallModel, gun: &Gun, rng: &mut Rng) -> Result<Self, TtError> {
-        let launch = [
-            rng.uniform(gun.x_m.0, gun.x_m.1),
-            GUN_Y_M,
-            rng.uniform(gun.z_m.0, gun.z_m.1),
-            rng.uniform(gun.vx_m_s.0, gun.vx_m_s.1),
-            rng.uniform(gun.vy_m_s.0, gun.vy_m_s.1),
-            rng.uniform(gun.vz_m_s.0, gun.vz_m_s.1),
-        ];
-        Self::from_launch(model, &launch)
+        let mut last = TtError::BadServe;
+        for _ in 0..MAX_SERVE_DRAWS {
+            let launch = [
+                rng.uniform(gun.x_m.0, gun.x_m.1),
+                GUN_Y_M,
+                rng.uniform(gun.z_m.0, gun.z_m.1),
+                rng.uniform(gun.vx_m_s.0, gun.vx_m_s.1),
+                rng.uniform(gun.vy_m_s.0, gun.vy_m_s.1),
+                rng.uniform(gun.vz_m_s.0, gun.vz_m_s.1),
+            ];
+            match Self::from_launch(model, &launch) {
+                Ok(s) => return Ok(s),
+                Err(e) => last = e,
+            }
+        }
+        Err(last)
     }
 
     /// A serve from any launch state: flies it and checks that it is a serve the robot can
@@ -252,6 +294,42 @@ mod tests {
         // see movement.rs).
         assert!(tl.1 < -0.2, "launch times {tl:?}");
         assert!(th.0 > 0.2 && th.1 < 0.8, "hitting-plane times {th:?}");
+    }
+
+    /// The share of the default gun's raw launches that are not playable (and so drawn again):
+    /// the module docs' "about 7 %", measured on 2000 launches.
+    #[test]
+    fn few_launches_are_redrawn() {
+        let (m, g) = (BallModel::default(), Gun::default());
+        let mut rng = Rng::new(12);
+        let bad = (0..2000)
+            .filter(|_| {
+                let l = [
+                    rng.uniform(g.x_m.0, g.x_m.1),
+                    GUN_Y_M,
+                    rng.uniform(g.z_m.0, g.z_m.1),
+                    rng.uniform(g.vx_m_s.0, g.vx_m_s.1),
+                    rng.uniform(g.vy_m_s.0, g.vy_m_s.1),
+                    rng.uniform(g.vz_m_s.0, g.vz_m_s.1),
+                ];
+                Serve::from_launch(&m, &l).is_err()
+            })
+            .count();
+        assert!((60..=200).contains(&bad), "{bad} of 2000 unplayable");
+        // The narrow gun's launches are all playable.
+        let mut rng = Rng::new(12);
+        let n = Gun::narrow();
+        assert!((0..500).all(|_| {
+            let l = [
+                rng.uniform(n.x_m.0, n.x_m.1),
+                GUN_Y_M,
+                rng.uniform(n.z_m.0, n.z_m.1),
+                rng.uniform(n.vx_m_s.0, n.vx_m_s.1),
+                rng.uniform(n.vy_m_s.0, n.vy_m_s.1),
+                rng.uniform(n.vz_m_s.0, n.vz_m_s.1),
+            ];
+            Serve::from_launch(&m, &l).is_ok()
+        }));
     }
 
     #[test]

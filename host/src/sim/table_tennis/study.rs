@@ -74,39 +74,49 @@ pub const MIN_COST_M: f64 = 1e-6;
 /// (`serve_spread_report` in this file's tests), with the observation noise added in
 /// quadrature (σ 1 cm, 5 cm/s). `y` is 0 for every serve (the net's plane): its spread is the
 /// noise alone.
-pub const STATE_SPREAD: [f64; STATE_DIM] = [0.0661, 0.0100, 0.0499, 0.1033, 0.1930, 0.1594];
+pub const STATE_SPREAD: [f64; STATE_DIM] = [0.1319, 0.0100, 0.0972, 0.1878, 0.5416, 0.3515];
 
 /// CrKR's kernel bandwidths per state dimension, "according to typical values for the input"
-/// (paper sec. 3.3): twice the [`STATE_SPREAD`] of each, so the five demonstrations and the
-/// later hits are kernel neighbours across the serve distribution while serves several σ apart
-/// are told apart. Except `y`: every serve is at the net's plane (y = 0), so its 1 cm spread is
-/// pure observation noise and carries no information; a width of 1 m makes the kernel ignore
-/// it. Probes (2 runs x 600 episodes, seed 5, evaluations every 100; the `tuning` test of this
-/// file): at one spread the five demonstrations alone hit 28 % of the test serves and the runs
-/// reached 36 % / 48 % (exploration 0.03, 0.3, 0.01) or 68 % / 76 % (0.1, 0.3, 0.03); at two
-/// spreads the demonstrations alone hit 76 % and the runs reached 100 % / 88 % with
-/// [`EXPLORATION`]; at 1.5 spreads 64 % → 88 % / 80 %. The wider kernel lets the five strokes
-/// and every stored hit generalise over the serve distribution instead of falling back to the
-/// first demonstration's stroke (the prior mean) a little off each one.
+/// (paper sec. 3.3): 3.5 times the [`STATE_SPREAD`] of each, so the five demonstrations and
+/// the later hits are kernel neighbours across the serve distribution while serves several σ
+/// apart are still told apart. Except `y`: every serve is at the net's plane (y = 0), so its
+/// 1 cm spread is pure observation noise and carries no information; a width of 1 m makes the
+/// kernel ignore it.
+///
+/// Probes on the default gun (2 runs, seed 5, evaluations every 100 episodes; the `tuning`
+/// test of this file, BENCHMARKS.md issue 11): the five demonstrations alone hit 4 % of the
+/// test serves at 3 and 3.5 spreads; with [`EXPLORATION`] the runs reached 84 % / 92 % hits
+/// after 3 000 episodes at 3 spreads and 92 % / 96 % after 4 000 at 3.5 spreads; at 2 spreads
+/// (and a t_hit exploration of 0.04 s) 72 % / 68 % after 3 000. A narrower kernel starts worse
+/// (it falls back to the first demonstration's stroke, the prior mean, a little away from each
+/// demonstration) and learns far more slowly: on a gun twice the narrow one
+/// ([`super::serve::Gun::narrow`]) in every range, one spread started at 8 % hits, 35 cm, and
+/// reached only 20 % / 24 % in 3 000 episodes, against 16 % → 88 % / 96 % at three spreads.
+/// On the narrow gun two spreads were best (the earlier default).
 pub const BANDWIDTHS: [f64; STATE_DIM] = [
-    2.0 * STATE_SPREAD[0],
+    3.5 * STATE_SPREAD[0],
     1.0,
-    2.0 * STATE_SPREAD[2],
-    2.0 * STATE_SPREAD[3],
-    2.0 * STATE_SPREAD[4],
-    2.0 * STATE_SPREAD[5],
+    3.5 * STATE_SPREAD[2],
+    3.5 * STATE_SPREAD[3],
+    3.5 * STATE_SPREAD[4],
+    3.5 * STATE_SPREAD[5],
 ];
 
 /// Exploration scale per meta-parameter `[g (7, rad), ġ (7, rad/s), t_hit (s)]`, "according to
 /// typical values for the output" (paper sec. 3.3): it multiplies CrKR's σ(s) (between √λ ≈ 0.7
-/// and √(1 + λ) ≈ 1.2). 0.06 rad on each joint goal moves the paddle 2-4 cm (the WAM's links are
-/// 0.3-0.55 m long), about half the paddle's 7.5 cm radius; 0.3 rad/s on each goal velocity is
-/// about 5-10 % of the WAM's velocity limits (about 2-6 rad/s) and moves the paddle's path near
-/// the hitting instant by a few mm; 0.02 s on t_hit shifts the meeting point by 6-8 cm along
-/// the ball's path (the ball moves at 3-4 m/s there). Probes (see [`BANDWIDTHS`]): half of it
-/// learnt more slowly at one spread; 0.1 rad, 0.03 s reached about the same as this at two.
+/// and √(1 + λ) ≈ 1.2). 0.1 rad on each joint goal moves the paddle 3-6 cm (the WAM's links are
+/// 0.3-0.55 m long), somewhat less than the paddle's 7.5 cm radius; 0.3 rad/s on each goal
+/// velocity is about 5-10 % of the WAM's velocity limits (about 2-6 rad/s) and moves the
+/// paddle's path near the hitting instant by a few mm; 0.03 s on t_hit shifts the meeting point
+/// by 9-12 cm along the ball's path (the ball moves at 3-4 m/s there). Wide exploration is what
+/// finds hits when the policy misses by decimetres and only hits update it. Probes (see
+/// [`BANDWIDTHS`]): on the gun twice the narrow one, at two spreads, 0.06 rad, 0.3 rad/s,
+/// 0.02 s (the narrow gun's default) reached 84 % / 76 % hits in 2 000 episodes, never 90 %;
+/// this reached 90 % after 1 900 and 900 episodes and stood at 92 % / 88 % after 3 000; half
+/// of the narrow default (0.03, 0.15, 0.01) reached 24 % / 20 % in 3 000. 0.12 rad, 0.04 s on the default
+/// gun at 3 spreads: 88 % / 92 % after 4 000, no better than this.
 pub const EXPLORATION: [f64; META_DIM] = [
-    0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.02,
+    0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.03,
 ];
 
 /// The learner defaults of the table-tennis study: CrKR with λ 0.5 (the paper's), the
@@ -522,18 +532,15 @@ impl Task for TtTask {
     fn state_bounds(&self) -> &[(f64, f64)] {
         &self.bounds
     }
-    /// Draws a serve, keeps it, and writes its observed state (module docs). A draw the gun
-    /// cannot serve (none in 2000 test serves) is drawn again, up to 100 times; after that the
-    /// first demonstration's serve is kept.
+    /// Draws a serve, keeps it, and writes its observed state (module docs). The gun redraws
+    /// unplayable launches itself ([`Serve::draw_from`]); should 100 launches in a row be
+    /// unplayable (about 7 % are, so never in practice), the first demonstration's serve is
+    /// kept.
     fn draw_state(&mut self, rng: &mut Rng, out: &mut [f64]) {
-        let mut serve = None;
-        for _ in 0..100 {
-            if let Ok(s) = self.tt.draw_serve(rng) {
-                serve = Some(s);
-                break;
-            }
-        }
-        let s = serve.unwrap_or(self.tt.demonstration_details().demos[0].serve);
+        let s = self
+            .tt
+            .draw_serve(rng)
+            .unwrap_or(self.tt.demonstration_details().demos[0].serve);
         let st = self.tt.state_of(&s, rng);
         for (o, v) in out.iter_mut().zip(st) {
             *o = v;
@@ -746,10 +753,12 @@ mod tests {
         assert_eq!(task.eval_points(120), vec![0, 50, 100, 120]);
     }
 
-    /// A reduced Fig. 15: CrKR with the defaults, 2 runs x 300 episodes (8 s in a debug
-    /// build); the mean hit rate on the test serves rises and their mean cost falls. Measured
-    /// (mean of the 2 runs at episodes 0, 50, ..., 300): hit rates 0.76, 0.86, 0.94, 0.94,
-    /// 0.94, 0.94, 0.94; mean costs 0.077, 0.082, 0.079, 0.079, 0.073, 0.065, 0.058 m.
+    /// A reduced Fig. 15: CrKR with the defaults, 2 runs x 600 episodes (about 5 s in the test
+    /// profile); the mean hit rate on the test serves rises from the five demonstrations' 4 %
+    /// and their mean cost falls. Measured (mean of the 2 runs at episodes 0, 50, ..., 600):
+    /// hit rates 0.04, 0.10, 0.12, 0.12, 0.28, 0.38, 0.54, 0.56, 0.64, 0.66, 0.70, 0.76, 0.74;
+    /// mean costs 0.226, 0.216, 0.210, 0.185, 0.159, 0.148, 0.130, 0.119, 0.112, 0.100,
+    /// 0.096, 0.087, 0.081 m (at 1 000 episodes: 0.82, 0.056 m).
     #[test]
     fn crkr_learns_to_hit() {
         let tt = TableTennis::new(TtConfig::default()).unwrap();
@@ -760,7 +769,7 @@ mod tests {
         };
         let spec = StudySpec {
             runs: 2,
-            episodes: 300,
+            episodes: 600,
             seed,
             learner: learner_defaults(),
             label: None,
@@ -781,8 +790,8 @@ mod tests {
         let (first, last) = (curve(0), 0.5 * (curve(n - 1) + curve(n - 2)));
         let all: Vec<(f64, f64)> = (0..n).map(|k| (curve(k), cost(k))).collect();
         println!("hit rate, mean cost: {all:?}");
-        assert!(last >= first + 0.08, "{all:?}");
-        assert!(cost(n - 1) <= 0.85 * cost(0), "{all:?}");
+        assert!(last >= first + 0.3, "{all:?}");
+        assert!(cost(n - 1) <= 0.7 * cost(0), "{all:?}");
         // Fig. 14's shape: a faster ball is met sooner (only the last evaluation has it).
         for r in &st.runs {
             assert!(r.evals[..n - 1].iter().all(|e| e.1.fig14.is_none()));
@@ -794,10 +803,14 @@ mod tests {
         }
     }
 }
-/// The probes behind [`BANDWIDTHS`] and [`EXPLORATION`]: `GE=0.06 VE=0.3 TE=0.02 BW=2 EP=600
-/// cargo test -p metaprim-host --lib sim::table_tennis::study::tuning -- --ignored
-/// --nocapture` (joint-goal, goal-velocity and t_hit exploration, bandwidths in state spreads,
-/// episodes) prints each run's hit rate / mean cost every 100 episodes.
+/// The probes behind [`BANDWIDTHS`] and [`EXPLORATION`]: `GUN=2 GVY=3 GE=0.1 VE=0.3 TE=0.03
+/// BW=3.5 EP=4000 cargo test -p metaprim-host --lib sim::table_tennis::study::tuning --
+/// --ignored --nocapture` (the gun: [`super::serve::Gun::narrow`] with every range scaled by
+/// `GUN` (default 2), or per range by `GX`, `GZ`, `GVX`, `GVY` (default 1.5 `GUN`), `GVZ`;
+/// joint-goal, goal-velocity and t_hit
+/// exploration; bandwidths in measured state spreads; episodes) prints the gun's unplayable
+/// share, each run's start and its hit rate / mean cost every 100 episodes (2 runs, seed 5).
+/// The defaults are the study's.
 #[cfg(test)]
 mod tuning {
     use super::*;
@@ -811,8 +824,43 @@ mod tuning {
                 .and_then(|v| v.parse().ok())
                 .unwrap_or(d)
         };
-        let (ge, ve, te, bw) = (f("GE", 0.06), f("VE", 0.3), f("TE", 0.02), f("BW", 2.0));
-        let gun = super::super::serve::Gun::default().scaled(f("GUN", 1.0));
+        let (ge, ve, te, bw) = (f("GE", 0.1), f("VE", 0.3), f("TE", 0.03), f("BW", 3.5));
+        let k = f("GUN", 2.0);
+        let g0 = super::super::serve::Gun::narrow();
+        let sc = |r: (f64, f64), k: f64| {
+            let (m, h) = (0.5 * (r.0 + r.1), 0.5 * (r.1 - r.0) * k);
+            (m - h, m + h)
+        };
+        let gun = super::super::serve::Gun {
+            x_m: sc(g0.x_m, f("GX", k)),
+            z_m: sc(g0.z_m, f("GZ", k)),
+            vx_m_s: sc(g0.vx_m_s, f("GVX", k)),
+            vy_m_s: sc(g0.vy_m_s, f("GVY", 1.5 * k)),
+            vz_m_s: sc(g0.vz_m_s, f("GVZ", k)),
+        };
+        {
+            let tt = TableTennis::new(TtConfig {
+                gun,
+                ..TtConfig::default()
+            })
+            .unwrap();
+            let mut rng = Rng::new(3);
+            let (mut bad, mut xs, mut zs) = (0, (9.0f64, -9.0f64), (9.0f64, -9.0f64));
+            for _ in 0..1000 {
+                match super::super::serve::Serve::draw_from(&tt.config().ball, &gun, &mut rng) {
+                    Ok(s) => {
+                        let h = s.at_hit_plane();
+                        xs = (xs.0.min(h[0]), xs.1.max(h[0]));
+                        zs = (zs.0.min(h[2]), zs.1.max(h[2]));
+                    }
+                    Err(_) => bad += 1,
+                }
+            }
+            println!(
+                "unplayable {bad}/1000, hit plane x {xs:?} z {zs:?}, demo skipped {}",
+                tt.demonstration_details().skipped
+            );
+        }
         let tt = TableTennis::new(TtConfig {
             gun,
             ..TtConfig::default()
