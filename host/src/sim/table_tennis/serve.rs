@@ -28,7 +28,8 @@
 //! timing and reach no longer cover it: they miss 96 % of the 25 test serves (seed 5), by
 //! 23 cm on average. Wider still (the first box three times wider in every range) the five
 //! strokes miss all of them by 24 cm, 17 % of the launches are unplayable and CrKR reaches only
-//! 40-52 % hits in 3 000 episodes (BENCHMARKS.md, issue 11): the paper's 50 cm is not reached
+//! 36-52 % hits in 3 000 episodes; with vy four times wider instead of three they miss all by
+//! 35 cm, and CrKR reaches 48 % / 24 % in 4 000 (BENCHMARKS.md, issue 11): the paper's 50 cm is not reached
 //! with a gun CrKR can still learn in a few thousand episodes.
 //!
 //! A test checks on 2000 serves that every one clears the net, bounces exactly once on the

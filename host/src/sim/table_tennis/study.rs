@@ -86,8 +86,8 @@ pub const STATE_SPREAD: [f64; STATE_DIM] = [0.1319, 0.0100, 0.0972, 0.1878, 0.54
 /// Probes on the default gun (2 runs, seed 5, evaluations every 100 episodes; the `tuning`
 /// test of this file, BENCHMARKS.md issue 11): the five demonstrations alone hit 4 % of the
 /// test serves at 3 and 3.5 spreads; with [`EXPLORATION`] the runs reached 84 % / 92 % hits
-/// after 3 000 episodes at 3 spreads and 92 % / 96 % after 4 000 at 3.5 spreads; at 2 spreads
-/// (and a t_hit exploration of 0.04 s) 72 % / 68 % after 3 000. A narrower kernel starts worse
+/// after 3 000 episodes at 3 spreads and 88 % / 96 % after 4 000 at 3.5 spreads; at 2 spreads
+/// (and a t_hit exploration of 0.04 s) 68 % / 76 % after 3 000. A narrower kernel starts worse
 /// (it falls back to the first demonstration's stroke, the prior mean, a little away from each
 /// demonstration) and learns far more slowly: on a gun twice the narrow one
 /// ([`super::serve::Gun::narrow`]) in every range, one spread started at 8 % hits, 35 cm, and
@@ -847,7 +847,16 @@ mod tuning {
             let mut rng = Rng::new(3);
             let (mut bad, mut xs, mut zs) = (0, (9.0f64, -9.0f64), (9.0f64, -9.0f64));
             for _ in 0..1000 {
-                match super::super::serve::Serve::draw_from(&tt.config().ball, &gun, &mut rng) {
+                // One raw launch each ([`Serve::draw_from`] would redraw the unplayable ones).
+                let launch = [
+                    rng.uniform(gun.x_m.0, gun.x_m.1),
+                    GUN_Y_M,
+                    rng.uniform(gun.z_m.0, gun.z_m.1),
+                    rng.uniform(gun.vx_m_s.0, gun.vx_m_s.1),
+                    rng.uniform(gun.vy_m_s.0, gun.vy_m_s.1),
+                    rng.uniform(gun.vz_m_s.0, gun.vz_m_s.1),
+                ];
+                match Serve::from_launch(&tt.config().ball, &launch) {
                     Ok(s) => {
                         let h = s.at_hit_plane();
                         xs = (xs.0.min(h[0]), xs.1.max(h[0]));
