@@ -15,14 +15,24 @@
 //! - `probs.csv`, the transition matrix each decision used: `run,throw,behaviour,outcome,p` with
 //!   `throw` counted over the run's games, from 0, and `outcome` 1..3 or 0 = miss;
 //! - `summary.json` (`summary`).
+//!
+//! With `--via`, each run's CrKR policy lives on a board (sample, observe and the strategy's
+//! mean and variance per behaviour, a Predict request, all through the [`Learner`] trait:
+//! [`LearnerBehaviour`]); the files are those of `--scalar f32` in process, byte for byte. The
+//! board link's traffic per throw goes to stderr.
+//!
+//! [`Learner`]: crate::learn::Learner
 
-use super::args::{with_threads, StudyArgs};
-use crate::learn::{derive_seed, stream};
+use super::args::{with_threads, BoardArgs, StudyArgs};
+use crate::learn::remote::{Boards, RemoteCrkr};
+use crate::learn::{derive_seed, stream, Scalar};
+use crate::link::Via;
 use crate::report;
 use crate::sim::throw_game::biorob::BiorobSim;
-use crate::sim::throw_game::game::Thrower;
+use crate::sim::throw_game::game::{self, Thrower};
 use crate::sim::throw_game::game::{
-    CrkrBehaviour, CrkrBehaviourOptions, GameRecord, MissModel, Player, PlayerConfig, ThrowRecord,
+    CrkrBehaviourOptions, GameRecord, LearnerBehaviour, MissModel, Player, PlayerConfig,
+    ThrowRecord,
 };
 use crate::sim::throw_game::ThrowGameSim;
 use clap::{Args, ValueEnum};
@@ -30,6 +40,8 @@ use core::fmt::Write as _;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
 
 /// Largest `--games` per run.
 pub const MAX_GAMES: usize = 1000;
@@ -88,6 +100,12 @@ pub struct ThrowGameArgs {
     /// CrKR λ [default: the behaviour level's].
     #[arg(long)]
     pub lambda: Option<f64>,
+    /// CrKR scalar type (default f64; f32 is the board's, and the default with --via).
+    #[arg(long, value_enum)]
+    pub scalar: Option<Scalar>,
+    /// The board link.
+    #[command(flatten)]
+    pub board: BoardArgs,
     /// Output directory.
     #[arg(long, default_value = "throw-game-out")]
     pub out: PathBuf,
@@ -159,6 +177,25 @@ pub fn check(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
     Ok(cfg)
 }
 
+/// The scalar the behaviour level computes in, after checking the board options against it
+/// ([`BoardArgs::check`]: f32 with `--via`, which refuses `--scalar f64`, and a capacity the
+/// board holds).
+pub fn scalar(a: &ThrowGameArgs, opts: &CrkrBehaviourOptions) -> Result<Scalar, String> {
+    let mut spec = crate::sim::throw_game::task::learner_defaults();
+    spec.crkr = opts.crkr_options();
+    spec.scalar = a.scalar.unwrap_or_default();
+    a.board.check(&mut spec, a.scalar.is_some())?;
+    Ok(spec.scalar)
+}
+
+/// Where the runs' behaviour learners live.
+enum LearnerAt {
+    /// In process, at this scalar.
+    InProcess(Scalar),
+    /// On boards behind a link.
+    Board(Arc<Boards>),
+}
+
 /// Seed stream of the BioRob's reproducibility noise, per run (beside [`stream`]'s; a number
 /// of its own so it can never coincide with theirs).
 const ROBOT_NOISE: u64 = 101;
@@ -172,18 +209,50 @@ fn robot_for(robot: ThrowRobot, seed: u64, r: u64) -> Box<dyn Thrower> {
     }
 }
 
+/// Run `r`'s behaviour learner, seeded with `derive_seed(seed, LEARNER, r)` in process or on a
+/// board alike.
+fn learner_for(
+    at: &LearnerAt,
+    sim: &dyn Thrower,
+    opts: &CrkrBehaviourOptions,
+    seed: u64,
+    r: u64,
+) -> Result<LearnerBehaviour, String> {
+    let lseed = derive_seed(seed, stream::LEARNER, r);
+    let e = |e: &dyn std::fmt::Display| format!("run {r}: {e}");
+    match at {
+        LearnerAt::InProcess(scalar) => {
+            LearnerBehaviour::crkr(sim, opts, *scalar, lseed).map_err(|x| e(&x))
+        }
+        LearnerAt::Board(boards) => {
+            let demo = [game::demonstration(sim).map_err(|x| e(&x))?];
+            let l = RemoteCrkr::new(
+                boards,
+                r,
+                &opts.crkr_options(),
+                &demo,
+                &sim.learner_limits(),
+                lseed,
+            )
+            .map_err(|x| e(&x))?;
+            LearnerBehaviour::new(Box::new(l), opts.exploration_scale).map_err(|x| e(&x))
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn play_run(
     robot: ThrowRobot,
     cfg: PlayerConfig,
     opts: &CrkrBehaviourOptions,
+    at: &LearnerAt,
     seed: u64,
     r: u64,
     games: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<RunResult, String> {
     let mut sim = robot_for(robot, seed, r);
-    let mut learner = CrkrBehaviour::new(&*sim, opts, derive_seed(seed, stream::LEARNER, r))
-        .map_err(|e| e.to_string())?;
+    let mut learner = learner_for(at, &*sim, opts, seed, r)?;
     let mut player = Player::new(cfg).map_err(|e| e.to_string())?;
     let mut out = Vec::with_capacity(games);
     for _ in 0..games {
@@ -272,6 +341,7 @@ fn summary(
     a: &ThrowGameArgs,
     cfg: &PlayerConfig,
     opts: &CrkrBehaviourOptions,
+    scalar: Scalar,
     runs: &[RunResult],
 ) -> Value {
     let g = a.games;
@@ -322,6 +392,7 @@ fn summary(
                 "max_throws": cfg.max_throws,
             },
             "behaviour": format!("{opts:?}"),
+            "scalar": match scalar { Scalar::F64 => "f64", Scalar::F32 => "f32" },
         },
         "runs": per_run,
         "mean": {
@@ -347,18 +418,65 @@ fn summary(
 pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
     let cfg = check(a)?;
     let opts = behaviour_options(a)?;
+    let scalar = scalar(a, &opts)?;
     report::check_out(&a.out, a.study.force, true)?;
     let (runs, seed, games, robot) = (a.study.runs, a.study.seed, a.games, a.robot);
+    let at = match &a.board.via {
+        None => LearnerAt::InProcess(scalar),
+        Some(via) => LearnerAt::Board(Boards::new(
+            via.clone(),
+            a.board.link_faults,
+            opts.capacity,
+            seed,
+            // As the other tasks (cli::study): a reply takes ~1 ms over TCP or QEMU's UART.
+            Duration::from_millis(match via {
+                Via::Serial { .. } => 200,
+                _ => 50,
+            }),
+        )?),
+    };
+    // One board (port, socket, QEMU) is taken by the runs in turn.
+    let threads = match &at {
+        LearnerAt::Board(b) if b.shared() => Some(1),
+        _ => a.study.threads,
+    };
     let pb = report::progress_bar((runs * games) as u64, "games", "throw-game".into())?;
     let tick = || pb.inc(1);
-    let results: Vec<RunResult> = with_threads(a.study.threads, || {
+    let results: Vec<RunResult> = with_threads(threads, || {
         (0..runs as u64)
             .into_par_iter()
-            .map(|r| play_run(robot, cfg, &opts, seed, r, games, &tick))
+            .map(|r| play_run(robot, cfg, &opts, &at, seed, r, games, &tick))
             .collect::<Result<Vec<_>, String>>()
     })??;
     pb.finish_and_clear();
-    write_all(&a.out, a, &cfg, &opts, &results)
+    write_all(&a.out, a, &cfg, &opts, scalar, &results)?;
+    if let LearnerAt::Board(b) = &at {
+        report_link(b, &results);
+    }
+    Ok(())
+}
+
+/// The board link's traffic (stderr): totals, and per throw (the strategy's three Predict
+/// requests per decision included).
+fn report_link(boards: &Boards, runs: &[RunResult]) {
+    let t = boards.totals();
+    let throws: usize = runs
+        .iter()
+        .flat_map(|r| r.games.iter().map(|(g, _)| g.throws))
+        .sum();
+    let n = throws.max(1) as f64;
+    eprintln!(
+        "board link: {} runs, {} throws, {} requests ({:.2} per throw), {} resends, {} B to the board, {} B back ({:.1} B per throw), {} clamped",
+        t.runs,
+        throws,
+        t.requests,
+        t.requests as f64 / n,
+        t.resends,
+        t.bytes_tx,
+        t.bytes_rx,
+        (t.bytes_tx + t.bytes_rx) as f64 / n,
+        t.clamps
+    );
 }
 
 fn write_all(
@@ -366,6 +484,7 @@ fn write_all(
     a: &ThrowGameArgs,
     cfg: &PlayerConfig,
     opts: &CrkrBehaviourOptions,
+    scalar: Scalar,
     runs: &[RunResult],
 ) -> Result<(), String> {
     let at = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
@@ -379,7 +498,7 @@ fn write_all(
         let p = dir.join(name);
         report::write_atomic(&p, &text).map_err(|e| at(&p, e))?;
     }
-    let s = summary(a, cfg, opts, runs);
+    let s = summary(a, cfg, opts, scalar, runs);
     let p = dir.join("summary.json");
     report::write_json(&p, &s).map_err(|e| at(&p, e))?;
     let m = &s["mean"];
@@ -428,7 +547,18 @@ mod tests {
     fn reduced(robot: ThrowRobot, opts: &CrkrBehaviourOptions, seed: u64, n: u64, games: usize) {
         let runs: Vec<RunResult> = (0..n)
             .map(|r| {
-                play_run(robot, PlayerConfig::default(), opts, seed, r, games, &|| {}).unwrap()
+                let at = LearnerAt::InProcess(Scalar::F64);
+                play_run(
+                    robot,
+                    PlayerConfig::default(),
+                    opts,
+                    &at,
+                    seed,
+                    r,
+                    games,
+                    &|| {},
+                )
+                .unwrap()
             })
             .collect();
         let last = games - 1;

@@ -402,6 +402,11 @@ impl Thrower for BiorobSim {
         let t = self.simulate(0, INITIAL_META, [0.0; 2])?;
         Ok((self.to_unit(INITIAL_META), t.outcome.cost))
     }
+    fn learner_limits(&self) -> [(f64, f64); 2] {
+        let [(alo, ahi), (tlo, thi)] = self.meta_limits();
+        let (lo, hi) = (self.to_unit([alo, tlo]), self.to_unit([ahi, thi]));
+        [(lo[0], hi[0]), (lo[1], hi[1])]
+    }
     fn clamp_meta(&self, meta: [f64; 2]) -> [f64; 2] {
         self.to_unit(self.arm.clamp_meta(self.from_unit(meta)))
     }

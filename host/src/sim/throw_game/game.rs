@@ -18,21 +18,25 @@
 //! The rules put no limit on the throws; [`PlayerConfig::max_throws`] is a safety cap only (a
 //! capped game ends as if the player stood, and says so in [`GameRecord::capped`]).
 //!
-//! The behaviour level is a [`BehaviourLearner`]; [`CrkrBehaviour`] is CrKR (the core's
-//! [`Crkr`]), [`FnLearner`] wraps closures.
+//! The behaviour level is a [`BehaviourLearner`]; [`LearnerBehaviour`] is any [`Learner`] of the
+//! registry that gives a variance, used only through that trait (so the CrKR policy can live on
+//! a board: [`crate::learn::remote::RemoteCrkr`]); [`LearnerBehaviour::crkr`] is CrKR in process
+//! ([`CrkrLearner`] at f64 or f32), [`FnLearner`] wraps closures.
 
 use super::{ThrowError, ThrowGameSim, ThrowOutcome};
-use metaprim_core::crkr::{storage_len, Config, Crkr, CrkrError, Dims, Eviction, VarianceMode};
+use crate::learn::crkr::{Acceptance, CrkrLearner, CrkrOptions, InitialExample, Prior};
+use crate::learn::{LearnError, Learner, Scalar};
+use crate::sim::Outcome;
+use metaprim_core::crkr::{CrkrError, Eviction, VarianceMode};
 use metaprim_core::strategy::mdp::{self, Behaviour, BUST_REWARD, TARGETS};
 use metaprim_core::strategy::quadrature::GaussRule;
 use metaprim_core::strategy::transition::{laplace_miss_rate, transition_matrix, TransitionMatrix};
 use metaprim_core::strategy::StrategyError;
-use metaprim_core::Rng;
 use std::collections::VecDeque;
 use std::fmt;
 
 /// Why a game could not be played.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum GameError {
     /// The simulation refused a throw.
@@ -41,6 +45,10 @@ pub enum GameError {
     Strategy(StrategyError),
     /// The CrKR learner failed.
     Crkr(CrkrError),
+    /// The behaviour level's learner failed otherwise (e.g. its board link): the message.
+    Learner(String),
+    /// The behaviour level's learner gives no variance, which the strategy level needs.
+    NoVariance,
     /// A learner returned a NaN or infinite mean, variance or meta-parameter.
     LearnerNotFinite,
     /// A configuration value is out of range (order, window, discount, cap, bandwidth, ...).
@@ -53,6 +61,8 @@ impl fmt::Display for GameError {
             Self::Throw(e) => write!(f, "throw: {e}"),
             Self::Strategy(e) => write!(f, "strategy level: {e}"),
             Self::Crkr(e) => write!(f, "CrKR: {e}"),
+            Self::Learner(m) => write!(f, "behaviour learner: {m}"),
+            Self::NoVariance => f.write_str("the behaviour learner gives no variance"),
             Self::LearnerNotFinite => f.write_str("learner returned a non-finite value"),
             Self::BadConfig => f.write_str("configuration out of range"),
         }
@@ -76,6 +86,15 @@ impl From<CrkrError> for GameError {
         Self::Crkr(e)
     }
 }
+impl From<LearnError> for GameError {
+    /// CrKR's own errors stay [`GameError::Crkr`]; the rest keep their message.
+    fn from(e: LearnError) -> Self {
+        match e {
+            LearnError::Crkr(e) => Self::Crkr(e),
+            e => Self::Learner(e.to_string()),
+        }
+    }
+}
 
 /// The behaviour level's robot as the game's driver sees it: a state per target, limits, a
 /// throw, and what a throw would have cost had it been aimed at another target. The point-mass
@@ -86,6 +105,10 @@ pub trait Thrower {
     /// The initial meta-parameters γ⁰ and their cost aimed at target 0 (the demonstration CrKR
     /// starts from; noise-free, so it does not depend on a seed).
     fn demonstration(&self) -> Result<([f64; 2], f64), GameError>;
+    /// The limits (low, high) of the meta-parameters as the learner hands them out (in the
+    /// learner's units): the learner, in process or on a board, clamps every sample and mean to
+    /// them.
+    fn learner_limits(&self) -> [(f64, f64); 2];
     /// `meta` clamped into the robot's limits.
     fn clamp_meta(&self, meta: [f64; 2]) -> [f64; 2];
     /// One throw aimed at `target` with (clamped) meta-parameters `meta`.
@@ -107,6 +130,9 @@ impl Thrower for ThrowGameSim {
     fn demonstration(&self) -> Result<([f64; 2], f64), GameError> {
         let g0 = self.initial_meta();
         Ok((g0, self.run(0, &g0)?.cost))
+    }
+    fn learner_limits(&self) -> [(f64, f64); 2] {
+        self.meta_limits()
     }
     fn clamp_meta(&self, meta: [f64; 2]) -> [f64; 2] {
         ThrowGameSim::clamp_meta(self, meta)
@@ -176,7 +202,7 @@ where
     }
 }
 
-/// Options of [`CrkrBehaviour`].
+/// Options of the CrKR behaviour level ([`LearnerBehaviour::crkr`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CrkrBehaviourOptions {
     /// Kernel bandwidth on the state (target centre), in m.
@@ -247,66 +273,109 @@ impl Default for CrkrBehaviourOptions {
     }
 }
 
-/// CrKR as the behaviour level: the core's [`Crkr`] at f64 over the 1-D state s_x, with the
-/// prior mean and initial example γ⁰ of the simulation (Algorithm 1's preparation: the sample
-/// (s_x of target 1, γ⁰, c(γ⁰))). Every throw is offered to the buffer (cost-regularization
-/// weighs the bad ones down).
-pub struct CrkrBehaviour {
-    crkr: Crkr<f64, Vec<f64>>,
-    rng: Rng,
+impl CrkrBehaviourOptions {
+    /// The registry's CrKR options of these: bandwidth, λ, capacity, eviction and variance as
+    /// given, the prior mean γ⁰ (the demonstration), every throw offered to the buffer
+    /// ([`Acceptance::All`]: γ⁰ hits nothing, so a learner storing hits only would never start),
+    /// the exploration scale on both meta-parameters, no forgetting window.
+    pub fn crkr_options(&self) -> CrkrOptions {
+        CrkrOptions {
+            bandwidths: vec![self.bandwidth_m],
+            lambda: self.lambda,
+            capacity: self.capacity,
+            eviction: self.eviction,
+            variance: self.variance,
+            prior: Prior::Initial,
+            acceptance: Acceptance::All,
+            exploration_scale: vec![self.exploration_scale; 2],
+            max_age: None,
+            bandwidth_pilot: None,
+        }
+    }
+}
+
+/// The demonstration CrKR starts from (Algorithm 1's preparation): (s of target 1, γ⁰, c(γ⁰)).
+pub fn demonstration(robot: &dyn Thrower) -> Result<InitialExample, GameError> {
+    let (g0, c0) = robot.demonstration()?;
+    Ok(InitialExample {
+        state: vec![robot.state(0)?],
+        meta: g0.to_vec(),
+        cost: c0,
+    })
+}
+
+/// A [`Learner`] as the behaviour level, used through the trait only: [`Learner::sample`] draws
+/// a throw, [`Learner::observe`] learns from it (every throw offered: `accepted` is true), and
+/// [`Learner::predict_with_variance`] gives the policy's mean γ̄_b and σ²_b, whose product with
+/// the exploration scale² is the variance of the draws, the p^b = N(γ̄_b, σ²_b scale² I) of the
+/// transition integral. With CrKR in process ([`LearnerBehaviour::crkr`]) or on a board
+/// ([`crate::learn::remote::RemoteCrkr`], where a policy is a Predict request) the game makes
+/// the same calls, so a board at f32 plays the games of `--scalar f32` bit for bit.
+pub struct LearnerBehaviour {
+    learner: Box<dyn Learner>,
     scale: f64,
 }
 
-impl CrkrBehaviour {
-    /// A learner for `sim` with its own generator seeded by `seed`.
-    pub fn new(
-        sim: &dyn Thrower,
-        opts: &CrkrBehaviourOptions,
-        seed: u64,
-    ) -> Result<Self, GameError> {
-        if !(opts.exploration_scale.is_finite() && opts.exploration_scale > 0.0) {
+impl LearnerBehaviour {
+    /// Wraps `learner`, whose draws are N(mean, variance × `exploration_scale`² I) (finite,
+    /// > 0; the scale the learner was configured with).
+    pub fn new(learner: Box<dyn Learner>, exploration_scale: f64) -> Result<Self, GameError> {
+        if !(exploration_scale.is_finite() && exploration_scale > 0.0) {
             return Err(GameError::BadConfig);
         }
-        let (g0, c0) = sim.demonstration()?;
-        let cfg = Config::new(&[opts.bandwidth_m], opts.lambda)?
-            .with_variance(opts.variance)
-            .with_eviction(opts.eviction)
-            .with_prior(&g0)?
-            .with_exploration_scale(&[opts.exploration_scale; 2])?;
-        if opts.capacity == 0 || opts.capacity > 1 << 16 {
-            return Err(GameError::BadConfig);
-        }
-        let dims = Dims {
-            capacity: opts.capacity,
-            state_dim: 1,
-            meta_dim: 2,
-        };
-        let storage = vec![0.0; storage_len(dims)];
-        let mut crkr = Crkr::new(storage, dims, cfg).map_err(|(e, _)| e)?;
-        let s0 = sim.state(0)?;
-        crkr.push(&[s0], &g0, c0)?;
         Ok(Self {
-            crkr,
-            rng: Rng::new(seed),
-            scale: opts.exploration_scale,
+            learner,
+            scale: exploration_scale,
         })
     }
 
-    /// The core learner.
-    pub fn inner(&self) -> &Crkr<f64, Vec<f64>> {
-        &self.crkr
+    /// CrKR in process at `scalar` for `robot` with the options `opts` and its own generator
+    /// seeded by `seed`: [`CrkrLearner`] holding the [`demonstration`], clamping to the robot's
+    /// [`Thrower::learner_limits`] as a board does.
+    pub fn crkr(
+        robot: &dyn Thrower,
+        opts: &CrkrBehaviourOptions,
+        scalar: Scalar,
+        seed: u64,
+    ) -> Result<Self, GameError> {
+        if !(opts.exploration_scale.is_finite() && opts.exploration_scale > 0.0)
+            || opts.capacity == 0
+            || opts.capacity > 1 << 16
+        {
+            return Err(GameError::BadConfig);
+        }
+        let demo = [demonstration(robot)?];
+        let c = opts.crkr_options();
+        let limits = robot.learner_limits();
+        let learner: Box<dyn Learner> = match scalar {
+            Scalar::F64 => {
+                Box::new(CrkrLearner::<f64>::new(&c, &demo, seed)?.with_limits(&limits)?)
+            }
+            Scalar::F32 => {
+                Box::new(CrkrLearner::<f32>::new(&c, &demo, seed)?.with_limits(&limits)?)
+            }
+        };
+        Self::new(learner, opts.exploration_scale)
+    }
+
+    /// The learner.
+    pub fn learner(&self) -> &dyn Learner {
+        &*self.learner
     }
 }
 
-impl BehaviourLearner for CrkrBehaviour {
+impl BehaviourLearner for LearnerBehaviour {
     fn policy(&mut self, _target: usize, state: f64) -> Result<([f64; 2], f64), GameError> {
         let mut m = [0.0; 2];
-        let var = self.crkr.predict(&[state], &mut m)?;
+        let var = self
+            .learner
+            .predict_with_variance(&[state], &mut m)?
+            .ok_or(GameError::NoVariance)?;
         Ok((m, var * self.scale * self.scale))
     }
     fn sample(&mut self, _target: usize, state: f64) -> Result<[f64; 2], GameError> {
         let mut m = [0.0; 2];
-        self.crkr.sample(&[state], &mut self.rng, &mut m)?;
+        self.learner.sample(&[state], &mut m)?;
         Ok(m)
     }
     fn observe(
@@ -316,7 +385,12 @@ impl BehaviourLearner for CrkrBehaviour {
         meta: [f64; 2],
         outcome: &ThrowOutcome,
     ) -> Result<(), GameError> {
-        self.crkr.insert(&[state], &meta, outcome.cost)?;
+        let o = Outcome {
+            cost: outcome.cost,
+            accepted: true,
+            info: (),
+        };
+        self.learner.observe(&[state], &meta, &o)?;
         Ok(())
     }
 }
@@ -408,11 +482,16 @@ pub struct GameRecord {
     pub capped: bool,
 }
 
+/// A behaviour's policy N(mean, variance I): (mean, variance).
+type Policy = ([f64; 2], f64);
+
 /// A past throw as the miss-rate estimators see it.
 #[derive(Clone, Copy, Debug)]
 struct Trial {
     behaviour: usize,
-    /// Drawn meta-parameters (before clamping: the density they were drawn from is the policy's).
+    /// Drawn meta-parameters, as the learner handed them out: clamped to the limits, as a board
+    /// clamps (a draw beyond a limit is counted at the limit, a small error of the density at
+    /// the limits only).
     drawn: [f64; 2],
     /// The policy they were drawn from, N(mean, var I).
     mean: [f64; 2],
@@ -503,6 +582,18 @@ impl Player {
         robot: &dyn Thrower,
         learner: &mut dyn BehaviourLearner,
     ) -> Result<TransitionMatrix<f64>, GameError> {
+        self.policies_and_transitions(robot, learner)
+            .map(|(_, p)| p)
+    }
+
+    /// The learner's policy (mean, variance) per behaviour, one query each, and the
+    /// transition probabilities from them.
+    fn policies_and_transitions(
+        &self,
+        robot: &dyn Thrower,
+        learner: &mut dyn BehaviourLearner,
+    ) -> Result<([Policy; TARGETS], TransitionMatrix<f64>), GameError> {
+        let mut pol = [([0.0; 2], 0.0); TARGETS];
         let mut means = [0.0; 2 * TARGETS];
         let mut vars = [0.0; TARGETS];
         let mut miss = [0.0; TARGETS];
@@ -511,6 +602,7 @@ impl Player {
             if !m.iter().all(|x| x.is_finite()) || !v.is_finite() {
                 return Err(GameError::LearnerNotFinite);
             }
+            pol[b] = (m, v);
             means[2 * b..2 * b + 2].copy_from_slice(&m);
             vars[b] = v;
             miss[b] = if v > 0.0 {
@@ -519,7 +611,7 @@ impl Player {
                 0.5
             };
         }
-        Ok(transition_matrix(&means, &vars, &miss, 2, &self.rule)?)
+        Ok((pol, transition_matrix(&means, &vars, &miss, 2, &self.rule)?))
     }
 
     /// Plays one game from score 0 (module docs). Returns the game and its throws.
@@ -547,7 +639,7 @@ impl Player {
                 };
                 return Ok((game, throws));
             }
-            let probs = self.transitions(robot, learner)?;
+            let (policies, probs) = self.policies_and_transitions(robot, learner)?;
             let policy = mdp::policy_iteration(&probs, self.cfg.discount)?;
             let behaviour = policy
                 .behaviour(score)
@@ -562,7 +654,9 @@ impl Player {
                 return Ok((game, throws));
             };
             let state = robot.state(b)?;
-            let (mean, var) = learner.policy(b, state)?;
+            // The policy the transitions were computed from (no second query: on a board, one
+            // Predict request fewer per throw).
+            let (mean, var) = policies[b];
             let drawn = learner.sample(b, state)?;
             if !drawn.iter().all(|x| x.is_finite()) {
                 return Err(GameError::LearnerNotFinite);
@@ -725,8 +819,42 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(
-            CrkrBehaviour::new(&sim, &o, 1).err(),
+            LearnerBehaviour::crkr(&sim, &o, Scalar::F64, 1).err(),
             Some(GameError::BadConfig)
+        );
+    }
+
+    /// A learner of the registry without a variance (the trait's default) cannot feed the
+    /// strategy level; a bad exploration scale is refused.
+    #[test]
+    fn a_learner_without_variance_is_an_error() {
+        struct Mean;
+        impl Learner for Mean {
+            fn name(&self) -> String {
+                "mean".into()
+            }
+            fn sample(&mut self, _: &[f64], out: &mut [f64]) -> Result<(), LearnError> {
+                out.fill(1.0);
+                Ok(())
+            }
+            fn observe(&mut self, _: &[f64], _: &[f64], _: &Outcome) -> Result<(), LearnError> {
+                Ok(())
+            }
+            fn predict(&mut self, _: &[f64], out: &mut [f64]) -> Result<(), LearnError> {
+                out.fill(1.0);
+                Ok(())
+            }
+        }
+        assert_eq!(
+            LearnerBehaviour::new(Box::new(Mean), f64::NAN).err(),
+            Some(GameError::BadConfig)
+        );
+        let mut l = LearnerBehaviour::new(Box::new(Mean), 2.0).unwrap();
+        let mut sim = ThrowGameSim::new();
+        let mut player = Player::new(PlayerConfig::default()).unwrap();
+        assert_eq!(
+            player.play_game(&mut sim, &mut l).err(),
+            Some(GameError::NoVariance)
         );
     }
 
@@ -747,7 +875,7 @@ mod tests {
         let mut score = vec![0.0; games];
         let mut nthrows = vec![0.0; games];
         for &seed in seeds {
-            let mut learner = CrkrBehaviour::new(&sim, opts, seed).unwrap();
+            let mut learner = LearnerBehaviour::crkr(&sim, opts, Scalar::F64, seed).unwrap();
             let mut player = Player::new(PlayerConfig::default()).unwrap();
             for g in 0..games {
                 let (game, throws) = player.play_game(&mut sim, &mut learner).unwrap();
