@@ -537,8 +537,8 @@ mod tests {
         reduced(ThrowRobot::Sim, &CrkrBehaviourOptions::default(), 3, 4, 6);
     }
 
-    /// The same on the BioRob (3 runs x 5 games, seed 2; the CLI's `--robot biorob --runs 3
-    /// --games 5 --seed 2` measured P(intended) 0.17 -> 0.48, throws 55 -> 8.7, score 9.3 -> 10).
+    /// The same on the BioRob (3 runs x 5 games, seed 2; measured with the calibrated release
+    /// noise (4 %, 0.04 rad): P(intended) 0.17 -> 0.52, throws 54 -> 13.7, score 3.3 -> 10).
     #[test]
     fn reduced_biorob_study_learns() {
         reduced(ThrowRobot::Biorob, &CrkrBehaviourOptions::biorob(), 2, 3, 5);

@@ -46,10 +46,15 @@
 //! approximately 60 % of the throws" (sec. 3.4.4; small differences in putting the ball in the
 //! holder). Modelled as a random perturbation of the release: the release speed scaled by
 //! (1 + σ_v ε₁) and its direction turned by σ_θ ε₂, ε ~ N(0, 1) from the set-up's own seeded
-//! generator, with [`REPRO_NOISE`] = (σ_v, σ_θ) = (2 %, 0.02 rad), a first guess. Measured
-//! (`identical_throws_often_miss_their_target`, seed 5, 200 throws): the best noise-free throw
-//! at target 2's centre lands in target 2 in 81 % of the throws, not the paper's 60 %; the
-//! calibration is still open (README, "Departures from the paper").
+//! generator, with [`REPRO_NOISE`] = (σ_v, σ_θ) = (4 %, 0.04 rad). The paper gives the rate,
+//! not the deviations; they are calibrated to it: both scaled together (the ratio of the first
+//! guess, 1 % of speed per 0.01 rad), by `calibrate_reproducibility` (ignored test; each
+//! target's best noise-free throw on a 30 x 30 grid of the meta-parameter box, 400 noisy
+//! throws each), the mean share of identical throws that hit their target is 0.91 at (2 %,
+//! 0.02 rad), 0.74 at 3 %, 0.67 at 3.5 %, **0.61 at 4 %** (0.55 / 0.64 / 0.63 for targets
+//! 1 / 2 / 3) and 0.52 at 5 %. `identical_throws_often_miss_their_target` (the same throws, 150
+//! each, seed 5) measures 0.59 / 0.61 / 0.61, mean 0.60. (The first guess, 2 %, gave 81 % for
+//! a less robust throw at target 2 and 91 % for the best ones.)
 
 use super::game::{GameError, Thrower};
 use super::{ThrowError, ThrowOutcome};
@@ -61,8 +66,9 @@ use rapier2d::prelude::*;
 pub const HOLE_HALF_HEIGHT_M: f64 = 0.1;
 /// Weight of the effort terms of the cost (module docs).
 pub const EFFORT_WEIGHT: f64 = 0.01;
-/// Release noise (relative speed, direction in rad), standard deviations (module docs).
-pub const REPRO_NOISE: [f64; 2] = [0.02, 0.02];
+/// Release noise (relative speed, direction in rad), standard deviations, calibrated to the
+/// paper's ~60 % reproducibility (module docs).
+pub const REPRO_NOISE: [f64; 2] = [0.04, 0.04];
 /// Duration of the return to the start posture, s.
 pub const RETURN_S: f64 = 0.6;
 /// Simulation step, s.
@@ -477,33 +483,88 @@ mod tests {
         assert_eq!(sim.simulate(0, INITIAL_META, [0.0; 2]).unwrap(), t);
     }
 
+    /// The best noise-free throw of the 30 x 30 grid of [`calibrate_reproducibility`] at each
+    /// target (unit meta-parameters), thrown 150 times each with the noise: the share that hits
+    /// the aimed target is the reproducibility [`REPRO_NOISE`] is calibrated to (paper ~60 %).
     #[test]
     fn identical_throws_often_miss_their_target() {
+        let best = [
+            [0.503448275862069, 0.9224137931034484],
+            [0.7517241379310344, 0.8189655172413793],
+            [0.9689655172413794, 0.6637931034482759],
+        ];
         let mut sim = BiorobSim::new(5);
         let quiet = sim.clone().with_noise([0.0; 2]).unwrap();
-        // The noise-free throw closest to target 2's centre on a grid.
-        let [(alo, ahi), _] = sim.meta_limits();
-        let mut best = (f64::MAX, [0.0; 2]);
-        for i in 0..40 {
-            let m = sim
-                .arm()
-                .clamp_meta([alo + (ahi - alo) * i as f64 / 39.0, 0.12]);
-            let b = quiet.simulate(1, m, [0.0; 2]).unwrap().outcome.landing_x;
-            if (b - 1.2).abs() < best.0 {
-                best = ((b - 1.2).abs(), m);
+        let n = 150;
+        let mut rates = [0.0; 3];
+        for (k, unit) in best.into_iter().enumerate() {
+            let m = sim.from_unit(unit);
+            let b = quiet.simulate(k, m, [0.0; 2]).unwrap().outcome.landing_x;
+            // Without noise each throw lands within 1 cm of its target's centre.
+            assert!((b - sim.arm().target_heights_m[k]).abs() < 0.01, "{k}: {b}");
+            let hits = (0..n)
+                .filter(|_| sim.throw(k, unit).unwrap().hit == Some(k))
+                .count();
+            rates[k] = hits as f64 / n as f64;
+        }
+        let mean = rates.iter().sum::<f64>() / 3.0;
+        println!("identical throws hit their target in {rates:.3?}, mean {mean:.3}");
+        // Measured 0.59 / 0.61 / 0.61, mean 0.60 (module docs); the paper's ~60 %.
+        assert!((0.5..=0.7).contains(&mean), "{rates:?}");
+        assert!(rates.iter().all(|r| (0.4..=0.8).contains(r)), "{rates:?}");
+    }
+
+    /// The noise-free throw (unit meta-parameters) whose crossing lies closest to target
+    /// `k`'s centre, on an `n` x `n` grid of the meta-parameter box; and its distance, m.
+    fn best_throw(sim: &BiorobSim, k: usize, n: usize) -> ([f64; 2], f64) {
+        let quiet = sim.clone().with_noise([0.0; 2]).unwrap();
+        let [(alo, ahi), (tlo, thi)] = sim.meta_limits();
+        let c = sim.arm().target_heights_m[k];
+        let mut best = ([0.0; 2], f64::MAX);
+        for i in 0..n {
+            for j in 0..n {
+                let m = sim.arm().clamp_meta([
+                    alo + (ahi - alo) * i as f64 / (n - 1) as f64,
+                    tlo + (thi - tlo) * j as f64 / (n - 1) as f64,
+                ]);
+                let b = quiet.simulate(k, m, [0.0; 2]).unwrap().outcome.landing_x;
+                if (b - c).abs() < best.1 {
+                    best = (sim.to_unit(m), (b - c).abs());
+                }
             }
         }
-        assert!(best.0 < 0.03, "{best:?}");
-        let n = 200;
-        let unit = sim.to_unit(best.1);
-        let hits = (0..n)
-            .filter(|_| sim.throw(1, unit).unwrap().hit == Some(1))
-            .count();
-        let rate = hits as f64 / n as f64;
-        println!("identical throws at {:?} hit target 2 in {rate:.2}", best.1);
-        // Measured 0.81 (module docs; the paper's 60 % is not calibrated yet): the noise must
-        // matter, without swamping the throw.
-        assert!((0.45..=0.9).contains(&rate), "{rate}");
+        best
+    }
+
+    /// The calibration of [`REPRO_NOISE`] (ignored: about 10 000 throws): per noise (both
+    /// deviations scaled together from (1 %, 0.01 rad)), the share of identical throws that hit
+    /// the aimed target, for each target's best noise-free throw. `cargo test -p metaprim-host
+    /// --lib calibrate_reproducibility -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn calibrate_reproducibility() {
+        let base = BiorobSim::new(7);
+        let best: Vec<([f64; 2], f64)> = (0..3).map(|k| best_throw(&base, k, 30)).collect();
+        println!("best noise-free throws (unit meta, distance to the centre): {best:?}");
+        for f in [1.0, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0] {
+            let mut rates = [0.0; 3];
+            for (k, (unit, _)) in best.iter().enumerate() {
+                let mut sim = BiorobSim::new(11 + k as u64)
+                    .with_noise([0.01 * f, 0.01 * f])
+                    .unwrap();
+                let n = 400;
+                let hits = (0..n)
+                    .filter(|_| sim.throw(k, *unit).unwrap().hit == Some(k))
+                    .count();
+                rates[k] = hits as f64 / n as f64;
+            }
+            let mean = rates.iter().sum::<f64>() / 3.0;
+            println!(
+                "noise ({:.1} %, {:.3} rad): hit rates {rates:.3?}, mean {mean:.3}",
+                f,
+                0.01 * f
+            );
+        }
     }
 
     #[test]
