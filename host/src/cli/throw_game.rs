@@ -88,6 +88,10 @@ pub struct ThrowGameArgs {
     /// Do not give a throw that hit another target to that target's behaviour.
     #[arg(long)]
     pub no_relabel: bool,
+    /// Measure the hit outcomes from the throws too (importance-sampled, blended with the
+    /// overlap integral's), not the overlap integral alone.
+    #[arg(long)]
+    pub measured_hits: bool,
     /// CrKR kernel bandwidth on the target centre, in m [default: the behaviour level's].
     #[arg(long)]
     pub bandwidth: Option<f64>,
@@ -174,6 +178,7 @@ pub fn check(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
         MissArg::Laplace => MissModel::Laplace,
     };
     cfg.relabel_hits = !a.no_relabel;
+    cfg.measured_hits = a.measured_hits;
     Ok(cfg)
 }
 
@@ -388,6 +393,7 @@ fn summary(
                 "miss_window": cfg.miss_window,
                 "miss_model": format!("{:?}", cfg.miss_model),
                 "relabel_hits": cfg.relabel_hits,
+                "measured_hits": cfg.measured_hits,
                 "discount": cfg.discount,
                 "max_throws": cfg.max_throws,
             },

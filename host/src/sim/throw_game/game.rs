@@ -30,7 +30,9 @@ use crate::sim::Outcome;
 use metaprim_core::crkr::{CrkrError, Eviction, VarianceMode};
 use metaprim_core::strategy::mdp::{self, Behaviour, BUST_REWARD, TARGETS};
 use metaprim_core::strategy::quadrature::GaussRule;
-use metaprim_core::strategy::transition::{laplace_miss_rate, transition_matrix, TransitionMatrix};
+use metaprim_core::strategy::transition::{
+    laplace_miss_rate, transition_matrix, TransitionMatrix, MAX_OUTCOMES,
+};
 use metaprim_core::strategy::StrategyError;
 use std::collections::VecDeque;
 use std::fmt;
@@ -428,6 +430,13 @@ pub struct PlayerConfig {
     /// Whether a throw that hit another target than the aimed one is also given to the behaviour
     /// level as a throw at the target it hit (default true, see [`Player::play_game`]).
     pub relabel_hits: bool,
+    /// Whether the hit outcomes, too, are measured from the throws (default false: the paper's
+    /// overlap integral alone gives them). With it, behaviour b's row is the overlap row blended
+    /// with the importance-sampled outcome frequencies of the recent throws under b's current
+    /// policy: (n f̂_o + 2 P_overlap(o | b)) / (n + 2), n the effective sample size (as the miss
+    /// rate of [`MissModel::Importance`]). The overlap integral cannot see a robot's execution
+    /// noise, which moves a landing without moving the meta-parameters (BENCHMARKS, BioRob).
+    pub measured_hits: bool,
     /// Discount of the MDP, (0, 1]; default 1 (the paper's undiscounted game).
     pub discount: f64,
     /// Safety cap on the throws of one game (≥ 1; default 100).
@@ -441,6 +450,7 @@ impl Default for PlayerConfig {
             miss_model: MissModel::Importance,
             miss_window: 200,
             relabel_hits: true,
+            measured_hits: false,
             discount: 1.0,
             max_throws: 100,
         }
@@ -497,6 +507,8 @@ struct Trial {
     mean: [f64; 2],
     var: f64,
     miss: bool,
+    /// The target hit, if any.
+    hit: Option<usize>,
 }
 
 /// Log of N(x; μ, v I) in 2-D up to the constant −ln 2π.
@@ -611,7 +623,52 @@ impl Player {
                 0.5
             };
         }
-        Ok((pol, transition_matrix(&means, &vars, &miss, 2, &self.rule)?))
+        let p = transition_matrix(&means, &vars, &miss, 2, &self.rule)?;
+        if !self.cfg.measured_hits {
+            return Ok((pol, p));
+        }
+        let mut rows = [[0.0; MAX_OUTCOMES]; TARGETS];
+        for (b, row) in rows.iter_mut().enumerate() {
+            let row = &mut row[..=TARGETS];
+            row.copy_from_slice(p.row(b));
+            let (m, v) = pol[b];
+            if let Some((n, freq)) = self.outcome_frequencies(m, v) {
+                for (r, f) in row.iter_mut().zip(freq) {
+                    *r = (n * f + 2.0 * *r) / (n + 2.0);
+                }
+            }
+        }
+        Ok((pol, TransitionMatrix::from_rows(&rows, 1e-9)?))
+    }
+
+    /// Self-normalized importance-sampled frequencies `[hit 0, hit 1, hit 2, miss]` of the
+    /// recent throws under the policy N(`mean`, `var` I), and their effective sample size
+    /// (`None` without throws or with a degenerate weight).
+    fn outcome_frequencies(&self, mean: [f64; 2], var: f64) -> Option<(f64, [f64; TARGETS + 1])> {
+        if var <= 0.0 {
+            return None;
+        }
+        let lw: Vec<f64> = self
+            .recent
+            .iter()
+            .map(|t| log_density(t.drawn, mean, var) - log_density(t.drawn, t.mean, t.var))
+            .collect();
+        let top = lw.iter().copied().reduce(f64::max)?;
+        if !top.is_finite() {
+            return None;
+        }
+        let (mut sw, mut sw2) = (0.0, 0.0);
+        let mut f = [0.0; TARGETS + 1];
+        for (t, l) in self.recent.iter().zip(&lw) {
+            let w = (l - top).exp();
+            sw += w;
+            sw2 += w * w;
+            f[t.hit.unwrap_or(TARGETS)] += w;
+        }
+        for x in &mut f {
+            *x /= sw;
+        }
+        Some((sw * sw / sw2, f))
     }
 
     /// Plays one game from score 0 (module docs). Returns the game and its throws.
@@ -685,6 +742,7 @@ impl Player {
                 mean,
                 var,
                 miss: outcome.hit.is_none(),
+                hit: outcome.hit,
             });
             let score_after = match outcome.hit {
                 Some(o) => mdp::score_after_hit(score, o)?,
@@ -767,6 +825,40 @@ mod tests {
                 Behaviour::Aim1
             ]
         );
+    }
+
+    /// A player whose aim-1 throw always lands on target 2 (an execution error its policy
+    /// cannot show): the overlap integral keeps P(hit 2 | aim 1) near 0, the measured hits see it.
+    #[test]
+    fn measured_hits_see_what_the_overlap_integral_cannot() {
+        let v = [6.6441, 6.6441, 8.8589];
+        let off = move || FnLearner {
+            policy: move |b: usize, _s: f64| Ok(([[4.4294, 6.6441, 8.8589][b], 0.0], 1e-4)),
+            sample: move |b: usize, _s: f64| Ok([v[b], 0.0]),
+            observe: |_: usize, _: f64, _: [f64; 2], _: &ThrowOutcome| Ok(()),
+        };
+        let mut p_hit_2 = [0.0; 2];
+        for (k, measured_hits) in [false, true].into_iter().enumerate() {
+            let cfg = PlayerConfig {
+                measured_hits,
+                ..PlayerConfig::default()
+            };
+            let mut player = Player::new(cfg).unwrap();
+            let (mut sim, mut learner) = (ThrowGameSim::new(), off());
+            for _ in 0..4 {
+                player.play_game(&mut sim, &mut learner).unwrap();
+            }
+            let p = player.transitions(&sim, &mut learner).unwrap();
+            let sum: f64 = p.row(0).iter().sum();
+            assert!((sum - 1.0).abs() < 1e-9, "{:?}", p.row(0));
+            p_hit_2[k] = p.hit(0, 1);
+        }
+        println!(
+            "P(hit 2 | aim 1): overlap {:.3}, measured {:.3}",
+            p_hit_2[0], p_hit_2[1]
+        );
+        assert!(p_hit_2[0] < 0.01, "{p_hit_2:?}");
+        assert!(p_hit_2[1] > 0.3, "{p_hit_2:?}");
     }
 
     #[test]
