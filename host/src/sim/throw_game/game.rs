@@ -292,6 +292,7 @@ impl CrkrBehaviourOptions {
             exploration_scale: vec![self.exploration_scale; 2],
             max_age: None,
             bandwidth_pilot: None,
+            active: None,
         }
     }
 }
