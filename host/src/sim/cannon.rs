@@ -375,7 +375,7 @@ pub struct CannonEval {
     pub test_cost: f64,
     /// Mean squared impact error (b_x − s_x)² of the mean policy over the test set, m²: the
     /// position term of the cost alone, the quantity of the paper's "the squared error between
-    /// the actual and desired impact is approximately 5 times higher for [FD]" (sec. 3.1).
+    /// the actual and desired impact is approximately 5 times higher for \[FD\]" (sec. 3.1).
     /// Written to `impact.csv`, not to `curve.csv` (whose columns are a contract).
     pub sq_impact_error: f64,
 }
