@@ -129,3 +129,22 @@ fn active_is_refused_where_it_cannot_apply() {
         assert_bad_input(&[args], msg);
     }
 }
+
+/// The illustrations (`plot --figure 3|24`) are drawn from the library: a result directory
+/// beside them is refused by name, and without one they write their PNG.
+#[test]
+fn illustrations_take_no_directory() {
+    let d = tmp("fig3");
+    let png = d.join("f.png");
+    let p = png.to_str().unwrap();
+    let dir = d.to_str().unwrap();
+    for f in ["3", "24"] {
+        assert_bad_input(
+            &[vec!["plot", dir, "--figure", f, "--out", p]],
+            "takes no result directory",
+        );
+        let o = metaprim(&["plot", "--figure", f, "--out", p]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    }
+}
