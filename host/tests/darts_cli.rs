@@ -166,3 +166,49 @@ fn a_urdf_arm_runs_the_study() {
         "",
     );
 }
+
+/// `--robot kuka` is the paper's Kuka (A5's goal, the release timing, A1: its initial example
+/// has no release offset and its exploration is in seconds), `--robot kuka-speed` our earlier
+/// variant (A5, τ, A1); both write the reliability after the first all-within-10-cm game.
+#[test]
+fn the_paper_kuka_learns_the_release_timing_and_kuka_speed_the_speed() {
+    let dir = tmp("darts-kukas");
+    let mut second = Vec::new();
+    for robot in ["kuka", "kuka-speed"] {
+        let out = dir.join(robot);
+        let o = metaprim(&[
+            "darts",
+            "--robot",
+            robot,
+            "--runs",
+            "1",
+            "--rollouts",
+            "6",
+            "--eval-every",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["robot"], robot);
+        assert_eq!(s["initial_example"]["cost"].as_f64(), Some(1.0));
+        assert!(s["runs"][0]
+            .get("games_all_within_10cm_after_first")
+            .is_some());
+        second.push((
+            s["initial_example"]["meta"][1].as_f64().unwrap(),
+            s["parameters"]["learner"]["crkr"]["exploration_scale"][1]
+                .as_f64()
+                .unwrap(),
+        ));
+    }
+    assert_eq!(
+        second[0].0, 0.0,
+        "kuka: release offset of the demonstration"
+    );
+    assert!(second[0].1 < 0.01, "kuka: exploration in seconds");
+    assert_eq!(second[1].0, 1.0, "kuka-speed: τ of the demonstration");
+    assert!(second[1].1 > 0.01);
+}

@@ -146,9 +146,10 @@ fn build(kind: &str, robot: &str, seed: u64) -> Result<Box<dyn Env>, String> {
                 "wam" => DartRobot::Wam,
                 "cbi" => DartRobot::Cbi,
                 "kuka" => DartRobot::Kuka,
+                "kuka-speed" => DartRobot::KukaSpeed,
                 r => {
                     return Err(format!(
-                        "robot {r:?}: expected \"wam\", \"cbi\" or \"kuka\""
+                        "robot {r:?}: expected \"wam\", \"cbi\", \"kuka\" or \"kuka-speed\""
                     ))
                 }
             };

@@ -118,7 +118,7 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<StudySpec, String> {
 fn picture(setup: DartSetup, out: &std::path::Path) -> Result<(), String> {
     let robot = setup.robot;
     let mut task = DartTask::with_setup(setup, 0, 0, 1).map_err(|e| e.to_string())?;
-    let g0 = task.primitive().demo_meta();
+    let g0 = task.demo_meta();
     let (t, o) = task
         .throw_with(g0, ThrowNoise::default(), 10)
         .map_err(|e| e.to_string())?;

@@ -336,8 +336,26 @@ pub enum DartRobot {
     Wam,
     /// JST-ICORP/SARCOS CBi, dart released from the hand.
     Cbi,
-    /// Kuka KR 6 R900 sixx with a pneumatic gripper, noisy release timing and drift.
+    /// Kuka KR 6 R900 sixx with a pneumatic gripper, noisy release timing and drift, as the
+    /// paper ran it (sec. 3.2): the meta-parameters are A5's goal, the release timing and A1
+    /// (the yaw); the movement keeps the demonstration's speed ([`SecondMeta::ReleaseOffset`]).
     Kuka,
+    /// The same Kuka set-up, noise and drift, but learning A5's goal, the speed factor τ and A1
+    /// with the release fixed at 85 % of the movement, as the WAM and the CBi do (our earlier
+    /// Kuka variant, kept for comparison; not the paper's).
+    KukaSpeed,
+}
+
+/// What the dart task's second meta-parameter sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SecondMeta {
+    /// τ, the speed factor `T_demo / T`, in [`TIME_SCALE_RANGE`]; it is also the τ of the cost
+    /// `10 ||d − s|| + τ` (WAM, CBi, `kuka-speed`).
+    TimeScale,
+    /// The release time relative to the set-up's nominal release (85 % of the movement), s, in
+    /// [`RELEASE_OFFSET_RANGE_S`]; the movement runs at the demonstration's speed, so the cost's
+    /// τ is 1 (the paper's Kuka).
+    ReleaseOffset,
 }
 
 impl DartRobot {
@@ -347,7 +365,32 @@ impl DartRobot {
             DartRobot::Wam => "Barrett WAM",
             DartRobot::Cbi => "CBi",
             DartRobot::Kuka => "Kuka KR 6",
+            DartRobot::KukaSpeed => "Kuka KR 6 (speed, fixed release)",
         }
+    }
+
+    /// The robot's name on the command line and in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DartRobot::Wam => "wam",
+            DartRobot::Cbi => "cbi",
+            DartRobot::Kuka => "kuka",
+            DartRobot::KukaSpeed => "kuka-speed",
+        }
+    }
+
+    /// What the second meta-parameter sets: the release timing for the paper's Kuka, the speed
+    /// factor for the others.
+    pub fn second_meta(self) -> SecondMeta {
+        match self {
+            DartRobot::Kuka => SecondMeta::ReleaseOffset,
+            _ => SecondMeta::TimeScale,
+        }
+    }
+
+    /// Whether throws carry the Kuka's release-timing noise and upward drift.
+    pub fn is_kuka(self) -> bool {
+        matches!(self, DartRobot::Kuka | DartRobot::KukaSpeed)
     }
 
     /// The built-in 3D model whose arm [`DartSetup::new`] derives.
@@ -355,7 +398,7 @@ impl DartRobot {
         match self {
             DartRobot::Wam => &BARRETT_WAM,
             DartRobot::Cbi => &CBI_ARM,
-            DartRobot::Kuka => &KUKA_KR6_R900_SIXX,
+            DartRobot::Kuka | DartRobot::KukaSpeed => &KUKA_KR6_R900_SIXX,
         }
     }
 
@@ -365,7 +408,7 @@ impl DartRobot {
         match self {
             DartRobot::Wam => [1, 3, 5],
             DartRobot::Cbi => [0, 3, 5],
-            DartRobot::Kuka => [1, 2, 4],
+            DartRobot::Kuka | DartRobot::KukaSpeed => [1, 2, 4],
         }
     }
 
@@ -374,14 +417,14 @@ impl DartRobot {
         match self {
             DartRobot::Wam => ["wam_j2", "wam_j4", "wam_j6"],
             DartRobot::Cbi => ["shoulder_flexion", "elbow_flexion", "wrist_flexion"],
-            DartRobot::Kuka => ["joint_a2", "joint_a3", "joint_a5"],
+            DartRobot::Kuka | DartRobot::KukaSpeed => ["joint_a2", "joint_a3", "joint_a5"],
         }
     }
 
     /// Height of the robot's base frame above the floor, m (see [`DartSetup::new`]).
     pub fn base_height_m(self) -> f64 {
         match self {
-            DartRobot::Wam | DartRobot::Kuka => 0.60,
+            DartRobot::Wam | DartRobot::Kuka | DartRobot::KukaSpeed => 0.60,
             DartRobot::Cbi => metaprim_robots::models::CBI_SHOULDER_HEIGHT_M,
         }
     }
@@ -394,7 +437,8 @@ impl std::str::FromStr for DartRobot {
             "wam" => Ok(DartRobot::Wam),
             "cbi" => Ok(DartRobot::Cbi),
             "kuka" => Ok(DartRobot::Kuka),
-            _ => Err(format!("unknown robot {s:?} (wam, cbi, kuka)")),
+            "kuka-speed" => Ok(DartRobot::KukaSpeed),
+            _ => Err(format!("unknown robot {s:?} (wam, cbi, kuka, kuka-speed)")),
         }
     }
 }
@@ -537,7 +581,7 @@ impl DartSetup {
                 0.92,
                 HumanThrow::wam(),
             ),
-            DartRobot::Kuka => (
+            DartRobot::Kuka | DartRobot::KukaSpeed => (
                 [9.0, 6.0, 1.0],
                 Release::Timed { fraction: 0.85 },
                 2.37,
@@ -575,15 +619,48 @@ pub const TIME_SCALE_RANGE: (f64, f64) = (0.5, 2.0);
 /// Largest |yaw| the task accepts as a meta-parameter, rad (±17°; the board subtends ±5°).
 pub const YAW_LIMIT_RAD: f64 = 0.3;
 
-/// Clamps task meta-parameters `[g, τ, ψ]`: `g` to the wrist's position limits, τ to
-/// [`TIME_SCALE_RANGE`], ψ to ±[`YAW_LIMIT_RAD`]; a NaN becomes the range's lower end.
+/// Range of the paper Kuka's release-timing meta-parameter, s from the nominal release. The
+/// release noise is 1.5 ms ([`crate::sim::darts::KUKA_RELEASE_NOISE_S`]) and a millisecond moves
+/// the impact about 1.7 cm, so ±50 ms spans far more than the board.
+pub const RELEASE_OFFSET_RANGE_S: (f64, f64) = (-0.05, 0.05);
+
+/// Clamps the primitive's meta-parameters `[g, τ, ψ]`: `g` to the wrist's position limits, τ to
+/// [`TIME_SCALE_RANGE`], ψ to ±[`YAW_LIMIT_RAD`]; a NaN becomes the range's lower end. The task's
+/// meta-parameters are clamped by [`DartSetup::clamp_meta`].
 pub fn clamp_meta(arm: &PlanarArm, meta: [f64; 3]) -> [f64; 3] {
-    let c = |v: f64, lo: f64, hi: f64| if v.is_nan() { lo } else { v.clamp(lo, hi) };
+    clamp_to(&primitive_limits(arm), meta)
+}
+
+fn primitive_limits(arm: &PlanarArm) -> [(f64, f64); 3] {
     [
-        c(meta[0], arm.lower[2], arm.upper[2]),
-        c(meta[1], TIME_SCALE_RANGE.0, TIME_SCALE_RANGE.1),
-        c(meta[2], -YAW_LIMIT_RAD, YAW_LIMIT_RAD),
+        (arm.lower[2], arm.upper[2]),
+        TIME_SCALE_RANGE,
+        (-YAW_LIMIT_RAD, YAW_LIMIT_RAD),
     ]
+}
+
+fn clamp_to(limits: &[(f64, f64); 3], meta: [f64; 3]) -> [f64; 3] {
+    let c = |v: f64, (lo, hi): (f64, f64)| if v.is_nan() { lo } else { v.clamp(lo, hi) };
+    [0, 1, 2].map(|k| c(meta[k], limits[k]))
+}
+
+impl DartSetup {
+    /// Limits of the task's meta-parameters `[g, x, ψ]`, where `x` is τ or the release offset
+    /// ([`DartRobot::second_meta`]): the wrist's position limits, [`TIME_SCALE_RANGE`] or
+    /// [`RELEASE_OFFSET_RANGE_S`], ±[`YAW_LIMIT_RAD`].
+    pub fn meta_limits(&self) -> [(f64, f64); 3] {
+        let mut l = primitive_limits(&self.arm);
+        if self.robot.second_meta() == SecondMeta::ReleaseOffset {
+            l[1] = RELEASE_OFFSET_RANGE_S;
+        }
+        l
+    }
+
+    /// Clamps task meta-parameters to [`DartSetup::meta_limits`]; a NaN becomes the range's
+    /// lower end.
+    pub fn clamp_meta(&self, meta: [f64; 3]) -> [f64; 3] {
+        clamp_to(&self.meta_limits(), meta)
+    }
 }
 
 #[cfg(test)]
@@ -601,7 +678,7 @@ mod tests {
         let xml = match robot {
             DartRobot::Wam => to_urdf_string(&BARRETT_WAM),
             DartRobot::Cbi => to_urdf_string(&CBI_ARM),
-            DartRobot::Kuka => to_urdf_string(&KUKA_KR6_R900_SIXX),
+            DartRobot::Kuka | DartRobot::KukaSpeed => to_urdf_string(&KUKA_KR6_R900_SIXX),
         };
         UrdfRobot::from_urdf_str(&xml.unwrap(), None).unwrap()
     }

@@ -35,7 +35,10 @@
 //!    factor `T_demo / T`, the yaw), clamped to the wrist's limits, [`TIME_SCALE_RANGE`] and
 //!    ±[`YAW_LIMIT_RAD`]; cost `c = 10 ||d − s|| + τ` (paper sec. 3.2, metres). The Kuka adds a
 //!    Gaussian release-timing error ([`KUKA_RELEASE_NOISE_S`]) and an upward drift set by the
-//!    study ([`KUKA_DRIFT_M`] over a run).
+//!    study ([`KUKA_DRIFT_M`] over a run). The Kuka as the paper ran it (`kuka`) learns
+//!    `[g, Δt_release, ψ]` instead: A5's goal, the release time from its nominal moment (in
+//!    [`RELEASE_OFFSET_RANGE_S`]) and A1, at the demonstration's speed (τ = 1 in the cost);
+//!    `kuka-speed` is the same robot learning `[g, τ, ψ]` ([`SecondMeta`]).
 //!
 //! Coordinates: in the plane, `x` horizontal away from the robot's yaw axis, `z` up from the
 //! floor. On the board, `h` to the thrower's left (world +y) and `v` up, both from the bull, in
@@ -56,8 +59,8 @@ pub mod study;
 mod task;
 
 pub use arm::{
-    clamp_meta, ArmError, DartRobot, DartSetup, DartUrdfError, PlanarArm, Release, ThrowingJoints,
-    TIME_SCALE_RANGE, YAW_LIMIT_RAD,
+    clamp_meta, ArmError, DartRobot, DartSetup, DartUrdfError, PlanarArm, Release, SecondMeta,
+    ThrowingJoints, RELEASE_OFFSET_RANGE_S, TIME_SCALE_RANGE, YAW_LIMIT_RAD,
 };
 pub use board::{
     around_the_clock, field_at, field_centre, Field, BOARD_NUMBERS, BOARD_RADIUS_M, BULL_RADIUS_M,

@@ -512,12 +512,14 @@ impl Flight {
 
 #[cfg(test)]
 mod tests {
-    use crate::sim::darts::{
-        clamp_meta, DartRobot, DartTask, Field, PlanarArm, ThrowNoise, TIME_SCALE_RANGE,
-        YAW_LIMIT_RAD,
-    };
+    use crate::sim::darts::{DartRobot, DartTask, Field, PlanarArm, ThrowNoise};
 
-    const ROBOTS: [DartRobot; 3] = [DartRobot::Wam, DartRobot::Cbi, DartRobot::Kuka];
+    const ROBOTS: [DartRobot; 4] = [
+        DartRobot::Wam,
+        DartRobot::Cbi,
+        DartRobot::Kuka,
+        DartRobot::KukaSpeed,
+    ];
 
     /// Joint angles recovered from the simulated bodies' points of a trace frame.
     fn joint_angles(arm: &PlanarArm, pts: &[[f64; 2]; 4]) -> [f64; 3] {
@@ -536,7 +538,7 @@ mod tests {
     fn the_demonstration_hits_the_board() {
         for robot in ROBOTS {
             let mut task = DartTask::new(robot, 1).unwrap();
-            let g0 = task.primitive().demo_meta();
+            let g0 = task.demo_meta();
             let (t, o) = task.throw_with(g0, ThrowNoise::default(), 0).unwrap();
             assert!(t.reached_wall, "{robot:?}: {t:?}");
             assert_ne!(t.field, Field::Miss, "{robot:?}: {t:?}");
@@ -551,7 +553,7 @@ mod tests {
     fn yaw_moves_the_impact_horizontally_only() {
         for robot in ROBOTS {
             let mut task = DartTask::new(robot, 1).unwrap();
-            let g0 = task.primitive().demo_meta();
+            let g0 = task.demo_meta();
             let (a, _) = task.throw_with(g0, ThrowNoise::default(), 0).unwrap();
             let (b, _) = task
                 .throw_with([g0[0], g0[1], 0.04], ThrowNoise::default(), 0)
@@ -572,11 +574,20 @@ mod tests {
         for robot in ROBOTS {
             let mut task = DartTask::new(robot, 1).unwrap();
             let arm = task.setup().arm.clone();
-            for meta in [[100.0, 5.0, 2.0], [-100.0, 0.0, -2.0], [f64::NAN, 1.0, 0.0]] {
-                let m = clamp_meta(&arm, meta);
-                assert!(m[0] >= arm.lower[2] && m[0] <= arm.upper[2]);
-                assert!(m[1] >= TIME_SCALE_RANGE.0 && m[1] <= TIME_SCALE_RANGE.1);
-                assert!(m[2].abs() <= YAW_LIMIT_RAD);
+            let limits = task.setup().meta_limits();
+            let mid = [0, 1, 2].map(|k| 0.5 * (limits[k].0 + limits[k].1));
+            for meta in [
+                [100.0, 5.0, 2.0],
+                [-100.0, -5.0, -2.0],
+                [f64::NAN, mid[1], 0.0],
+            ] {
+                let m = task.setup().clamp_meta(meta);
+                for k in 0..3 {
+                    assert!(
+                        m[k] >= limits[k].0 && m[k] <= limits[k].1,
+                        "{robot:?} {m:?}"
+                    );
+                }
                 let (t, o) = task.throw_with(meta, ThrowNoise::default(), 1).unwrap();
                 assert_eq!(t.meta, m);
                 for f in &o.trace {

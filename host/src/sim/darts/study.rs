@@ -19,13 +19,17 @@
 //!   `error_m_last_100` (mean distance of a game throw from its field's centre, m: the cost
 //!   without τ), `games_all_within_10cm_last_100` (the share of the last 100 rollouts' games in
 //!   which every throw landed within 10 cm: how *reliably* the robot hits, the Kuka's
-//!   criterion) and `simulation_steps`; plus `mean` over runs of the costs, errors and share, the
+//!   criterion), `games_all_within_10cm_after_first` (the same share over the games from the
+//!   first all-within-10-cm game on, null if none: whether it *stays* reliable once it got there)
+//!   and `simulation_steps`; plus `mean` over runs of the costs, errors and shares, the
 //!   `median` of the two rollout counts, and `simulation_steps`.
 //!
 //! Seeds: run r's learning-throw noise comes from `(seed, NOISE, r)`, its game noise from
 //! `(seed, GAME_NOISE, r)` (see [`crate::study`] for the rest).
 
-use super::{around_the_clock, field_centre, DartRobot, DartSetup, DartTask, DartsError, Field};
+use super::{
+    around_the_clock, field_centre, DartRobot, DartSetup, DartTask, DartsError, Field, SecondMeta,
+};
 use crate::learn::creps::CrepsConfig;
 use crate::learn::crkr::{Acceptance, CrkrOptions};
 use crate::learn::fd::FdConfig;
@@ -55,6 +59,23 @@ pub const REPRODUCTION_ACCURACY_M: f64 = 0.10;
 /// before (0.05, 0.06) helped a little; a smaller τ scale (0.015, 0.03) was worse: the policy
 /// then moves off the demonstration's τ more slowly.
 pub const EXPLORATION: [f64; 3] = [0.03, 0.06, 0.03];
+
+/// Exploration scale of the paper's Kuka, `[g (rad), Δt_release (s), ψ (rad)]`: g and ψ as in
+/// [`EXPLORATION`]; near the nominal release a millisecond moves the impact 1.4-2.3 cm
+/// vertically (later is higher, up to a peak of +2 cm above the bull near +15 ms, so the upper
+/// board is reached through g). Probes of 4 runs x 260 rollouts, seed 1 (share of the last 100
+/// rollouts' games with every throw within 10 cm): release scales 2 / 4 / 6 / 8 ms gave 0.16 /
+/// 0.32 / 0.20 / 0.14; with 4 ms, g at 0.015 or ψ at 0.05 changed little (0.30, 0.18), a
+/// forgetting window of 100 gave 0.43 and 250 gave 0.20 (BENCHMARKS.md, issue 13).
+pub const EXPLORATION_RELEASE: [f64; 3] = [0.03, 0.004, 0.03];
+
+/// The exploration scale of `robot`'s meta-parameters.
+pub fn exploration(robot: DartRobot) -> [f64; 3] {
+    match robot.second_meta() {
+        SecondMeta::TimeScale => EXPLORATION,
+        SecondMeta::ReleaseOffset => EXPLORATION_RELEASE,
+    }
+}
 
 /// CrKR's forgetting window on the Kuka, rollouts (see [`CrkrOptions::max_age`]). Under the
 /// drift, a throw that was good when it was stored keeps its low cost in the buffer while the
@@ -97,6 +118,7 @@ pub fn study_task(
 /// - C-REPS: the defaults of [`CrepsConfig`] (ε 2, window 100, an update every 25 rollouts,
 ///   quadratic features of the board position) with σ₀ = 1 times the same exploration.
 pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
+    let exploration = exploration(robot).to_vec();
     LearnerSpec {
         algo: Algo::Crkr,
         scalar: Scalar::F64,
@@ -107,13 +129,13 @@ pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
             capacity: 50,
             eviction: Eviction::LocalWorst { k: 8 },
             acceptance: Acceptance::All,
-            exploration_scale: EXPLORATION.to_vec(),
-            max_age: (robot == DartRobot::Kuka).then_some(KUKA_MAX_AGE),
+            exploration_scale: exploration.clone(),
+            max_age: robot.is_kuka().then_some(KUKA_MAX_AGE),
             ..CrkrOptions::default()
         },
         rwr: RwrConfig {
             sigma0: 1.0,
-            sigma_scale: EXPLORATION.to_vec(),
+            sigma_scale: exploration.clone(),
             sigma_decay: 0.99,
             sigma_min: 0.1,
             update_every: 20,
@@ -126,7 +148,7 @@ pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
         fd: FdConfig::default(),
         gpr: GprOptions::default(),
         creps: CrepsConfig {
-            sigma_scale: EXPLORATION.to_vec(),
+            sigma_scale: exploration,
             ..CrepsConfig::default()
         },
     }
@@ -220,6 +242,15 @@ pub fn rollouts_until_all_within(run: &RunRecord<DartGame>) -> Option<u64> {
         .map(|g| g.0)
 }
 
+/// The share of the games from the first one with every throw within
+/// [`REPRODUCTION_ACCURACY_M`] on (that one included) that have every throw within it: how
+/// *reliably* the robot keeps hitting once it first did (`None` if no game did).
+pub fn reliability_after_first_within(run: &RunRecord<DartGame>) -> Option<f64> {
+    let within: Vec<bool> = run.evals.iter().map(|(_, g)| g.summary().3).collect();
+    let first = within.iter().position(|&w| w)?;
+    mean(within[first..].iter().map(|&w| if w { 1.0 } else { 0.0 }))
+}
+
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
     (n > 0).then(|| s / n as f64)
@@ -261,6 +292,7 @@ pub fn summary_json(task: &DartTask, st: &StudyRecord<DartGame>) -> Value {
     let w: Vec<[Option<f64>; 7]> = st.runs.iter().map(|r| windows(r, sp.episodes)).collect();
     let all: Vec<Option<u64>> = st.runs.iter().map(rollouts_until_all_fields).collect();
     let within: Vec<Option<u64>> = st.runs.iter().map(rollouts_until_all_within).collect();
+    let after: Vec<Option<f64>> = st.runs.iter().map(reliability_after_first_within).collect();
     let init = &task.demonstrations()[0];
     let runs: Vec<Value> = st
         .runs
@@ -278,6 +310,7 @@ pub fn summary_json(task: &DartTask, st: &StudyRecord<DartGame>) -> Value {
                 "error_m_first_100": w[i][4],
                 "error_m_last_100": w[i][5],
                 "games_all_within_10cm_last_100": w[i][6],
+                "games_all_within_10cm_after_first": after[i],
                 "simulation_steps": r.steps,
             })
         })
@@ -286,7 +319,7 @@ pub fn summary_json(task: &DartTask, st: &StudyRecord<DartGame>) -> Value {
     json!({
         "algo": st.label,
         "task": "darts",
-        "robot": format!("{:?}", task.setup().robot).to_lowercase(),
+        "robot": task.setup().robot.name(),
         "seed": sp.seed,
         "parameters": {
             "runs": sp.runs,
@@ -308,6 +341,7 @@ pub fn summary_json(task: &DartTask, st: &StudyRecord<DartGame>) -> Value {
             "error_m_first_100": m(4),
             "error_m_last_100": m(5),
             "games_all_within_10cm_last_100": m(6),
+            "games_all_within_10cm_after_first": mean(after.iter().flatten().copied()),
         },
         "median": {
             "rollouts_until_all_fields": median_shots(&all),
@@ -366,18 +400,26 @@ mod tests {
         assert!(0.5 * (r[1] + r[2]) > late, "RWR {r:?} vs CrKR {c:?}");
     }
 
-    /// The Kuka variant, reduced: 150 rollouts with the release noise and the whole drift
-    /// (11.3 cm upward over the 150), games every 50, and a forgetting window short enough to
-    /// act within the run (60 rollouts): CrKR still lowers the game cost by a fifth. The CBi
-    /// (hand release), 100 rollouts: its game cost falls by 15 %.
+    /// The Kuka, reduced: 150 rollouts with the release noise and the whole drift (11.3 cm
+    /// upward over the 150), games every 50, and a forgetting window short enough to act within
+    /// the run (60 rollouts). Both the paper's Kuka (release timing) and `kuka-speed` (τ)
+    /// lower the game cost by a fifth. The CBi (hand release), 100 rollouts: its game cost
+    /// falls by 15 %.
     #[test]
     fn crkr_copes_with_the_kukas_noise_and_drift_and_the_cbis_release() {
-        let mut spec = learner_defaults(DartRobot::Kuka);
-        spec.crkr.max_age = Some(60);
-        let k = game_costs(DartRobot::Kuka, spec, 150, 2);
+        let kuka = |robot| {
+            let mut spec = learner_defaults(robot);
+            spec.crkr.max_age = Some(60);
+            let k = game_costs(robot, spec, 150, 2);
+            0.5 * (k[2] + k[3]) / k[0]
+        };
         // Measured (seed 2): 2.13, 1.92, 1.73, 1.55 (without the window 1.56 and 1.53 at the
         // end: the window does act).
-        assert!(0.5 * (k[2] + k[3]) <= 0.8 * k[0], "Kuka game costs {k:?}");
+        let speed = kuka(DartRobot::KukaSpeed);
+        assert!(speed <= 0.8, "kuka-speed: {speed}");
+        // Measured (seed 2): the mean of the last two games is 0.80 of the first's.
+        let paper = kuka(DartRobot::Kuka);
+        assert!(paper <= 0.85, "kuka: {paper}");
         let c = game_costs(DartRobot::Cbi, learner_defaults(DartRobot::Cbi), 100, 2);
         // Measured: 1.89, 1.83, 1.52.
         assert!(c[2] <= 0.85 * c[0], "CBi game costs {c:?}");

@@ -5,7 +5,7 @@
 //! Bad input (wrong dimension, NaN) is a [`TaskError`]; a throw the simulation cannot complete
 //! is [`TaskError::NoOutcome`].
 
-use super::arm::{clamp_meta, DartRobot, DartSetup, TIME_SCALE_RANGE, YAW_LIMIT_RAD};
+use super::arm::{DartRobot, DartSetup, SecondMeta};
 use super::board::{Field, BOARD_RADIUS_M};
 use super::demonstration::ThrowPrimitive;
 use super::physics::{simulate_throw, ThrowNoise, ThrowOutcome};
@@ -43,9 +43,10 @@ pub struct DartThrow {
 }
 
 /// The dart task of one robot as a [`Task`]: the state is the target `(h, v)` on the board (m,
-/// from the bull), drawn uniformly on the scoring disc; the meta-parameters are `[g, τ, ψ]`,
-/// limited as [`clamp_meta`] says; the one demonstration is the DMP's reproduction of the
-/// human-like throw with the board point it hits as its state (so C⁰ = τ = 1). For the Kuka,
+/// from the bull), drawn uniformly on the scoring disc; the meta-parameters are `[g, τ, ψ]`, or
+/// `[g, Δt_release, ψ]` for the paper's Kuka, limited as [`DartSetup::clamp_meta`] says; the one
+/// demonstration is the DMP's reproduction of the human-like throw with the board point it hits
+/// as its state (so C⁰ = τ = 1). For the Kuka (both variants),
 /// every throw draws a release-timing error from the task's own generator (learning throws and
 /// game throws from separate ones), and [`DartTask::set_drift`] (or, in a study,
 /// [`Task::begin_episode`]) sets the current upward drift. The evaluation is a game of Around
@@ -81,12 +82,7 @@ impl DartTask {
         eval_every: u64,
     ) -> Result<Self, DartsError> {
         let primitive = ThrowPrimitive::imitate(&setup.demo)?;
-        let arm = &setup.arm;
-        let limits = [
-            (arm.lower[2], arm.upper[2]),
-            TIME_SCALE_RANGE,
-            (-YAW_LIMIT_RAD, YAW_LIMIT_RAD),
-        ];
+        let limits = setup.meta_limits();
         let mut task = Self {
             setup,
             primitive,
@@ -105,12 +101,12 @@ impl DartTask {
             steps: 0,
         };
         // The initial example: the demonstration's own throw, noise-free, at the point it hits.
-        let g0 = task.primitive.demo_meta();
+        let g0 = task.demo_meta();
         let (t, _) = task.throw_with(g0, ThrowNoise::default(), 0)?;
         task.demos[0] = Sample {
             state: t.impact.to_vec(),
             meta: g0.to_vec(),
-            cost: dart_cost(t.impact, t.impact, t.meta[1]),
+            cost: dart_cost(t.impact, t.impact, task.time_scale(&t.meta)),
         };
         task.last = None;
         Ok(task)
@@ -124,6 +120,24 @@ impl DartTask {
     /// The fitted primitive.
     pub fn primitive(&self) -> &ThrowPrimitive {
         &self.primitive
+    }
+
+    /// The speed factor τ of clamped task meta-parameters `m`: `m[1]`, or 1 for the paper's Kuka.
+    fn time_scale(&self, m: &[f64; 3]) -> f64 {
+        match self.setup.robot.second_meta() {
+            SecondMeta::TimeScale => m[1],
+            SecondMeta::ReleaseOffset => 1.0,
+        }
+    }
+
+    /// The demonstration's meta-parameters in the task's terms: `[g, 1, 0]` (τ = 1), or
+    /// `[g, 0, 0]` (no release offset) for the paper's Kuka.
+    pub fn demo_meta(&self) -> [f64; 3] {
+        let m = self.primitive.demo_meta();
+        match self.setup.robot.second_meta() {
+            SecondMeta::TimeScale => m,
+            SecondMeta::ReleaseOffset => [m[0], 0.0, m[2]],
+        }
     }
 
     /// Sets the upward drift added to the outcome of the following throws, m.
@@ -143,33 +157,40 @@ impl DartTask {
     /// Draws the per-throw noise from `rng` (Kuka: release timing; others: none) with the current
     /// drift.
     pub fn draw_noise(&self, rng: &mut Rng) -> ThrowNoise {
-        match self.setup.robot {
-            DartRobot::Kuka => ThrowNoise {
+        if self.setup.robot.is_kuka() {
+            ThrowNoise {
                 release_delay_s: KUKA_RELEASE_NOISE_S * rng.gaussian_f64(),
                 drift_up_m: self.drift_up_m,
-            },
-            _ => ThrowNoise::default(),
+            }
+        } else {
+            ThrowNoise::default()
         }
     }
 
-    /// Throws at the current target with meta-parameters `meta` and the given noise;
-    /// `trace_every` > 0 also returns the frames (see [`simulate_throw`]).
+    /// Throws at the current target with task meta-parameters `meta` (clamped first) and the
+    /// given noise; `trace_every` > 0 also returns the frames (see [`simulate_throw`]). For the
+    /// paper's Kuka the release offset `meta[1]` is added to the noise's release delay and the
+    /// primitive runs at τ = 1.
     pub fn throw_with(
         &mut self,
         meta: [f64; 3],
-        noise: ThrowNoise,
+        mut noise: ThrowNoise,
         trace_every: usize,
     ) -> Result<(DartThrow, ThrowOutcome), DartsError> {
-        let m = clamp_meta(&self.setup.arm, meta);
+        let m = self.setup.clamp_meta(meta);
+        let primitive_meta = [m[0], self.time_scale(&m), m[2]];
+        if self.setup.robot.second_meta() == SecondMeta::ReleaseOffset {
+            noise.release_delay_s += m[1];
+        }
         let mut r = self
             .primitive
-            .reference(&self.setup.arm, m, self.setup.dt_s)?;
+            .reference(&self.setup.arm, primitive_meta, self.setup.dt_s)?;
         let out = simulate_throw(&self.setup, &mut r, m[2], noise, trace_every)?;
         let t = DartThrow {
             meta: m,
             impact: out.impact,
             field: out.field,
-            cost: dart_cost(out.impact, self.target, m[1]),
+            cost: dart_cost(out.impact, self.target, primitive_meta[1]),
             reached_wall: out.reached_wall,
             steps: out.steps,
         };
@@ -263,7 +284,7 @@ impl Task for DartTask {
         })
     }
     fn begin_episode(&mut self, episode: u64, episodes: u64) {
-        if self.setup.robot == DartRobot::Kuka {
+        if self.setup.robot.is_kuka() {
             self.set_drift(KUKA_DRIFT_M * episode as f64 / episodes.max(1) as f64);
         }
     }
@@ -319,10 +340,18 @@ struct DartState {
 mod tests {
     use super::*;
 
+    use crate::sim::darts::RELEASE_OFFSET_RANGE_S;
+
     #[test]
     fn kuka_release_noise_spreads_about_10cm() {
-        let mut task = DartTask::new(DartRobot::Kuka, 7).unwrap();
-        let g0 = task.primitive().demo_meta();
+        for robot in [DartRobot::Kuka, DartRobot::KukaSpeed] {
+            kuka_noise_and_drift(robot);
+        }
+    }
+
+    fn kuka_noise_and_drift(robot: DartRobot) {
+        let mut task = DartTask::new(robot, 7).unwrap();
+        let g0 = task.demo_meta();
         let mut rng = Rng::new(3);
         let v: Vec<f64> = (0..40)
             .map(|_| {
@@ -333,7 +362,7 @@ mod tests {
         let mean = v.iter().sum::<f64>() / v.len() as f64;
         let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
         // ±2σ = 10 cm: σ ≈ 2.5 cm.
-        assert!(sd > 0.015 && sd < 0.04, "vertical sd {sd}");
+        assert!(sd > 0.015 && sd < 0.04, "{robot:?}: vertical sd {sd}");
         task.set_drift(KUKA_DRIFT_M);
         let (t, _) = task
             .throw_with(
@@ -347,6 +376,36 @@ mod tests {
             .unwrap();
         let (u, _) = task.throw_with(g0, ThrowNoise::default(), 0).unwrap();
         assert!((t.impact[1] - u.impact[1] - KUKA_DRIFT_M).abs() < 1e-9);
+    }
+
+    /// The paper's Kuka aims vertically with the release timing: a later release lands higher,
+    /// monotonically over ±10 ms, and these 20 ms span more than a board radius; τ stays 1 (the
+    /// demonstration's cost is 10·0 + 1).
+    #[test]
+    fn the_release_offset_moves_the_paper_kukas_impact_vertically() {
+        let mut task = DartTask::new(DartRobot::Kuka, 7).unwrap();
+        let g0 = task.demo_meta();
+        assert_eq!(g0[1], 0.0);
+        assert_eq!(task.demonstrations()[0].cost, 1.0);
+        let v: Vec<f64> = [-0.01, -0.005, 0.0, 0.005, 0.01]
+            .iter()
+            .map(|&dt| {
+                let (t, _) = task
+                    .throw_with([g0[0], dt, 0.0], ThrowNoise::default(), 0)
+                    .unwrap();
+                assert_eq!(t.meta[1], dt);
+                assert!(t.reached_wall, "{dt}: {t:?}");
+                assert_eq!(t.impact[0], 0.0);
+                t.impact[1]
+            })
+            .collect();
+        assert!(v.windows(2).all(|w| w[1] > w[0]), "{v:?}");
+        assert!(v[4] - v[0] > BOARD_RADIUS_M, "{v:?}");
+        // Out of range: clamped to ±50 ms.
+        let (t, _) = task
+            .throw_with([g0[0], 1.0, 0.0], ThrowNoise::default(), 0)
+            .unwrap();
+        assert_eq!(t.meta[1], RELEASE_OFFSET_RANGE_S.1);
     }
 
     #[test]
