@@ -131,7 +131,9 @@ fn active_is_refused_where_it_cannot_apply() {
 }
 
 /// The illustrations (`plot --figure 3|24`) are drawn from the library: a result directory
-/// beside them is refused by name, and without one they write their PNG.
+/// beside them is refused by name, and without one they write their PNG. A picture is drawn into
+/// a temporary file and renamed: none is left behind, and a plot that fails leaves the PNG as
+/// it was.
 #[test]
 fn illustrations_take_no_directory() {
     let d = tmp("fig3");
@@ -146,5 +148,19 @@ fn illustrations_take_no_directory() {
         let o = metaprim(&["plot", "--figure", f, "--out", p]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+        let names: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(names, ["f.png"], "a temporary file was left behind");
+        let before = std::fs::read(&png).unwrap();
+        let missing = d.join("no-such-study");
+        let o = metaprim(&["plot", missing.to_str().unwrap(), "--out", p]);
+        assert!(!o.status.success());
+        assert_eq!(
+            std::fs::read(&png).unwrap(),
+            before,
+            "a failed plot touched the PNG"
+        );
     }
 }

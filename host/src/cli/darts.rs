@@ -130,7 +130,9 @@ fn picture(setup: DartSetup, out: &std::path::Path) -> Result<(), String> {
         t.impact[1],
         t.field
     );
-    report::plot_darts::draw_throw(&o, s.board_distance_m, s.board_height_m, out, &title)?;
+    report::write_png_atomic(out, |tmp| {
+        report::plot_darts::draw_throw(&o, s.board_distance_m, s.board_height_m, tmp, &title)
+    })?;
     println!("wrote {}", out.display());
     Ok(())
 }

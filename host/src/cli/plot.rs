@@ -6,7 +6,7 @@
 //! `metaprim throw-game` (see [`crate::report::plot_game`]; `--figure intended|games`).
 
 use clap::{Args, ValueEnum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Options of `metaprim plot`.
 #[derive(Args, Debug, Clone)]
@@ -65,7 +65,7 @@ pub enum Figure {
     Games,
 }
 
-fn run_game(a: &PlotArgs) -> Result<(), String> {
+fn run_game(a: &PlotArgs, out: &Path) -> Result<(), String> {
     use crate::report::plot_game;
     let [dir] = a.dirs.as_slice() else {
         return Err("plot: a throw-game figure takes one result directory".into());
@@ -73,14 +73,14 @@ fn run_game(a: &PlotArgs) -> Result<(), String> {
     match a.figure.unwrap_or(Figure::Intended) {
         Figure::Intended => plot_game::plot_intended(
             dir,
-            &a.out,
+            out,
             a.title
                 .as_deref()
                 .unwrap_or("Throwing game: probability of the intended outcome per behaviour"),
         )?,
         Figure::Games => plot_game::plot_games(
             dir,
-            &a.out,
+            out,
             a.title
                 .as_deref()
                 .unwrap_or("Throwing game: final score and throws per game"),
@@ -91,12 +91,18 @@ fn run_game(a: &PlotArgs) -> Result<(), String> {
             ))
         }
     }
+    Ok(())
+}
+
+/// Runs `metaprim plot`: draws into a temporary file beside `--out`, renamed over it when done
+/// ([`crate::report::write_png_atomic`]).
+pub fn run(a: &PlotArgs) -> Result<(), String> {
+    crate::report::write_png_atomic(&a.out, |out| draw(a, out))?;
     println!("wrote {}", a.out.display());
     Ok(())
 }
 
-/// Runs `metaprim plot`.
-pub fn run(a: &PlotArgs) -> Result<(), String> {
+fn draw(a: &PlotArgs, out: &Path) -> Result<(), String> {
     if let Some(f @ (Figure::F3 | Figure::F24)) = a.figure {
         use crate::report::plot_illustrate;
         if !a.dirs.is_empty() {
@@ -106,20 +112,19 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
         }
         if f == Figure::F3 {
             plot_illustrate::plot_fig3(
-                &a.out,
+                out,
                 a.title
                     .as_deref()
                     .unwrap_or("Fig. 3: CrKR (red, green ± std) against GP regression (grey)"),
             )?;
         } else {
             plot_illustrate::plot_fig24(
-                &a.out,
+                out,
                 a.title
                     .as_deref()
                     .unwrap_or("Fig. 24: the hitting DMP's goal, duration and goal velocity"),
             )?;
         }
-        println!("wrote {}", a.out.display());
         return Ok(());
     }
     if a.sq_impact_error {
@@ -127,7 +132,7 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
             .title
             .as_deref()
             .unwrap_or("Toy cannon: squared impact error against shots (median, ± std)");
-        let lines = crate::report::plot::plot_impact(&a.dirs, &a.out, title)?;
+        let lines = crate::report::plot::plot_impact(&a.dirs, out, title)?;
         for l in &lines {
             if let Some(&(x, m, sd)) = l.points.last() {
                 println!(
@@ -136,14 +141,13 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
                 );
             }
         }
-        println!("wrote {}", a.out.display());
         return Ok(());
     }
     if a.dirs
         .iter()
         .any(|d| crate::report::plot_game::is_game_dir(d))
     {
-        return run_game(a);
+        return run_game(a, out);
     }
     if matches!(a.figure, Some(Figure::Intended | Figure::Games)) {
         return Err("--figure intended|games applies only to a throw-game result directory".into());
@@ -156,8 +160,7 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
             .title
             .as_deref()
             .unwrap_or("Darts: cost of a game of Around the Clock (mean ± std over runs)");
-        crate::report::plot_darts::plot(&a.dirs, &a.out, title)?;
-        println!("wrote {}", a.out.display());
+        crate::report::plot_darts::plot(&a.dirs, out, title)?;
         return Ok(());
     }
     if a.dirs.iter().all(|d| crate::report::plot_tt::is_tt_dir(d)) {
@@ -166,20 +169,19 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
                 .title
                 .as_deref()
                 .unwrap_or("Table tennis: learned forehands (top and side views)");
-            crate::report::plot_tt::plot_fig12(&a.dirs[0], &a.out, title)?;
+            crate::report::plot_tt::plot_fig12(&a.dirs[0], out, title)?;
         } else if a.figure == Some(Figure::F14) {
             let title = a.title.as_deref().unwrap_or(
                 "Table tennis: learned t_hit against the ball's velocity (mean of 100 sweeps)",
             );
-            crate::report::plot_tt::plot_fig14(&a.dirs, &a.out, title)?;
+            crate::report::plot_tt::plot_fig14(&a.dirs, out, title)?;
         } else {
             let title = a
                 .title
                 .as_deref()
                 .unwrap_or("Table tennis: hit rate and mean cost (mean ± std over runs)");
-            crate::report::plot_tt::plot(&a.dirs, &a.out, title)?;
+            crate::report::plot_tt::plot(&a.dirs, out, title)?;
         }
-        println!("wrote {}", a.out.display());
         return Ok(());
     }
     if a.figure.is_some() {
@@ -191,7 +193,6 @@ pub fn run(a: &PlotArgs) -> Result<(), String> {
         .title
         .as_deref()
         .unwrap_or("Toy cannon: test cost against shots (median, ± std)");
-    crate::report::plot::plot(&a.dirs, &a.out, title)?;
-    println!("wrote {}", a.out.display());
+    crate::report::plot::plot(&a.dirs, out, title)?;
     Ok(())
 }

@@ -54,6 +54,22 @@ pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     r
 }
 
+/// Draws a picture through `draw` into a temporary file beside `out` (`.NAME.tmp.png`: the
+/// plotting backend picks the format by the extension), then renames it over `out`, so a reader
+/// never sees half a picture and a failed drawing leaves `out` as it was.
+pub fn write_png_atomic<T>(
+    out: &Path,
+    draw: impl FnOnce(&Path) -> Result<T, String>,
+) -> Result<T, String> {
+    let at = |e: std::io::Error| format!("{}: {e}", out.display());
+    let tmp = tmp_path(out).map_err(at)?.with_extension("tmp.png");
+    let r = draw(&tmp).and_then(|v| std::fs::rename(&tmp, out).map(|()| v).map_err(at));
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}
+
 /// Writes `value` as pretty JSON with a final newline to `path` ([`write_atomic`]).
 pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
