@@ -73,6 +73,8 @@ def test_bad_input_raises():
         metaprim.Board("carrier-pigeon")
     with pytest.raises(errors.ConfigError):
         metaprim.Board("tcp:nowhere")
+    with pytest.raises(errors.ConfigError):
+        metaprim.Board("loopback", token="x" * 1000)  # longer than the protocol's token
     board = metaprim.Board("loopback")
     with pytest.raises(errors.ConfigError):
         board.sample([0.0, 0.0])  # not configured
