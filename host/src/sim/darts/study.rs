@@ -84,7 +84,8 @@ pub fn exploration(robot: DartRobot) -> [f64; 3] {
 /// at 500, and the share of games with every throw within 10 cm in the last 100 rollouts was
 /// 0.68. Windows of 100 / 150 / 200 / 300 rollouts gave 0.89 / 0.96 / 0.98 / 0.89 (and game
 /// costs 1.38 / 1.35 / 1.36 / 1.42 over the last 100); 50 was too short (0.07). Probes of 4 runs x
-/// 500 rollouts, seed 1, in BENCHMARKS.md "Darts".
+/// 500 rollouts, seed 1, on what is now `kuka-speed`, in BENCHMARKS.md "Darts"; the paper's Kuka
+/// uses the same window (10 runs x 500: 0.62 against 0.18 without it, BENCHMARKS.md "Issue 13").
 pub const KUKA_MAX_AGE: u64 = 150;
 
 /// The task of run `run` of a study with seed `seed` on `setup`.
