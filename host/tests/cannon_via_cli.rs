@@ -6,10 +6,8 @@
 
 mod common;
 
-use common::{assert_bad_input, assert_same_files, metaprim, tmp};
-use std::io::{BufRead, BufReader};
+use common::{assert_bad_input, assert_same_files, metaprim, serve, tmp};
 use std::path::Path;
-use std::process::{Command, Stdio};
 
 /// A short study with eviction (capacity 48 < shots) into `dir`; returns stderr.
 fn cannon(dir: &Path, runs: &str, shots: &str, extra: &[&str]) -> String {
@@ -72,42 +70,6 @@ fn loopback_equals_in_process_f32_clean_and_faulty() {
         std::fs::read(f64_dir.join("curve.csv")).unwrap(),
         std::fs::read(clean.join("curve.csv")).unwrap()
     );
-}
-
-/// A simulated board on TCP (`metaprim link serve`), killed on drop; its stdout stays open.
-struct Served {
-    child: std::process::Child,
-    port: u16,
-    _stdout: BufReader<std::process::ChildStdout>,
-}
-
-impl Drop for Served {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn serve() -> Served {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_metaprim"))
-        .args(["link", "serve", "--listen", "127.0.0.1:0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start link serve");
-    let mut line = String::new();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    out.read_line(&mut line).unwrap();
-    let port = line
-        .split_whitespace()
-        .find_map(|w| w.strip_prefix("127.0.0.1:"))
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("no port in {line:?}"));
-    Served {
-        child,
-        port,
-        _stdout: out,
-    }
 }
 
 #[test]

@@ -5,10 +5,8 @@
 
 mod common;
 
-use common::{assert_bad_input, metaprim, tmp};
-use std::io::{BufRead, BufReader};
+use common::{assert_bad_input, assert_same_named_files, metaprim, serve, tmp};
 use std::path::Path;
-use std::process::{Command, Stdio};
 
 const FILES: [&str; 4] = ["curve.csv", "games.csv", "probs.csv", "summary.json"];
 
@@ -35,15 +33,7 @@ fn game(dir: &Path, robot: &str, runs: &str, games: &str, extra: &[&str]) -> Str
 }
 
 fn assert_same(a: &Path, b: &Path) {
-    for f in FILES {
-        assert_eq!(
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-            "{f} of {} and {} differ",
-            a.display(),
-            b.display()
-        );
-    }
+    assert_same_named_files(a, b, &FILES);
 }
 
 /// The number after `what` in the board link's stderr line.
@@ -99,42 +89,6 @@ fn the_biorob_on_a_loopback_board_plays_as_scalar_f32() {
     game(&f32_dir, "biorob", "1", "2", &["--scalar", "f32"]);
     game(&board, "biorob", "1", "2", &["--via", "loopback"]);
     assert_same(&f32_dir, &board);
-}
-
-/// A simulated board on TCP (`metaprim link serve`), killed on drop.
-struct Served {
-    child: std::process::Child,
-    port: u16,
-    _stdout: BufReader<std::process::ChildStdout>,
-}
-
-impl Drop for Served {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn serve() -> Served {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_metaprim"))
-        .args(["link", "serve", "--listen", "127.0.0.1:0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start link serve");
-    let mut line = String::new();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    out.read_line(&mut line).unwrap();
-    let port = line
-        .split_whitespace()
-        .find_map(|w| w.strip_prefix("127.0.0.1:"))
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("no port in {line:?}"));
-    Served {
-        child,
-        port,
-        _stdout: out,
-    }
 }
 
 /// Two runs take turns on the one TCP board (each resets it).

@@ -41,7 +41,12 @@ pub fn assert_bad_input(cases: &[Vec<&str>], message: &str) {
 
 /// `curve.csv` and `summary.json` of two result directories are byte-identical.
 pub fn assert_same_files(a: &std::path::Path, b: &std::path::Path) {
-    for f in ["curve.csv", "summary.json"] {
+    assert_same_named_files(a, b, &["curve.csv", "summary.json"]);
+}
+
+/// The files named `files` of two result directories are byte-identical.
+pub fn assert_same_named_files(a: &std::path::Path, b: &std::path::Path, files: &[&str]) {
+    for f in files {
         assert_eq!(
             std::fs::read(a.join(f)).unwrap(),
             std::fs::read(b.join(f)).unwrap(),
@@ -49,5 +54,45 @@ pub fn assert_same_files(a: &std::path::Path, b: &std::path::Path) {
             a.display(),
             b.display()
         );
+    }
+}
+
+/// A simulated board on TCP (`metaprim link serve --listen 127.0.0.1:0`), killed on drop; its
+/// stdout stays open so that the server never writes to a closed pipe.
+pub struct Served {
+    child: std::process::Child,
+    /// The port it listens on.
+    pub port: u16,
+    _stdout: std::io::BufReader<std::process::ChildStdout>,
+}
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Starts a [`Served`] board and reads its port from the first line it prints.
+pub fn serve() -> Served {
+    use std::io::BufRead as _;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_metaprim"))
+        .args(["link", "serve", "--listen", "127.0.0.1:0"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start link serve");
+    let mut line = String::new();
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    out.read_line(&mut line).unwrap();
+    let port = line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("127.0.0.1:"))
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {line:?}"));
+    Served {
+        child,
+        port,
+        _stdout: out,
     }
 }
