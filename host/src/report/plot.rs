@@ -196,6 +196,26 @@ pub fn read_impact_lines(dir: &Path) -> Result<Vec<Line>, String> {
     )
 }
 
+/// Draws the series legend every figure uses: `size`-point labels on a translucent white box
+/// with a black border at `position`.
+pub fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    size: u32,
+    position: SeriesLabelPosition,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(position)
+        .draw()?;
+    Ok(())
+}
+
 /// Draws Fig. 4's squared-error panel of `dirs` (their `impact.csv`) into `out`: the median
 /// squared impact error (b_x − s_x)² of the mean policy on the test set against shots, log-log.
 /// Returns the lines (for the closing report of `metaprim plot`).
@@ -313,13 +333,7 @@ fn draw(
             .label("physical optimum")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 25, y)], BLACK));
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 16))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    legend(&mut chart, 16, SeriesLabelPosition::UpperRight)?;
     root.present()?;
     Ok(())
 }

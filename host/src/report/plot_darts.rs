@@ -92,13 +92,7 @@ fn draw_fig9(
                 }),
         )?;
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 16))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    super::plot::legend(&mut chart, 16, SeriesLabelPosition::UpperRight)?;
     root.present()?;
     Ok(())
 }

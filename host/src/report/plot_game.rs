@@ -187,13 +187,7 @@ fn draw_intended(
                 }),
         )?;
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 16))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()?;
+    super::plot::legend(&mut chart, 16, SeriesLabelPosition::LowerRight)?;
     root.present()?;
     Ok(())
 }

@@ -174,13 +174,7 @@ fn draw_fig3(
             }))?
             .label("samples, cost as error bar")
             .legend(move |(x, y)| Circle::new((x + 12, y), 4, blue.filled()));
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 12))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        super::plot::legend(&mut chart, 12, SeriesLabelPosition::UpperRight)?;
     }
     root.present()?;
     Ok(())
@@ -292,13 +286,7 @@ fn draw_fig24(
                     PathElement::new(vec![(x, y), (x + 25, y)], c.stroke_width(3))
                 });
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 12))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()?;
+        super::plot::legend(&mut chart, 12, SeriesLabelPosition::UpperLeft)?;
     }
     root.present()?;
     Ok(())

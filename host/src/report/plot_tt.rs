@@ -106,13 +106,7 @@ fn draw_fig15(
                 ErrorBar::new_vertical(x, (q.1 - q.2).max(0.0), q.1, q.1 + q.2, color, 6)
             }))?;
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::MiddleRight)
-            .draw()?;
+        super::plot::legend(&mut chart, 15, SeriesLabelPosition::MiddleRight)?;
     }
     root.present()?;
     Ok(())
@@ -223,13 +217,7 @@ fn draw_fig14(
                 .map(|q| ErrorBar::new_vertical(q.0, q.1 - q.2, q.1, q.1 + q.2, color, 6)),
         )?;
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    super::plot::legend(&mut chart, 15, SeriesLabelPosition::UpperRight)?;
     root.present()?;
     Ok(())
 }
@@ -368,13 +356,7 @@ fn draw_fig12(
                 chart.draw_series(std::iter::once(Circle::new(pr(p), 6, c.filled())))?;
             }
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        super::plot::legend(&mut chart, 13, SeriesLabelPosition::UpperRight)?;
     }
     root.present()?;
     Ok(())
