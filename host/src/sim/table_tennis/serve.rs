@@ -113,6 +113,19 @@ impl Default for Gun {
 }
 
 impl Gun {
+    /// One raw launch `[x, y, z, vx, vy, vz]` from the gun's ranges (y at [`GUN_Y_M`]), playable
+    /// or not; [`Serve::draw_from`] draws these until one is playable.
+    pub fn raw_launch(&self, rng: &mut Rng) -> [f64; 6] {
+        [
+            rng.uniform(self.x_m.0, self.x_m.1),
+            GUN_Y_M,
+            rng.uniform(self.z_m.0, self.z_m.1),
+            rng.uniform(self.vx_m_s.0, self.vx_m_s.1),
+            rng.uniform(self.vy_m_s.0, self.vy_m_s.1),
+            rng.uniform(self.vz_m_s.0, self.vz_m_s.1),
+        ]
+    }
+
     /// The ranges scaled by `k` about their midpoints (for probes of the distribution's width).
     pub fn scaled(&self, k: f64) -> Self {
         let s = |(lo, hi): (f64, f64)| {
@@ -162,14 +175,7 @@ impl Serve {
     pub fn draw_from(model: &BallModel, gun: &Gun, rng: &mut Rng) -> Result<Self, TtError> {
         let mut last = TtError::BadServe;
         for _ in 0..MAX_SERVE_DRAWS {
-            let launch = [
-                rng.uniform(gun.x_m.0, gun.x_m.1),
-                GUN_Y_M,
-                rng.uniform(gun.z_m.0, gun.z_m.1),
-                rng.uniform(gun.vx_m_s.0, gun.vx_m_s.1),
-                rng.uniform(gun.vy_m_s.0, gun.vy_m_s.1),
-                rng.uniform(gun.vz_m_s.0, gun.vz_m_s.1),
-            ];
+            let launch = gun.raw_launch(rng);
             match Self::from_launch(model, &launch) {
                 Ok(s) => return Ok(s),
                 Err(e) => last = e,
@@ -305,14 +311,7 @@ mod tests {
         let mut rng = Rng::new(12);
         let bad = (0..2000)
             .filter(|_| {
-                let l = [
-                    rng.uniform(g.x_m.0, g.x_m.1),
-                    GUN_Y_M,
-                    rng.uniform(g.z_m.0, g.z_m.1),
-                    rng.uniform(g.vx_m_s.0, g.vx_m_s.1),
-                    rng.uniform(g.vy_m_s.0, g.vy_m_s.1),
-                    rng.uniform(g.vz_m_s.0, g.vz_m_s.1),
-                ];
+                let l = g.raw_launch(&mut rng);
                 Serve::from_launch(&m, &l).is_err()
             })
             .count();
@@ -321,14 +320,7 @@ mod tests {
         let mut rng = Rng::new(12);
         let n = Gun::narrow();
         assert!((0..500).all(|_| {
-            let l = [
-                rng.uniform(n.x_m.0, n.x_m.1),
-                GUN_Y_M,
-                rng.uniform(n.z_m.0, n.z_m.1),
-                rng.uniform(n.vx_m_s.0, n.vx_m_s.1),
-                rng.uniform(n.vy_m_s.0, n.vy_m_s.1),
-                rng.uniform(n.vz_m_s.0, n.vz_m_s.1),
-            ];
+            let l = n.raw_launch(&mut rng);
             Serve::from_launch(&m, &l).is_ok()
         }));
     }

@@ -848,14 +848,7 @@ mod tuning {
             let (mut bad, mut xs, mut zs) = (0, (9.0f64, -9.0f64), (9.0f64, -9.0f64));
             for _ in 0..1000 {
                 // One raw launch each ([`Serve::draw_from`] would redraw the unplayable ones).
-                let launch = [
-                    rng.uniform(gun.x_m.0, gun.x_m.1),
-                    GUN_Y_M,
-                    rng.uniform(gun.z_m.0, gun.z_m.1),
-                    rng.uniform(gun.vx_m_s.0, gun.vx_m_s.1),
-                    rng.uniform(gun.vy_m_s.0, gun.vy_m_s.1),
-                    rng.uniform(gun.vz_m_s.0, gun.vz_m_s.1),
-                ];
+                let launch = gun.raw_launch(&mut rng);
                 match Serve::from_launch(&tt.config().ball, &launch) {
                     Ok(s) => {
                         let h = s.at_hit_plane();
