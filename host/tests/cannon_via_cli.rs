@@ -127,7 +127,7 @@ fn tcp_board_equals_in_process_f32() {
 
 #[test]
 fn qemu_board_equals_in_process_f32() {
-    if !metaprim_host::link::qemu::qemu_available() {
+    if !metaprim_link::qemu::qemu_available() {
         assert!(
             std::env::var_os("CI").is_none(),
             "qemu-system-arm is missing in CI"

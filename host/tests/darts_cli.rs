@@ -126,7 +126,7 @@ fn picture_of_a_throw() {
 fn a_urdf_arm_runs_the_study() {
     let dir = tmp("darts-urdf");
     let urdf = dir.join("wam.urdf");
-    metaprim_host::robot_urdf::write_urdf_file(&metaprim_robots::BARRETT_WAM, &urdf).unwrap();
+    metaprim_tasks::robot_urdf::write_urdf_file(&metaprim_robots::BARRETT_WAM, &urdf).unwrap();
     let (a, b) = (dir.join("builtin"), dir.join("urdf"));
     let base = [
         "--robot",

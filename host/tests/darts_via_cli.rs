@@ -81,7 +81,7 @@ fn the_kukas_forgetting_window_runs_on_the_board() {
 
 #[test]
 fn darts_on_the_qemu_board_equals_in_process_f32() {
-    if !metaprim_host::link::qemu::qemu_available() {
+    if !metaprim_link::qemu::qemu_available() {
         assert!(
             std::env::var_os("CI").is_none(),
             "qemu-system-arm is missing in CI"

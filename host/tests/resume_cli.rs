@@ -301,8 +301,14 @@ fn resume_refuses_other_options() {
         ],
         "",
     );
+    // An option given with --resume that differs from the recorded command: named with both
+    // values (issue 22.7).
     let o = metaprim(&args_with(&other_seed, &["--resume", o_s]));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("another seed"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--seed: the study has 11, this command gives 12"),
+        "{err}"
+    );
     let o = metaprim(&args_with(&base, &["--out", o_s]));
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
@@ -310,4 +316,50 @@ fn resume_refuses_other_options() {
     let o = metaprim(&args_with(&replaced(&base, "2", "1"), &["--resume", o_s]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!out.join("checkpoint.bin").exists());
+}
+
+/// `metaprim cannon --resume DIR` alone (issue 22.7): the command recorded in the partial
+/// `summary.json` finishes the study with its own options, byte-identical to an uninterrupted
+/// run; a `darts --resume` of the cannon's directory is refused naming both commands.
+#[test]
+fn resume_from_the_directory_alone() {
+    let root = tmp("resume-alone");
+    let base = cannon_base();
+    let reference = root.join("ref");
+    let o = metaprim(&args_with(&base, &["--out", reference.to_str().unwrap()]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = root.join("o");
+    let o_s = out.to_str().unwrap();
+    let st = run_and_kill(
+        &args_with(&base, &["--out", o_s, "--checkpoint-secs", "0"]),
+        &out.join("checkpoint.bin"),
+        Duration::ZERO,
+        true,
+    );
+    assert!(!st.success(), "the study finished before the signal");
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["command"][0], "cannon", "{s}");
+    assert!(
+        !s["command"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|a| a == "--out" || a == "--threads"),
+        "{s}"
+    );
+    let o = metaprim(&["darts", "--resume", o_s]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("started by `metaprim cannon"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = metaprim(&["cannon", "--resume", o_s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_same(
+        &reference,
+        &out,
+        &["curve.csv", "impact.csv", "summary.json"],
+    );
 }

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use common::metaprim;
 use metaprim_core::protocol::{encode, Request, RequestBody, Token, WireError, MAX_FRAME, VERSION};
 use metaprim_firmware::Handler;
-use metaprim_host::link::{self, Client, ClientConfig, ClientError, ServeConfig, TcpLink};
+use metaprim_link::{self as link, Client, ClientConfig, ClientError, ServeConfig, TcpLink};
 
 /// Far above every timeout below: reaching it means a client was blocked for good.
 const BOUND: Duration = Duration::from_secs(60);

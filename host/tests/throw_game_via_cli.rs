@@ -105,7 +105,7 @@ fn a_tcp_board_plays_as_scalar_f32() {
 
 #[test]
 fn a_qemu_board_plays_as_scalar_f32() {
-    if !metaprim_host::link::qemu::qemu_available() {
+    if !metaprim_link::qemu::qemu_available() {
         assert!(
             std::env::var_os("CI").is_none(),
             "qemu-system-arm is missing in CI"

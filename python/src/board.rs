@@ -1,12 +1,12 @@
 //! `metaprim.Board`: the CrKR learner on a controller board, driven request by request over the
-//! host's link (`metaprim_host::link`: the same transports, client, retries and snapshot
+//! host's link (`metaprim_link`: the same transports, client, retries and snapshot
 //! transfer as `metaprim ... --via`), and `metaprim.BoardServer`, a simulated board on a TCP
 //! port (what `metaprim link serve` runs).
 //!
 //! `Board("loopback")` links the firmware's target-independent request handler in process;
 //! `"tcp:HOST:PORT"` and `"serial:PATH@BAUD"` reach a real or simulated board. The board
 //! computes in f32 and clamps every sampled or predicted meta-parameter to the limits loaded
-//! with `load_limits`. As in `metaprim_host::learn::remote::RemoteCrkr`, the random stream is
+//! with `load_limits`. As in `metaprim_learners::remote::RemoteCrkr`, the random stream is
 //! the host's: the `seed` of `configure` seeds a generator kept here and passed with every
 //! `sample`, so the board draws what an in-process f32 learner with that seed would.
 
@@ -15,9 +15,9 @@ use metaprim_core::protocol::endpoints;
 use metaprim_core::protocol::{Capabilities, Insertion, WireError};
 use metaprim_core::Rng;
 use metaprim_firmware::Handler;
-use metaprim_host::learn::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
-use metaprim_host::learn::remote::{self, BoardClient};
-use metaprim_host::link::{self, Client, ClientError, Via};
+use metaprim_learners::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
+use metaprim_learners::remote::{self as remote, BoardClient};
+use metaprim_link::{self as link, Client, ClientError, Via};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};

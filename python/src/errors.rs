@@ -5,9 +5,9 @@
 
 use metaprim_core::crkr::CrkrError;
 use metaprim_core::dmp::{DmpError, FitError as CoreFitError};
-use metaprim_host::learn::{LearnError, LinkError as HostLinkError};
-use metaprim_host::link::ClientError;
-use metaprim_host::sim::TaskError;
+use metaprim_learners::{LearnError, LinkError as HostLinkError};
+use metaprim_link::ClientError;
+use metaprim_tasks::TaskError;
 use pyo3::PyErr;
 
 pyo3::import_exception!(metaprim.errors, MetaprimError);
@@ -80,7 +80,7 @@ pub fn task(e: TaskError) -> PyErr {
 }
 
 /// The exception of a learner or link error (a board's refusals of bad input are already the
-/// CrKR errors, see `metaprim_host::learn::remote::to_learn_error`).
+/// CrKR errors, see `metaprim_learners::remote::to_learn_error`).
 pub fn learn(e: LearnError, what: &str) -> PyErr {
     match e {
         LearnError::Crkr(c) => crkr(c, what),
@@ -107,7 +107,7 @@ pub fn client(e: ClientError, what: &str) -> PyErr {
         ClientError::Board(WireError::BadConfig) => {
             ConfigError::new_err(format!("{what}: the board refused the configuration"))
         }
-        e => learn(metaprim_host::learn::remote::to_learn_error(e), what),
+        e => learn(metaprim_learners::remote::to_learn_error(e), what),
     }
 }
 

@@ -11,8 +11,8 @@
 //! robot's limits where the task does so. Every call runs without the GIL.
 
 use metaprim_core::Rng;
-use metaprim_host::learn::{derive_seed, stream};
-use metaprim_host::sim::{self, Sample, Task, TaskError};
+use metaprim_learners::{derive_seed, stream};
+use metaprim_tasks::{self as sim, Sample, Task, TaskError};
 use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
@@ -133,8 +133,9 @@ fn game_info(o: &sim::throw_game::ThrowOutcome) -> Value {
 }
 
 fn build(kind: &str, robot: &str, seed: u64) -> Result<Box<dyn Env>, String> {
-    use sim::darts::{study::study_task, DartRobot, DartSetup};
-    use sim::table_tennis::{study::TtTask, TableTennis, TtConfig};
+    use metaprim_study::darts::study_task;
+    use sim::darts::{DartRobot, DartSetup};
+    use sim::table_tennis::{TableTennis, TtConfig, TtTask};
     match kind {
         "cannon" => env::<sim::cannon::Cannon>(
             Box::new(|_: u64| Ok(sim::cannon::Cannon::new())),
@@ -159,7 +160,7 @@ fn build(kind: &str, robot: &str, seed: u64) -> Result<Box<dyn Env>, String> {
         }
         "table-tennis" => {
             let tt = TableTennis::new(TtConfig::default()).map_err(|e| e.to_string())?;
-            let every = sim::table_tennis::study::EVAL_EVERY;
+            let every = metaprim_study::table_tennis::EVAL_EVERY;
             let make = move |s: u64| TtTask::new(tt.clone(), s, every).map_err(|e| e.to_string());
             env::<TtTask>(Box::new(make), tt_info, seed)
         }

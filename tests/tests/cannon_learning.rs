@@ -1,11 +1,12 @@
 //! Reduced versions of the toy-cannon study (paper sec. 3.1) that assert learning happens.
 //! A few thousand shots each; the full studies are `metaprim cannon` runs (BENCHMARKS.md).
 
-use metaprim_host::cli::cannon::learner_defaults;
-use metaprim_host::learn::{Algo, LearnError, Scalar};
-use metaprim_host::report::median;
-use metaprim_host::sim::cannon::{Cannon, CannonEval, TEST_STATES};
-use metaprim_host::study::{in_process, run_study, StudyRecord, StudySpec};
+use metaprim_learners::{Algo, LearnError, Scalar};
+use metaprim_study::cannon::learner_defaults;
+use metaprim_study::cannon::CannonEval;
+use metaprim_study::files::median;
+use metaprim_study::{in_process, run_study, StudyRecord, StudySpec};
+use metaprim_tasks::cannon::{Cannon, TEST_STATES};
 
 const SEED: u64 = 2024;
 

@@ -9,7 +9,7 @@ mod common;
 use common::*;
 use metaprim_core::crkr::{self, Crkr};
 use metaprim_core::Rng;
-use metaprim_host::link::{Client, ClientConfig, Faulty, Loopback};
+use metaprim_link::{Client, ClientConfig, Faulty, Loopback};
 use std::time::Duration;
 
 use metaprim_core::protocol::RequestBody;
@@ -135,12 +135,12 @@ fn fault_injector_hits_every_kind() {
 /// samples (the same core code runs on both sides).
 #[test]
 fn a_board_with_a_forgetting_window_equals_the_in_process_learner() {
-    use metaprim_host::learn::crkr::{CrkrLearner, CrkrOptions};
-    use metaprim_host::learn::remote::{Boards, RemoteCrkr};
-    use metaprim_host::learn::Learner;
-    use metaprim_host::link::Via;
-    use metaprim_host::sim::cannon::Cannon;
-    use metaprim_host::sim::Task;
+    use metaprim_learners::crkr::{CrkrLearner, CrkrOptions};
+    use metaprim_learners::remote::{Boards, RemoteCrkr};
+    use metaprim_learners::Learner;
+    use metaprim_link::Via;
+    use metaprim_tasks::cannon::Cannon;
+    use metaprim_tasks::Task;
 
     let (seed, max_age) = (31, 15u64);
     let opts = CrkrOptions {

@@ -4,7 +4,7 @@
 
 use metaprim_core::protocol::*;
 use metaprim_core::Rng;
-use metaprim_host::link::{Client, ClientConfig, ClientError, LinkStats, Loopback, Transport};
+use metaprim_link::{Client, ClientConfig, ClientError, LinkStats, Loopback, Transport};
 
 /// A vector from a slice (dimension <= MAX_DIM).
 pub fn v(xs: &[f32]) -> Vector {

@@ -8,7 +8,7 @@ use common::*;
 use metaprim_core::protocol::*;
 use metaprim_core::Rng;
 use metaprim_firmware::Handler;
-use metaprim_host::link::ClientError;
+use metaprim_link::ClientError;
 
 /// Feeds bytes to a handler, returns the decoded replies.
 fn talk(h: &mut Handler<'_>, bytes: &[u8]) -> Vec<Reply> {
@@ -641,7 +641,7 @@ fn dmp_client(
     meta_dim: usize,
     lo: f32,
     hi: f32,
-) -> metaprim_host::link::Client<metaprim_host::link::Loopback<'static>> {
+) -> metaprim_link::Client<metaprim_link::Loopback<'static>> {
     let mut c = ready_client(8, Eviction::Oldest);
     let mut cfg = config(8, Eviction::Oldest);
     cfg.prior_mean = None;
@@ -665,9 +665,7 @@ fn dmp_client(
     c
 }
 
-fn pull_all(
-    c: &mut metaprim_host::link::Client<metaprim_host::link::Loopback<'static>>,
-) -> Vec<TrajPoint> {
+fn pull_all(c: &mut metaprim_link::Client<metaprim_link::Loopback<'static>>) -> Vec<TrajPoint> {
     let mut got = Vec::new();
     loop {
         match c
@@ -698,7 +696,7 @@ fn dmp_requests_have_typed_errors() {
             goal: 0.0,
         })
     };
-    let err = |c: &mut metaprim_host::link::Client<_>, b| match c.call(b) {
+    let err = |c: &mut metaprim_link::Client<_>, b| match c.call(b) {
         Err(ClientError::Board(e)) => e,
         other => panic!("{other:?}"),
     };

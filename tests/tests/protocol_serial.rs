@@ -1,5 +1,5 @@
 //! The serial and TCP transports for real: a simulated board (the firmware handler behind
-//! `metaprim_host::link::serve`) on the master side of a pseudo-terminal pair (openpty), the
+//! `metaprim_link::serve`) on the master side of a pseudo-terminal pair (openpty), the
 //! host's `SerialLink` on the slave device; and the same over a loopback TCP socket. A learning
 //! run through each, clean and with faults, must equal the in-process loopback run.
 
@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use common::*;
 use metaprim_firmware::Handler;
-use metaprim_host::link::{serve, Faulty, SerialLink, TcpLink};
+use metaprim_link::{serve, Faulty, SerialLink, TcpLink};
 
 const EPISODES: usize = 40;
 const CAPACITY: u16 = 16;

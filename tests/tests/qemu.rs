@@ -16,9 +16,9 @@ use metaprim_core::protocol::{
     endpoints, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
 };
 use metaprim_core::Rng;
-use metaprim_host::link::qemu::{self, BuildOptions, Machine, QemuBoard, QemuOptions};
-use metaprim_host::link::{Client, ClientConfig, ClientError, Loopback, Transport};
-use metaprim_host::sim::{cannon::Cannon, Task};
+use metaprim_link::qemu::{self, BuildOptions, Machine, QemuBoard, QemuOptions};
+use metaprim_link::{Client, ClientConfig, ClientError, Loopback, Transport};
+use metaprim_tasks::{cannon::Cannon, Task};
 
 /// Runs a test body on each board: `$mps2` on the mps2-an386, `$netduino` on the netduinoplus2.
 macro_rules! on_both_boards {
@@ -192,7 +192,7 @@ fn load_limits<T: Transport>(c: &mut Client<T>) {
 fn start_learner<T: Transport>(c: &mut Client<T>) {
     c.call(RequestBody::Configure(config())).expect("configure");
     load_limits(c);
-    let (s, g, cost) = metaprim_host::sim::cannon::initial_example();
+    let (s, g, cost) = metaprim_tasks::cannon::initial_example();
     let f = |x: &[f64]| v(&x.iter().map(|&y| y as f32).collect::<Vec<_>>());
     c.call(RequestBody::Report {
         state: f(&s),
@@ -251,7 +251,7 @@ fn test_cost<T: Transport>(c: &mut Client<T>) -> f64 {
             })
             .expect("predict")
             .mean;
-        total += metaprim_host::sim::cannon::shot_cost(s, [f64::from(mean[0]), f64::from(mean[1])]);
+        total += metaprim_tasks::cannon::shot_cost(s, [f64::from(mean[0]), f64::from(mean[1])]);
     }
     total / N as f64
 }

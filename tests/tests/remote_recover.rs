@@ -5,12 +5,12 @@
 //! killing the emulator, belongs to the firmware's tests).
 
 use metaprim_core::Rng;
-use metaprim_host::learn::crkr::{Acceptance, CrkrOptions};
-use metaprim_host::learn::remote::{Boards, RemoteCrkr};
-use metaprim_host::learn::Learner;
-use metaprim_host::link::{Loopback, Via};
-use metaprim_host::sim::cannon::Cannon;
-use metaprim_host::sim::Task;
+use metaprim_learners::crkr::{Acceptance, CrkrOptions};
+use metaprim_learners::remote::{Boards, RemoteCrkr};
+use metaprim_learners::Learner;
+use metaprim_link::{Loopback, Via};
+use metaprim_tasks::cannon::Cannon;
+use metaprim_tasks::Task;
 use std::time::Duration;
 
 fn opts() -> CrkrOptions {
@@ -52,7 +52,7 @@ fn episodes(l: &mut RemoteCrkr, states: &mut Rng, n: usize) -> Vec<f64> {
         .collect()
 }
 
-fn fresh_board() -> Box<dyn metaprim_host::link::Transport> {
+fn fresh_board() -> Box<dyn metaprim_link::Transport> {
     Box::new(Loopback::board(128, 6, 15, 0).unwrap())
 }
 

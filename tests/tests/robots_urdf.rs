@@ -1,8 +1,8 @@
 //! Built-in robots against their URDF export, and URDF loading of user arms.
 
 use metaprim_core::Rng;
-use metaprim_host::robot_urdf::{to_urdf_string, UrdfError, UrdfRobot};
 use metaprim_robots::{Robot, RobotModel, BARRETT_WAM, BIOROB, CBI_ARM, KUKA_KR6_R900_SIXX};
+use metaprim_tasks::robot_urdf::{to_urdf_string, UrdfError, UrdfRobot};
 
 fn agree<const N: usize>(model: &RobotModel<N>, seed: u64) {
     let xml = to_urdf_string(model).unwrap();

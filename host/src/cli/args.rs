@@ -6,14 +6,14 @@
 //! defaults ([`LearnerArgs::resolve`]), and an option given for a learner it does not apply to is
 //! an error that names it (exit 2), never silently ignored.
 
-use crate::learn::creps::{Features, MAX_WINDOW};
-use crate::learn::crkr::{Acceptance, Prior, MAX_PILOT};
-use crate::learn::remote::MAX_FAULT_RATE;
-use crate::learn::rwr::ShotSet;
-use crate::learn::{Algo, LearnerSpec, Scalar};
-use crate::link::Via;
 use clap::{Args, ValueEnum};
 use metaprim_core::crkr::{Eviction, VarianceMode};
+use metaprim_learners::creps::{Features, MAX_WINDOW};
+use metaprim_learners::crkr::{Acceptance, Prior, MAX_PILOT};
+use metaprim_learners::remote::MAX_FAULT_RATE;
+use metaprim_learners::rwr::ShotSet;
+use metaprim_learners::{Algo, LearnerSpec, Scalar};
+use metaprim_link::Via;
 
 /// Largest CrKR buffer the CLI accepts: the packed factor grows as n²/2, so 4096 samples take
 /// about 70 MB per run at f64 (the benchmarks stop at 1024).
@@ -43,7 +43,7 @@ pub struct StudyArgs {
 /// Largest `--checkpoint-secs` (a day).
 pub const MAX_CHECKPOINT_SECS: f64 = 86_400.0;
 
-/// Checkpoints of a long study ([`crate::study::checkpoint`]): `--checkpoint-secs`, `--resume`.
+/// Checkpoints of a long study ([`metaprim_study::checkpoint`]): `--checkpoint-secs`, `--resume`.
 #[derive(Args, Debug, Clone)]
 pub struct CheckpointArgs {
     /// Seconds between two checkpoints of every run's state (learner, generators, curve so
@@ -182,8 +182,7 @@ pub enum BufferArg {
 /// Most candidate states `--active` takes per episode.
 pub const MAX_ACTIVE: u32 = 1024;
 
-/// Default pilot phase of `--bandwidths-from samples`, episodes.
-pub const DEFAULT_PILOT: u64 = 200;
+pub use metaprim_learners::crkr::DEFAULT_PILOT;
 
 /// The learner and its options.
 #[derive(Args, Debug, Clone)]
@@ -722,12 +721,12 @@ impl BoardArgs {
             );
         }
         learner.scalar = Scalar::F32;
-        if *via != Via::Loopback && learner.crkr.capacity > crate::link::BOARD_CAPACITY {
+        if *via != Via::Loopback && learner.crkr.capacity > metaprim_link::BOARD_CAPACITY {
             return Err(format!(
                 "--capacity {} exceeds the board's {} samples (pass --capacity {} or less with --via {})",
                 learner.crkr.capacity,
-                crate::link::BOARD_CAPACITY,
-                crate::link::BOARD_CAPACITY,
+                metaprim_link::BOARD_CAPACITY,
+                metaprim_link::BOARD_CAPACITY,
                 via_name(via)
             ));
         }

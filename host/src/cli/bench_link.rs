@@ -18,9 +18,9 @@ use metaprim_core::protocol::{
 };
 use metaprim_core::Rng;
 
-use crate::link::{self, Client, Transport, Via};
-use crate::sim::cannon::{self, Cannon};
-use crate::sim::Task;
+use metaprim_link::{self as link, Client, Transport, Via};
+use metaprim_tasks::cannon::{self as cannon, Cannon};
+use metaprim_tasks::Task;
 
 /// `metaprim bench link` arguments.
 #[derive(Args, Debug)]

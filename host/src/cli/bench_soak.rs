@@ -23,9 +23,9 @@ use metaprim_core::protocol::{endpoints, RequestBody, WireError};
 use metaprim_core::Rng;
 
 use super::bench_link::{cannon_config, v, BenchLinkArgs};
-use crate::link::{self, Client, ClientError, Faulty, Transport};
-use crate::sim::cannon::{self, Cannon};
-use crate::sim::Task;
+use metaprim_link::{self as link, Client, ClientError, Faulty, Transport};
+use metaprim_tasks::cannon::{self as cannon, Cannon};
+use metaprim_tasks::Task;
 
 /// Longest soak (`--seconds`): a day.
 pub const MAX_SOAK_SECONDS: u64 = 86_400;
@@ -214,7 +214,7 @@ pub fn run(a: &BenchLinkArgs, seconds: u64) -> Result<(), String> {
             a.episodes
         ));
     }
-    let max_rate = crate::learn::remote::MAX_FAULT_RATE;
+    let max_rate = metaprim_learners::remote::MAX_FAULT_RATE;
     if !(0.0..=max_rate).contains(&a.link_faults) {
         return Err(format!(
             "--link-faults must be in [0, {max_rate}], got {}",

@@ -28,7 +28,7 @@
 //! - CrKR: `--lambda 0.5` (the paper's); bandwidths from the learner's own samples
 //!   (`--bandwidths-from samples`, issue 13): each run starts at 0.3, 0.3 and after a pilot of
 //!   200 shots (counted in its budget) picks its widths by leave-one-out on the accepted pilot
-//!   samples ([`crate::learn::crkr::CrkrLearner::with_pilot`]). `--bandwidths-from optimum` is
+//!   samples ([`metaprim_learners::crkr::CrkrLearner::with_pilot`]). `--bandwidths-from optimum` is
 //!   the earlier default, kept for comparison: cross-validation before the runs against the
 //!   per-state physical optimum, an oracle (it picks (0.5, 1.2), where a hand choice of 0.3,
 //!   0.3 needed over 10 000 shots to 5 % and CV took 3548, 2 runs). With `--via` and for the
@@ -36,7 +36,7 @@
 //!   `--bandwidths` fixes them;
 //!   `--capacity 100 --eviction cell:0.5 --exploration-scale 3,3`
 //!   (a small buffer turns over fast, cells keep every region covered, a wide search finds
-//!   better shots sooner; see [`crate::learn::crkr`]); `--prior initial` (the initial example is
+//!   better shots sooner; see [`metaprim_learners::crkr`]); `--prior initial` (the initial example is
 //!   the prior mean, so all learners start from the same policy, as in the paper);
 //!   `--accept in-range` (the paper's rule); `--variance text`.
 //! - RWR: window of the last 400 shots, update every 20, σ₀ = 1 m/s decaying 0.1 % per update to
@@ -44,32 +44,29 @@
 //!   0.5 % decay to 0.05 m/s froze the policy at +126 %); `--rwr-set buffer` regresses on a
 //!   CrKR-like buffer (`--capacity`, local k-nearest eviction at bandwidths 0.3) instead.
 //! - FD: α = 20, ε = 0.1 m/s, step norm ≤ 5 (51 perturbations x 25 states per gradient; tuned
-//!   on 2-run x 500 000-shot sweeps, see [`crate::learn::fd::FdConfig`]).
+//!   on 2-run x 500 000-shot sweeps, see [`metaprim_learners::fd::FdConfig`]).
 //! - GPR: noise 0.1; `gpr-final`'s teacher is a 10 000-shot CrKR run; N is capped at 4000
 //!   (a dense refit at every evaluation point).
 //! - C-REPS: ε 2, window 100, an update every 25 shots (BOLeRo's defaults), quadratic state
-//!   features, σ₀ = 1 m/s like RWR's (see [`crate::learn::creps`]).
+//!   features, σ₀ = 1 m/s like RWR's (see [`metaprim_learners::creps`]).
 //! - `--buffer paper`: CrKR keeps every accepted sample (capacity = N + 1, at most 4096, so
 //!   N ≤ 4095), as the paper does; the curve is labelled `crkr-paper-buffer`.
 //!
 //! With `--via loopback|serial:PATH[@BAUD]|tcp:HOST:PORT|qemu` the CrKR policy lives on a board
-//! behind a link ([`crate::learn::remote`]): the board computes in f32, so the files equal those
+//! behind a link ([`metaprim_learners::remote`]): the board computes in f32, so the files equal those
 //! of `--scalar f32` with the same seed, also with `--link-faults RATE`. A loopback board per run
 //! keeps the runs parallel; a port, a socket or QEMU is one board that the runs take in turn.
 
-use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs, DEFAULT_PILOT};
+use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
 use super::study::{run_and_write, Checkpointing, Learners};
-use crate::learn::creps::CrepsConfig;
-use crate::learn::crkr::CrkrOptions;
-use crate::learn::fd::FdConfig;
-use crate::learn::rwr::RwrConfig;
-use crate::learn::{Algo, GprOptions, LearnError, LearnerSpec, Scalar};
-use crate::report;
-use crate::sim::cannon::{impact_csv, Cannon, CannonEval, TEST_STATES};
-use crate::sim::Task;
-use crate::study::checkpoint;
-use crate::study::{StudyRecord, StudySpec};
 use clap::Args;
+use metaprim_learners::{Algo, LearnError};
+use metaprim_study::cannon::{impact_csv, CannonEval};
+use metaprim_study::checkpoint;
+use metaprim_study::files as report;
+use metaprim_study::Protocol as _;
+use metaprim_study::{StudyRecord, StudySpec};
+use metaprim_tasks::cannon::{Cannon, TEST_STATES};
 use std::path::PathBuf;
 
 /// Largest `--test-states`: each is evaluated at every evaluation point of every run.
@@ -114,22 +111,7 @@ fn key(a: &CannonArgs) -> String {
     })
 }
 
-/// The cannon's tuned learner defaults (see the module docs and BENCHMARKS.md "Toy cannon").
-pub fn learner_defaults() -> LearnerSpec {
-    LearnerSpec {
-        algo: Algo::Crkr,
-        scalar: Scalar::F64,
-        cv: false,
-        crkr: CrkrOptions {
-            bandwidth_pilot: Some(DEFAULT_PILOT),
-            ..CrkrOptions::default()
-        },
-        rwr: RwrConfig::default(),
-        fd: FdConfig::default(),
-        gpr: GprOptions::default(),
-        creps: CrepsConfig::default(),
-    }
-}
+pub use metaprim_study::cannon::learner_defaults;
 
 /// Validates the options and turns them into a study spec.
 pub fn spec_from_args(a: &CannonArgs) -> Result<StudySpec, String> {

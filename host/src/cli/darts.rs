@@ -1,18 +1,18 @@
 //! `metaprim darts`: robot dart throwing, paper sec. 3.2 (Fig. 9), on a simulated Barrett WAM
 //! (launcher), CBi (hand release) or Kuka KR 6 (release-timing noise and drift).
 //!
-//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::sim::darts::study`]); with
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`metaprim_tasks::darts::study`]); with
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 
 use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
 use super::study::{run_and_write, Checkpointing};
-use crate::learn::LearnError;
-use crate::report;
-use crate::sim::darts::study::{learner_defaults, study_task};
-use crate::sim::darts::{DartRobot, DartSetup, DartTask, ThrowNoise, ThrowingJoints};
-use crate::study::StudySpec;
 use clap::Args;
+use metaprim_learners::LearnError;
+use metaprim_study::darts::{learner_defaults, study_task};
+use metaprim_study::files as report;
+use metaprim_study::StudySpec;
+use metaprim_tasks::darts::{DartRobot, DartSetup, DartTask, ThrowNoise, ThrowingJoints};
 use std::path::PathBuf;
 
 /// Largest `--rollouts` (about 8 ms of simulation each).
@@ -99,7 +99,9 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<StudySpec, String> {
     a.board.check(&mut learner, a.learner.scalar.is_some())?;
     if !matches!(
         learner.algo,
-        crate::learn::Algo::Crkr | crate::learn::Algo::Rwr | crate::learn::Algo::Creps
+        metaprim_learners::Algo::Crkr
+            | metaprim_learners::Algo::Rwr
+            | metaprim_learners::Algo::Creps
     ) {
         return Err(format!(
             "darts runs --algo crkr, rwr or creps, not {}",
@@ -131,7 +133,7 @@ fn picture(setup: DartSetup, out: &std::path::Path) -> Result<(), String> {
         t.field
     );
     report::write_png_atomic(out, |tmp| {
-        report::plot_darts::draw_throw(&o, s.board_distance_m, s.board_height_m, tmp, &title)
+        crate::report::plot_darts::draw_throw(&o, s.board_distance_m, s.board_height_m, tmp, &title)
     })?;
     println!("wrote {}", out.display());
     Ok(())
@@ -147,7 +149,7 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
     let (seed, every) = (spec.seed, a.eval_every);
     let make_task = move |r: u64| -> Result<DartTask, LearnError> {
         study_task(setup.clone(), seed, r, every)
-            .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
+            .map_err(|_| LearnError::Task(metaprim_tasks::TaskError::Setup))
     };
     let ck = Checkpointing::new(&a.checkpoint, key(a))?;
     let (st, s, secs) = run_and_write(

@@ -2,10 +2,10 @@
 //! 3.1), in memory, no hardware and no set-up: prints the falling test cost of the mean policy
 //! against the physical optimum.
 
-use crate::learn::LearnError;
-use crate::sim::cannon::{Cannon, TEST_STATES};
-use crate::study::{self, StudySpec};
 use clap::Args;
+use metaprim_learners::LearnError;
+use metaprim_study::{self as study, StudySpec};
+use metaprim_tasks::cannon::{Cannon, TEST_STATES};
 
 /// Options of `metaprim demo`.
 #[derive(Args, Debug, Clone)]

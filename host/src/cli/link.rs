@@ -3,7 +3,7 @@
 //! - `serve --listen HOST:PORT`: a simulated board (the firmware handler) on a TCP port, for
 //!   trying `--via tcp:...` without hardware: one session at a time (others get "busy"), idle
 //!   and write timeouts, and a shared token (`--token` or `METAPRIM_TOKEN`) without which only
-//!   loopback addresses are served ([`crate::link::serve`](mod@crate::link::serve)).
+//!   loopback addresses are served ([`metaprim_link::serve`](mod@metaprim_link::serve)).
 
 use std::io::Write as _;
 use std::net::TcpListener;
@@ -14,7 +14,7 @@ use clap::{Args, Subcommand};
 use metaprim_core::protocol::{endpoints, Token};
 use metaprim_firmware::Handler;
 
-use crate::link::{self, Client, ServeConfig, Via};
+use metaprim_link::{self as link, Client, ServeConfig, Via};
 
 /// Longest `--idle-ms` / `--io-timeout-ms` (an hour: longer is a board held forever).
 pub const MAX_SERVE_TIMEOUT_MS: u64 = 3_600_000;

@@ -16,6 +16,7 @@ pub mod bench_soak;
 pub mod crkr;
 pub mod link;
 pub mod qemu;
+pub mod resume;
 pub mod study;
 pub mod throw_game;
 
@@ -56,6 +57,14 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).
     Demo(demo::DemoArgs),
+}
+
+/// Parses `argv` (program name first) the way the binary does: a resumable study's `--resume
+/// DIR` alone becomes the command recorded in DIR ([`resume::resolve`]), then clap parses it
+/// (its errors, `--help` and `--version` are clap's, as [`clap::Error::exit`] prints them).
+pub fn parse(argv: Vec<std::ffi::OsString>) -> Result<Result<Cli, clap::Error>, String> {
+    let argv = resume::resolve(argv).map_err(|e| e.to_string())?;
+    Ok(Cli::try_parse_from(argv))
 }
 
 /// Runs a parsed command line; the error is printed by `main`, which exits with code 2.

@@ -95,9 +95,9 @@ fn run_game(a: &PlotArgs, out: &Path) -> Result<(), String> {
 }
 
 /// Runs `metaprim plot`: draws into a temporary file beside `--out`, renamed over it when done
-/// ([`crate::report::write_png_atomic`]).
+/// ([`metaprim_study::files::write_png_atomic`]).
 pub fn run(a: &PlotArgs) -> Result<(), String> {
-    crate::report::write_png_atomic(&a.out, |out| draw(a, out))?;
+    metaprim_study::files::write_png_atomic(&a.out, |out| draw(a, out))?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use clap::Args;
 
-use crate::link::qemu::{self, BuildOptions, Machine, QemuBoard, QemuOptions};
+use metaprim_link::qemu::{self, BuildOptions, Machine, QemuBoard, QemuOptions};
 
 /// Options of `metaprim qemu`.
 #[derive(Args, Debug)]

@@ -2,13 +2,13 @@
 //! behind a link, the thread pool, the progress bar, the result files and the closing lines.
 
 use super::args::{with_threads, BoardArgs, CheckpointArgs, StudyArgs};
-use crate::learn::remote::{self, Boards};
-use crate::learn::LearnError;
-use crate::link::Via;
-use crate::report;
-use crate::sim::Task;
-use crate::study::checkpoint::{self, Checkpointer};
-use crate::study::{self, LearnerFactory, StudyRecord, StudySpec, TaskFactory};
+use metaprim_learners::remote::{self as remote, Boards};
+use metaprim_learners::LearnError;
+use metaprim_link::Via;
+use metaprim_study::checkpoint::{self as checkpoint, Checkpointer};
+use metaprim_study::files as report;
+use metaprim_study::Protocol;
+use metaprim_study::{self as study, LearnerFactory, StudyRecord, StudySpec, TaskFactory};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -23,7 +23,7 @@ pub struct Learners<'a> {
 
 impl<'a> Learners<'a> {
     /// The learners of `spec` on tasks from `make_task`: on boards when `board.via` is given.
-    pub fn new<T: Task>(
+    pub fn new<T: Protocol>(
         spec: &StudySpec,
         board: &BoardArgs,
         make_task: &'a TaskFactory<'a, T>,
@@ -59,7 +59,7 @@ impl<'a> Learners<'a> {
     }
 
     /// Runs one study with a progress bar of `unit`s; returns it and its wall time in seconds.
-    pub fn run<T: Task>(
+    pub fn run<T: Protocol>(
         &self,
         spec: &StudySpec,
         make_task: &TaskFactory<'_, T>,
@@ -78,7 +78,7 @@ impl<'a> Learners<'a> {
     /// [`Learners::run`] as study `index` of the checkpoint `ck` ([`study::run_study_checkpointed`]).
     /// Stopped by a signal, it marks the process as interrupted ([`checkpoint::mark_interrupted`])
     /// and says where the checkpoint is.
-    pub fn run_checkpointed<T: Task>(
+    pub fn run_checkpointed<T: Protocol>(
         &self,
         spec: &StudySpec,
         make_task: &TaskFactory<'_, T>,
@@ -147,7 +147,7 @@ pub struct RunOpts {
     pub checkpoint: Option<Checkpointing>,
 }
 
-/// A study's checkpoints ([`crate::study::checkpoint`]).
+/// A study's checkpoints ([`metaprim_study::checkpoint`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Checkpointing {
     /// Time between periodic checkpoints (`None`: only when a run is done and on a signal).
@@ -181,11 +181,15 @@ impl Checkpointing {
         results: &Path,
         runs: &[usize],
     ) -> Result<Checkpointer<E>, String> {
-        if self.resume.is_some() {
+        let ck = if self.resume.is_some() {
             Checkpointer::resume(dir, results, &self.key, runs, self.interval)
         } else {
             Checkpointer::new(dir, results, &self.key, runs, self.interval)
-        }
+        }?;
+        Ok(match super::resume::recorded_command() {
+            Some(argv) => ck.with_command(argv),
+            None => ck,
+        })
     }
 }
 
@@ -228,7 +232,7 @@ impl From<Option<usize>> for RunOpts {
 /// `(&args.study, checkpointing)` for a checkpointed study: its checkpoint and partial
 /// `summary.json` live in `out` (with `--resume DIR`, in DIR, which replaces `out`) and the
 /// checkpoint is removed once the results are written.
-pub fn run_and_write<T: Task>(
+pub fn run_and_write<T: Protocol>(
     spec: &StudySpec,
     board: &BoardArgs,
     opts: impl Into<RunOpts>,

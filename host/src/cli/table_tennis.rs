@@ -2,7 +2,7 @@
 //! Barrett WAM: CrKR learns the 15 hitting meta-parameters over the 6-D ball state from the
 //! five demonstrations, updating on hits only.
 //!
-//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`crate::sim::table_tennis::study`])
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`metaprim_tasks::table_tennis::study`])
 //! and, from each run's learned policy, `DIR/fig14.csv` ([`FIG14_FILE`]) and `DIR/fig12.csv`
 //! ([`FIG12_FILE`]).
 //! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the
@@ -10,11 +10,11 @@
 
 use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
 use super::study::{run_and_write, Checkpointing};
-use crate::learn::{Algo, LearnError};
-use crate::sim::table_tennis::study::{fig12_csv, fig14_csv, learner_defaults, TtTask, EVAL_EVERY};
-use crate::sim::table_tennis::{TableTennis, TtConfig, META_DIM, STATE_DIM};
-use crate::study::StudySpec;
 use clap::Args;
+use metaprim_learners::{Algo, LearnError};
+use metaprim_study::table_tennis::{fig12_csv, fig14_csv, learner_defaults, TtTask, EVAL_EVERY};
+use metaprim_study::StudySpec;
+use metaprim_tasks::table_tennis::{TableTennis, TtConfig, META_DIM, STATE_DIM};
 use std::path::PathBuf;
 
 /// The file of Fig. 14 beside `curve.csv` and `summary.json` ([`fig14_csv`]: `run,
@@ -86,7 +86,7 @@ pub fn spec_from_args(a: &TableTennisArgs) -> Result<StudySpec, String> {
     let paper_buffer = a.learner.apply_buffer(
         &mut learner,
         a.episodes,
-        crate::sim::table_tennis::demo::N_DEMOS,
+        metaprim_tasks::table_tennis::demo::N_DEMOS,
     )?;
     a.board.check(&mut learner, a.learner.scalar.is_some())?;
     Ok(StudySpec {
@@ -105,7 +105,7 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
     let seed = spec.seed;
     let make_task = move |_r: u64| -> Result<TtTask, LearnError> {
         TtTask::new(tt.clone(), seed, EVAL_EVERY)
-            .map_err(|_| LearnError::Task(crate::sim::TaskError::Setup))
+            .map_err(|_| LearnError::Task(metaprim_tasks::TaskError::Setup))
     };
     let ck = Checkpointing::new(&a.checkpoint, key(a))?;
     let out = ck.out(&a.out).to_path_buf();
@@ -119,7 +119,7 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
     )?;
     for (name, text) in [(FIG14_FILE, fig14_csv(&st)), (FIG12_FILE, fig12_csv(&st))] {
         let path = out.join(name);
-        crate::report::write_atomic(&path, &text)
+        metaprim_study::files::write_atomic(&path, &text)
             .map_err(|e| format!("{}: {e}", path.display()))?;
     }
     let m = &s["median"];

@@ -21,22 +21,23 @@
 //! [`LearnerBehaviour`]); the files are those of `--scalar f32` in process, byte for byte. The
 //! board link's traffic per throw goes to stderr.
 //!
-//! [`Learner`]: crate::learn::Learner
+//! [`Learner`]: metaprim_learners::Learner
 
 use super::args::{with_threads, BoardArgs, StudyArgs};
-use crate::learn::remote::{Boards, RemoteCrkr};
-use crate::learn::{derive_seed, stream, Scalar};
-use crate::link::Via;
-use crate::report;
-use crate::sim::throw_game::biorob::BiorobSim;
-use crate::sim::throw_game::game::{self, Thrower};
-use crate::sim::throw_game::game::{
+use clap::{Args, ValueEnum};
+use core::fmt::Write as _;
+use metaprim_learners::remote::{Boards, RemoteCrkr};
+use metaprim_learners::{derive_seed, stream, Scalar};
+use metaprim_link::Via;
+use metaprim_study::files as report;
+use metaprim_study::throw_game::game;
+use metaprim_study::throw_game::game::{
     CrkrBehaviourOptions, GameRecord, LearnerBehaviour, MissModel, Player, PlayerConfig,
     ThrowRecord,
 };
-use crate::sim::throw_game::ThrowGameSim;
-use clap::{Args, ValueEnum};
-use core::fmt::Write as _;
+use metaprim_tasks::throw_game::biorob::BiorobSim;
+use metaprim_tasks::throw_game::thrower::Thrower;
+use metaprim_tasks::throw_game::ThrowGameSim;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -186,7 +187,7 @@ pub fn check(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
 /// ([`BoardArgs::check`]: f32 with `--via`, which refuses `--scalar f64`, and a capacity the
 /// board holds).
 pub fn scalar(a: &ThrowGameArgs, opts: &CrkrBehaviourOptions) -> Result<Scalar, String> {
-    let mut spec = crate::sim::throw_game::task::learner_defaults();
+    let mut spec = metaprim_study::throw_game::learner_defaults();
     spec.crkr = opts.crkr_options();
     spec.scalar = a.scalar.unwrap_or_default();
     a.board.check(&mut spec, a.scalar.is_some())?;

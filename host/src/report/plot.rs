@@ -189,7 +189,7 @@ pub fn read_lines(dir: &Path) -> Result<Vec<Line>, String> {
 pub fn read_impact_lines(dir: &Path) -> Result<Vec<Line>, String> {
     read_csv(
         &dir.join("impact.csv"),
-        crate::sim::cannon::IMPACT_HEADER,
+        metaprim_study::cannon::IMPACT_HEADER,
         4,
         [1, 2, 3],
         |v| super::median(v).unwrap_or(f64::NAN),

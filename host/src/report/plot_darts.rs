@@ -6,12 +6,12 @@
 //! over runs of the game's mean cost (21 throws, one per field), with ± one standard deviation
 //! over runs as error bars; linear axes as in the paper.
 
-use crate::sim::darts::study::DartGame;
-use crate::sim::Evaluation;
+use metaprim_study::darts::DartGame;
+use metaprim_study::Evaluation;
 
 const CURVE_HEADER: &str = DartGame::CURVE_HEADER;
 use super::plot::{lines_of, mean_std, read_curve, register_bundled_font, Line as GameLine};
-use crate::sim::darts::{ThrowOutcome, BOARD_RADIUS_M};
+use metaprim_tasks::darts::{ThrowOutcome, BOARD_RADIUS_M};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 

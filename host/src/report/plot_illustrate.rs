@@ -18,11 +18,11 @@
 //!   duration T, or only the goal velocity ġ, the others as demonstrated.
 
 use super::plot::register_bundled_font;
-use crate::sim::table_tennis::movement::{HIT_DURATION_S, STEP_S};
-use crate::sim::table_tennis::{BallModel, Demonstrations, HitMeta};
 use metaprim_core::crkr::{self, Crkr};
 use metaprim_core::dmp::{Amplitude, Integrator, MetaParams};
 use metaprim_core::Rng;
+use metaprim_tasks::table_tennis::movement::{HIT_DURATION_S, STEP_S};
+use metaprim_tasks::table_tennis::{BallModel, Demonstrations, HitMeta};
 use plotters::prelude::*;
 use std::path::Path;
 

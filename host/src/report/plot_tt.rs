@@ -8,15 +8,15 @@
 //!
 //! Fig. 14 (`--figure 14`, from `fig14.csv`): the learned t_hit against the ball's velocity
 //! towards the robot at the net, each run's line the mean of 100 sweeps from the serve
-//! distribution (see [`crate::sim::table_tennis::study::Fig14`]); per directory the mean over
+//! distribution (see [`metaprim_study::table_tennis::Fig14`]); per directory the mean over
 //! runs with ± one standard deviation over runs.
 //!
 //! Fig. 12 (`--figure 12`, from `fig12.csv`): run 0's learned forehands for four test serves
 //! ([`plot_fig12`]).
 
 use super::plot::{lines_of, mean_std, read_curve, register_bundled_font, Line};
-use crate::sim::table_tennis::study::TtEval;
-use crate::sim::Evaluation;
+use metaprim_study::table_tennis::TtEval;
+use metaprim_study::Evaluation;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -287,7 +287,7 @@ fn draw_fig12(
     out: &Path,
     title: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    use crate::sim::table_tennis::table::{
+    use metaprim_tasks::table_tennis::table::{
         NET_HEIGHT_M, ROBOT_END_Y_M, TABLE_HEIGHT_M, TABLE_WIDTH_M,
     };
     register_bundled_font();

@@ -1,0 +1,655 @@
+//! Cost-regularized Kernel Regression (paper sec. 2.3, Algorithm 1) as a [`Learner`]: an adapter
+//! over the core's [`Crkr`] at f64 (host default) or f32 (the board's scalar).
+//!
+//! - Preparation (Algorithm 1): the buffer starts with the task's demonstrations, in order, each
+//!   one observation (for the cannon and darts the one initial example (s⁰, γ⁰, C⁰), e.g.
+//!   the cannon's `initial_example`; for table tennis the paper's "five successful
+//!   strokes observed from another player", sec. 3.3).
+//! - Prior mean ([`Prior`]): by default the regression is on Γ − γ⁰ with γ⁰ added back, γ⁰ the
+//!   *first* demonstration's meta-parameters, so far from the data the policy falls back to the
+//!   initial example's meta-parameters (the paper's "initial
+//!   costs are identical for all approaches"); [`Prior::Zero`] is the literal formula
+//!   k(s)ᵀ(K + λC)⁻¹Γ, which falls back to γ = 0 far from the data.
+//! - Acceptance ([`Acceptance`]): by default a shot is offered to the buffer only if it landed in
+//!   the task's range (paper sec. 3.1: "each trial is added as a new training point if it landed
+//!   in the desired distance range"); [`Acceptance::All`] offers every shot.
+//! - When the buffer is full, the core's eviction policy decides. Default here: state-space cells
+//!   half a bandwidth wide (`Cell { width: 0.5 }`; at the bandwidths cross-validation picks for
+//!   the cannon, (0.5 m, 1.2 m/s), that is 8 x 2 cells over the state box): a new sample replaces
+//!   the worst of its own cell if it is better, else it is rejected. A cell never loses its last
+//!   sample, so coverage of the state space cannot drift away; with `LocalWorst { k: 16 }` at
+//!   capacity 100 we saw a run reach +4 % excess and then jump back to +86 % when a far,
+//!   cheap-by-nature sample replaced the only one of a region.
+//! - Defaults tuned on the cannon by short sweeps (2 or 10 runs, seeds 1-3; the numbers are in
+//!   BENCHMARKS.md "Toy cannon (issue 3)"): capacity 100 (a small buffer turns over fast; 300 and
+//!   1000 end closer to the optimum but need more shots), cells of 0.5 bandwidths (at
+//!   exploration scale 4, cells of 1.0 ended at +1.9 % after 20 000 shots, 0.5 at +0.7 %), exploration scale 3 on both
+//!   meta-parameters (the text variance keeps σ ≥ √λ ≈ 0.7 m/s per unit of scale; progress
+//!   comes from shots better than the buffer's, and a wider search finds them sooner: at
+//!   capacity 300 and fixed bandwidths, scale 0.1 / 1 / 2 gave +465 % / +105 % / +64 % at 5000
+//!   shots; 4 and 5 converged later than 3), λ = 0.5 (the paper's). Bandwidths:
+//!   cross-validated before the run (see [`cross_validate_bandwidths`]); the fixed fallback of
+//!   [`CrkrOptions::default`] is 0.3, 0.3.
+//! - Sampling uses the core's σ²(s) (text or box variance) and the learner's own generator.
+
+use super::gp::kernel;
+use super::{ConfigError, LearnError, Learner};
+use metaprim_core::crkr::MAX_META_DIM;
+use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction, VarianceMode};
+use metaprim_core::protocol::convert;
+use metaprim_core::{Real, Rng};
+use metaprim_episode::Outcome;
+use metaprim_robots::Limits;
+use nalgebra::DMatrix;
+
+/// The prior mean of the regression.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Prior {
+    /// Regress Γ − γ⁰ and add γ⁰ back (default).
+    #[default]
+    Initial,
+    /// The literal zero-mean formula of the paper.
+    Zero,
+}
+
+/// Which shots are offered to the buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Acceptance {
+    /// Only shots whose outcome landed in range (default, the paper's rule).
+    #[default]
+    InRange,
+    /// Every shot.
+    All,
+}
+
+/// Default first choice of `--bandwidths-from samples`, episodes (then at twice, four times, ...).
+pub const DEFAULT_PILOT: u64 = 200;
+
+/// Options of the CrKR learner.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CrkrOptions {
+    /// Kernel bandwidth per state dimension.
+    pub bandwidths: Vec<f64>,
+    /// λ (paper default 0.5).
+    pub lambda: f64,
+    /// Buffer capacity.
+    pub capacity: usize,
+    /// Eviction policy when full.
+    pub eviction: Eviction<f64>,
+    /// Variance formula.
+    pub variance: VarianceMode,
+    /// Prior mean.
+    pub prior: Prior,
+    /// Acceptance rule.
+    pub acceptance: Acceptance,
+    /// Per meta-parameter multiplier of the exploration σ.
+    pub exploration_scale: Vec<f64>,
+    /// Forgetting for a non-stationary task: before each observation, samples stored more than
+    /// this many observations ago are removed (oldest first; the most recent one is always
+    /// kept), a sliding window in time on top of the eviction policy. `None` (default): a sample
+    /// stays until the eviction policy drops it. The paper's CrKR has no such window; it is an
+    /// addition for the Kuka's drift (see BENCHMARKS.md "Darts"). It is the core's
+    /// [`Config::max_age`] (the same code runs on a board), at most `u32::MAX`.
+    pub max_age: Option<u64>,
+    /// Choose the bandwidths from the learner's own data (`--bandwidths-from samples`): after
+    /// this many episodes run at `bandwidths`, and again at twice, four times, ... that count,
+    /// cost-weighted leave-one-out on the samples the buffer holds (see
+    /// [`CrkrLearner::with_pilot`]). Those episodes are episodes of the run: they count in its
+    /// budget and its curve. `None`: `bandwidths` stay.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bandwidth_pilot: Option<u64>,
+    /// Active learning (`--active M`, paper sec. 2.4 and 3.4: "we could choose the next target
+    /// ... by picking states with large variances"): each episode's state is the one of `M`
+    /// candidates, drawn from the task's state distribution, with the largest predictive
+    /// variance σ²(s) (see the study crate's episode). `None`: the drawn state, as in the paper.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub active: Option<u32>,
+}
+
+impl Default for CrkrOptions {
+    fn default() -> Self {
+        Self {
+            bandwidths: vec![0.3, 0.3],
+            lambda: 0.5,
+            capacity: 100,
+            eviction: Eviction::Cell { width: 0.5 },
+            variance: VarianceMode::Text,
+            prior: Prior::Initial,
+            acceptance: Acceptance::InRange,
+            exploration_scale: vec![3.0, 3.0],
+            max_age: None,
+            bandwidth_pilot: None,
+            active: None,
+        }
+    }
+}
+
+/// The initial example (s⁰, γ⁰, C⁰) of Algorithm 1's preparation step: a task's first
+/// demonstration.
+pub use metaprim_episode::Sample as InitialExample;
+
+/// The CrKR learner at scalar `T` (f64 on the host, f32 as on the board).
+pub struct CrkrLearner<T: Real> {
+    crkr: Crkr<T, Vec<T>>,
+    rng: Rng,
+    acceptance: Acceptance,
+    s: Vec<T>,
+    g: Vec<T>,
+    label: String,
+    active: Option<u32>,
+    pilot: Option<Pilot>,
+    chosen: Option<Vec<f64>>,
+    limits: Option<Limits<T, MAX_META_DIM>>,
+}
+
+/// The bandwidth schedule of [`CrkrLearner::with_pilot`]: where it is.
+#[derive(Clone, Debug)]
+struct Pilot {
+    /// Episode count at which the next choice is made (doubles after each choice).
+    next: u64,
+    /// Episodes observed so far.
+    seen: u64,
+    /// Candidate bandwidths.
+    candidates: Vec<Vec<f64>>,
+}
+
+/// Fewest pilot samples from which [`CrkrLearner::with_pilot`] chooses bandwidths; with fewer,
+/// the given bandwidths stay.
+pub const MIN_PILOT_SAMPLES: usize = 10;
+
+/// Largest first pilot phase (episodes before the first choice).
+pub const MAX_PILOT: u64 = 1000;
+
+/// Most samples a choice of bandwidths looks at (the lowest-cost ones of the buffer when it
+/// holds more, as `--buffer paper` does): the leave-one-out costs O(n³) per candidate.
+pub const MAX_CV_SAMPLES: usize = 300;
+
+/// Bandwidth factors of the pilot's candidates, in units of each state dimension's range: for
+/// the cannon's distances (range 2 m) 0.1 m to 2 m, for its wind (range 1 m/s) 0.05 to 1 m/s,
+/// which spans the hand choice 0.3 and the oracle's (0.5, 1.2).
+pub const PILOT_FACTORS: [f64; 8] = [0.05, 0.075, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0];
+
+/// The pilot's candidate bandwidths over the state box `bounds`: every combination of
+/// [`PILOT_FACTORS`] times each dimension's range for up to 3 dimensions (512 candidates at
+/// most), one factor for all dimensions beyond.
+pub fn pilot_candidates(bounds: &[(f64, f64)]) -> Vec<Vec<f64>> {
+    let range: Vec<f64> = bounds.iter().map(|(lo, hi)| hi - lo).collect();
+    if range.len() > 3 {
+        return PILOT_FACTORS
+            .iter()
+            .map(|f| range.iter().map(|r| f * r).collect())
+            .collect();
+    }
+    let mut out: Vec<Vec<f64>> = vec![Vec::new()];
+    for r in &range {
+        out = out
+            .into_iter()
+            .flat_map(|p| {
+                PILOT_FACTORS.iter().map(move |f| {
+                    let mut q = p.clone();
+                    q.push(f * r);
+                    q
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
+    dst.clear();
+    dst.extend(src.iter().map(|&v| T::from_f64(v)));
+}
+
+/// The first of a task's demonstrations (the initial example, whose meta-parameters are the
+/// prior mean), after checking that there is one and that all have its dimensions. Used by the
+/// in-process learner and by the board's ([`super::remote::RemoteCrkr`]).
+pub fn first_demonstration(demos: &[InitialExample]) -> Result<&InitialExample, LearnError> {
+    let init = demos
+        .first()
+        .ok_or(LearnError::Config(ConfigError::NoDemonstration {
+            task: "the task",
+        }))?;
+    if demos
+        .iter()
+        .any(|d| d.state.len() != init.state.len() || d.meta.len() != init.meta.len())
+    {
+        return Err(ConfigError::InconsistentDemonstrations.into());
+    }
+    Ok(init)
+}
+
+impl<T: Real> CrkrLearner<T> {
+    /// A CrKR learner holding the demonstrations `demos` (the first is the initial example and
+    /// gives the prior mean γ⁰), with its own generator seeded by `seed`. Each demonstration is
+    /// one observation, in order (clocks 1, 2, ...), as on a board, where each is a `Report`:
+    /// both learners then hold the same words. A demonstration the buffer's eviction policy rejects
+    /// (possible only when there are more than `capacity`) counts as observed. Errors: no
+    /// demonstration, demonstrations of unequal dimensions, options that do not match them.
+    pub fn new(
+        opts: &CrkrOptions,
+        demos: &[InitialExample],
+        seed: u64,
+    ) -> Result<Self, LearnError> {
+        let init = first_demonstration(demos)?;
+        let ds = init.state.len();
+        let dg = init.meta.len();
+        if opts.bandwidths.len() != ds || opts.exploration_scale.len() != dg {
+            let (option, expected, got) = if opts.bandwidths.len() != ds {
+                ("bandwidths", ds, opts.bandwidths.len())
+            } else {
+                ("exploration scale", dg, opts.exploration_scale.len())
+            };
+            return Err(ConfigError::WrongLength {
+                option,
+                expected,
+                got,
+            }
+            .into());
+        }
+        let max_age =
+            opts.max_age
+                .map(u32::try_from)
+                .transpose()
+                .map_err(|_| ConfigError::OutOfRange {
+                    learner: "crkr",
+                    option: "max_age at most 4294967295",
+                })?;
+        let at_t = |v: &[f64]| v.iter().map(|&x| T::from_f64(x)).collect::<Vec<T>>();
+        let mut cfg = Config::new(&at_t(&opts.bandwidths), T::from_f64(opts.lambda))?
+            .with_exploration_scale(&at_t(&opts.exploration_scale))?
+            .with_variance(opts.variance)
+            .with_eviction(convert::eviction_to(opts.eviction))
+            .with_max_age(max_age);
+        if opts.prior == Prior::Initial {
+            cfg = cfg.with_prior(&at_t(&init.meta))?;
+        }
+        let dims = Dims {
+            capacity: opts.capacity,
+            state_dim: ds,
+            meta_dim: dg,
+        };
+        let storage = vec![T::from_f64(0.0); storage_len(dims)];
+        let mut crkr = Crkr::new(storage, dims, cfg).map_err(|(e, _)| e)?;
+        let (mut s, mut g) = (Vec::new(), Vec::new());
+        for d in demos {
+            to_t(&d.state, &mut s);
+            to_t(&d.meta, &mut g);
+            crkr.observe(Some((&s, &g, T::from_f64(d.cost))))?;
+        }
+        let label = if core::mem::size_of::<T>() == 4 {
+            "crkr-f32"
+        } else {
+            "crkr"
+        };
+        Ok(Self {
+            crkr,
+            rng: Rng::new(seed),
+            acceptance: opts.acceptance,
+            s,
+            g,
+            label: label.into(),
+            active: opts.active,
+            pilot: None,
+            chosen: None,
+            limits: None,
+        })
+    }
+
+    /// Clamps every sampled and predicted meta-parameter to the robot's limits `(lo, hi)` (one
+    /// per meta dimension, finite, lo ≤ hi), at the learner's scalar `T`, exactly as a board
+    /// clamps before it hands one out ([`metaprim_robots::Limits::clamp`] over the limits
+    /// converted to `T`). So what the learner later observes, and stores, is what ran on the
+    /// robot: the sample the task's own clamp would have changed is stored clamped, as on a
+    /// board, and `--scalar f32` writes the files of `--via` byte for byte (the table tennis's
+    /// goal velocities do reach their limits; the task clamps again, a no-op). Errors: limits
+    /// of the wrong length, non-finite or inverted.
+    pub fn with_limits(mut self, limits: &[(f64, f64)]) -> Result<Self, LearnError> {
+        let bad = ConfigError::OutOfRange {
+            learner: "crkr",
+            option: "meta-parameter limits: one finite (lo <= hi) per meta-parameter",
+        };
+        if limits.len() != self.crkr.meta_dim() {
+            return Err(bad.into());
+        }
+        let (mut lo, mut hi) = (
+            [T::from_f64(0.0); MAX_META_DIM],
+            [T::from_f64(0.0); MAX_META_DIM],
+        );
+        for (d, &(l, h)) in limits.iter().enumerate() {
+            (lo[d], hi[d]) = (T::from_f64(l), T::from_f64(h));
+        }
+        self.limits = Some(Limits::new(lo, hi).map_err(|_| bad)?);
+        Ok(self)
+    }
+
+    /// `self.g` clamped to the limits, if any, then copied to `out`.
+    fn meta_out(&mut self, out: &mut [f64]) {
+        if let Some(l) = &self.limits {
+            let n = self.g.len();
+            let mut v = [T::from_f64(0.0); MAX_META_DIM];
+            v[..n].copy_from_slice(&self.g);
+            l.clamp(&mut v);
+            self.g.copy_from_slice(&v[..n]);
+        }
+        for (o, v) in out.iter_mut().zip(&self.g) {
+            *o = v.to_f64();
+        }
+    }
+
+    /// Chooses the kernel bandwidths from the learner's own samples (`--bandwidths-from
+    /// samples`) over the state box `bounds`: the learner starts at its given bandwidths; after
+    /// `episodes` episodes, and again after 2·`episodes`, 4·`episodes`, ... (a doubling
+    /// schedule, so the choice follows the buffer as it fills with better samples, at a cost that
+    /// stays logarithmic in the run), it chooses new ones from the samples its buffer holds
+    /// and refactorises the buffer with them. With fewer than [`MIN_PILOT_SAMPLES`] held, the
+    /// bandwidths stay.
+    ///
+    /// The choice: leave-one-out over [`pilot_candidates`] of CrKR's own mean on the held
+    /// samples (paper sec. 2.4: hyper-parameters "can also be obtained by approximating the
+    /// unweighted meta-parameter function"): each held γᵢ is predicted from the others with
+    /// CrKR's noise λ·cᵢ, and its squared residual counts with weight 1/cᵢ, so the samples
+    /// that are close to the optimum (low cost) say what the meta-parameter function is and
+    /// exploration noise on costly ones says little. Leave-one-out rather than the GP marginal
+    /// likelihood: its closed form is the one the oracle `--bandwidths-from optimum` uses
+    /// ([`cross_validate_bandwidths`]), so the two settings differ only in their data. Only data
+    /// a learner has: no optimum, no test set; no extra shots (the choice runs on the shots the
+    /// run takes anyway).
+    pub fn with_pilot(mut self, episodes: u64, bounds: &[(f64, f64)]) -> Self {
+        self.pilot = (episodes > 0).then(|| Pilot {
+            next: episodes,
+            seen: 0,
+            candidates: pilot_candidates(bounds),
+        });
+        self
+    }
+
+    /// The bandwidths the last choice took (`None` before the first, or without a schedule, or
+    /// while every choice kept the given bandwidths).
+    pub fn chosen_bandwidths(&self) -> Option<&[f64]> {
+        self.chosen.as_deref()
+    }
+
+    fn choose_bandwidths(&mut self, candidates: &[Vec<f64>]) -> Result<(), LearnError> {
+        let c = &self.crkr;
+        let mut held: Vec<(Vec<f64>, Vec<f64>, f64)> = (0..c.len())
+            .filter_map(|i| {
+                let (s, g, cost) = (c.state(i)?, c.meta(i)?, c.cost(i)?);
+                Some((
+                    s.iter().map(|v| v.to_f64()).collect(),
+                    g.iter().map(|v| v.to_f64()).collect(),
+                    cost.to_f64(),
+                ))
+            })
+            .collect();
+        if held.len() < MIN_PILOT_SAMPLES {
+            return Ok(());
+        }
+        if held.len() > MAX_CV_SAMPLES {
+            held.sort_by(|a, b| a.2.total_cmp(&b.2));
+            held.truncate(MAX_CV_SAMPLES);
+        }
+        let states: Vec<Vec<f64>> = held.iter().map(|h| h.0.clone()).collect();
+        let metas: Vec<Vec<f64>> = held.iter().map(|h| h.1.clone()).collect();
+        let costs: Vec<f64> = held.iter().map(|h| h.2).collect();
+        let weights: Vec<f64> = costs.iter().map(|c| 1.0 / c).collect();
+        let lambda = self.crkr.config().lambda.to_f64();
+        let Ok((h, _)) =
+            cross_validate_bandwidths(&states, &metas, &costs, &weights, lambda, candidates)
+        else {
+            return Ok(());
+        };
+        let mut cfg = *self.crkr.config();
+        for (d, &v) in h.iter().enumerate() {
+            cfg.bandwidths[d] = T::from_f64(v);
+        }
+        self.crkr.set_config(cfg)?;
+        self.chosen = Some(h);
+        Ok(())
+    }
+
+    fn pilot_observe(&mut self) -> Result<(), LearnError> {
+        let Some(mut p) = self.pilot.take() else {
+            return Ok(());
+        };
+        p.seen += 1;
+        let r = if p.seen >= p.next {
+            p.next = p.next.saturating_mul(2);
+            self.choose_bandwidths(&p.candidates)
+        } else {
+            Ok(())
+        };
+        self.pilot = Some(p);
+        r
+    }
+
+    /// The core learner (samples held, evictions, ...).
+    pub fn inner(&self) -> &Crkr<T, Vec<T>> {
+        &self.crkr
+    }
+
+    /// Overrides the name written to files (e.g. `"crkr-lambda-0.25"`).
+    pub fn with_label(mut self, label: &str) -> Self {
+        self.label = label.into();
+        self
+    }
+}
+
+impl<T: Real + Send> Learner for CrkrLearner<T> {
+    fn name(&self) -> String {
+        self.label.clone()
+    }
+    fn sample(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        to_t(state, &mut self.s);
+        self.g.resize(meta_out.len(), T::from_f64(0.0));
+        self.crkr.sample(&self.s, &mut self.rng, &mut self.g)?;
+        self.meta_out(meta_out);
+        Ok(())
+    }
+    fn observe(
+        &mut self,
+        state: &[f64],
+        meta: &[f64],
+        outcome: &Outcome,
+    ) -> Result<(), LearnError> {
+        // Every observation advances the core's forgetting window; only the shots the
+        // acceptance rule takes are offered to the buffer.
+        if self.acceptance == Acceptance::InRange && !outcome.accepted {
+            self.crkr.observe(None)?;
+            return self.pilot_observe();
+        }
+        to_t(state, &mut self.s);
+        to_t(meta, &mut self.g);
+        let cost = T::from_f64(outcome.cost);
+        self.crkr.observe(Some((&self.s, &self.g, cost)))?;
+        self.pilot_observe()
+    }
+    fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        self.predict_with_variance(state, meta_out).map(|_| ())
+    }
+    fn active_candidates(&self) -> Option<u32> {
+        self.active
+    }
+    fn predict_with_variance(
+        &mut self,
+        state: &[f64],
+        meta_out: &mut [f64],
+    ) -> Result<Option<f64>, LearnError> {
+        to_t(state, &mut self.s);
+        self.g.resize(meta_out.len(), T::from_f64(0.0));
+        let var = self.crkr.predict(&self.s, &mut self.g)?;
+        self.meta_out(meta_out);
+        Ok(Some(var.to_f64()))
+    }
+    /// The core's snapshot words ([`Crkr::raw_storage`]: samples, factor, the forgetting
+    /// window's stamps and clock), the number of samples and the generator, postcard-encoded.
+    /// The words are kept at full precision (an f32 word widens to f64 exactly), unlike the
+    /// board's f32 snapshot format. The core's eviction and rejection counters are not kept
+    /// (nothing in a study's files reads them).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let snap = CrkrSnapshot {
+            len: u32::try_from(self.crkr.len()).ok()?,
+            words: self.crkr.raw_storage().iter().map(|w| w.to_f64()).collect(),
+            rng: self.rng.clone(),
+            pilot: self.pilot.as_ref().map(|p| (p.seen, p.next)),
+            chosen: self.chosen.clone(),
+        };
+        postcard::to_stdvec(&snap).ok()
+    }
+    /// Rebuilds the core learner from a [`Learner::snapshot`] with this learner's own
+    /// configuration, capacity and dimensions ([`Crkr::from_raw`] validates the words).
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), LearnError> {
+        let bad = |m: &str| LearnError::Checkpoint(format!("CrKR snapshot: {m}"));
+        let snap: CrkrSnapshot = postcard::from_bytes(snapshot).map_err(|e| bad(&e.to_string()))?;
+        let dims = self.crkr.dims();
+        let mut storage = vec![T::from_f64(0.0); storage_len(dims)];
+        if snap.words.len() != self.crkr.raw_storage().len() {
+            return Err(bad("its size does not match the learner's"));
+        }
+        for (d, w) in storage.iter_mut().zip(&snap.words) {
+            *d = T::from_f64(*w);
+        }
+        let len = usize::try_from(snap.len).map_err(|_| bad("too many samples"))?;
+        if snap.pilot.is_some() != self.pilot.is_some() {
+            return Err(bad("its bandwidth schedule does not match the learner's"));
+        }
+        let mut cfg = *self.crkr.config();
+        if let Some(h) = &snap.chosen {
+            if h.len() != dims.state_dim || h.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(bad(
+                    "its chosen bandwidths are not one positive width per state",
+                ));
+            }
+            for (d, &v) in h.iter().enumerate() {
+                cfg.bandwidths[d] = T::from_f64(v);
+            }
+        }
+        self.crkr = Crkr::from_raw(storage, dims, len, cfg).map_err(|(e, _)| e)?;
+        if let (Some(p), Some((seen, next))) = (&mut self.pilot, snap.pilot) {
+            (p.seen, p.next) = (seen, next);
+        }
+        self.chosen = snap.chosen;
+        self.rng = snap.rng;
+        Ok(())
+    }
+}
+
+/// What [`CrkrLearner`]'s snapshot holds.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CrkrSnapshot {
+    len: u32,
+    words: Vec<f64>,
+    rng: Rng,
+    /// The bandwidth schedule's position `(seen, next)`, if the learner has one.
+    pilot: Option<(u64, u64)>,
+    /// The bandwidths the schedule chose last, if any (the words were factorised with them).
+    chosen: Option<Vec<f64>>,
+}
+
+/// Chooses kernel bandwidths by leave-one-out cross-validation before a run (paper sec. 3.1:
+/// "the open parameters were optimized by cross-validation on a small test set prior to the
+/// experiment"; sec. 2.4: kernel hyper-parameters "can also be obtained by approximating the
+/// unweighted meta-parameter function").
+///
+/// `states` is a separate small set of states and `targets` the meta-parameters to approximate
+/// there (for the cannon, the per-state optimum), `costs` their costs. For each candidate pair
+/// of bandwidths, the closed-form LOO residuals of the CrKR mean (noise λC) are summed over the
+/// meta-parameters, the i-th weighted by `weights[i]` (all 1 for the oracle); the pair with the
+/// smallest total weighted squared residual wins (ties: the first).
+pub fn cross_validate_bandwidths(
+    states: &[Vec<f64>],
+    targets: &[Vec<f64>],
+    costs: &[f64],
+    weights: &[f64],
+    lambda: f64,
+    candidates: &[Vec<f64>],
+) -> Result<(Vec<f64>, f64), LearnError> {
+    let n = states.len();
+    let dg = targets.first().map_or(0, |t| t.len());
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for h in candidates {
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            kernel(&states[i], &states[j], h) + if i == j { lambda * costs[i] } else { 0.0 }
+        });
+        let Some(inv) = a.try_inverse() else { continue };
+        let mut err = 0.0;
+        for d in 0..dg {
+            let mean = targets.iter().map(|t| t[d]).sum::<f64>() / n as f64;
+            for i in 0..n {
+                let ai: f64 = (0..n).map(|j| inv[(i, j)] * (targets[j][d] - mean)).sum();
+                let r = ai / inv[(i, i)];
+                err += weights[i] * r * r;
+            }
+        }
+        if err.is_finite() && best.as_ref().is_none_or(|b| err < b.1) {
+            best = Some((h.clone(), err));
+        }
+    }
+    best.ok_or(LearnError::Numeric(
+        "no bandwidth candidate gave a finite CV error",
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn observed(max_age: u64, capacity: usize, n: u64) -> (CrkrLearner<f64>, Vec<[f64; 2]>) {
+        let opts = CrkrOptions {
+            capacity,
+            eviction: Eviction::LocalWorst { k: 4 },
+            acceptance: Acceptance::All,
+            max_age: Some(max_age),
+            ..CrkrOptions::default()
+        };
+        let init = InitialExample {
+            state: vec![0.0, 0.0],
+            meta: vec![1.0, 1.0],
+            cost: 1.0,
+        };
+        let mut l = CrkrLearner::<f64>::new(&opts, core::slice::from_ref(&init), 1).unwrap();
+        let mut rng = Rng::new(2);
+        let mut seen = Vec::new();
+        for _ in 0..n {
+            let s = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+            let o = Outcome {
+                cost: rng.uniform(0.5, 2.0),
+                accepted: true,
+                info: (),
+            };
+            l.observe(&s, &[s[0], s[1]], &o).unwrap();
+            seen.push(s);
+        }
+        (l, seen)
+    }
+
+    /// With room in the buffer, the forgetting window keeps exactly the last `max_age + 1`
+    /// observations, in order (the initial example is forgotten too).
+    #[test]
+    fn max_age_keeps_the_most_recent_samples() {
+        let (l, seen) = observed(10, 50, 100);
+        let c = l.inner();
+        assert_eq!(c.len(), 11);
+        for (i, s) in seen[seen.len() - 11..].iter().enumerate() {
+            assert_eq!(c.state(i), Some(&s[..]));
+        }
+    }
+
+    /// With a full buffer (evictions and rejections), every stored sample is still one of the
+    /// last `max_age + 1` observations: the ages follow the core's index shifts.
+    #[test]
+    fn max_age_tracks_evictions() {
+        let (l, seen) = observed(8, 5, 200);
+        let c = l.inner();
+        assert!(c.evictions() + c.rejections() > 0);
+        let recent = &seen[seen.len() - 9..];
+        for i in 0..c.len() {
+            assert!(
+                recent.iter().any(|s| c.state(i) == Some(&s[..])),
+                "sample {i} too old"
+            );
+        }
+    }
+}

@@ -1,0 +1,103 @@
+//! Supervised GP regression on demonstrations: the baseline of paper Fig. 5.
+//!
+//! A *teacher* policy (another [`Learner`]) produces the demonstrations: `sample` asks the
+//! teacher for γ ~ π_teacher(·|s), and every demonstrated (s, γ) becomes a training point of a
+//! standard GP regression (constant mean = mean of the targets, Gaussian kernel, homoscedastic
+//! noise σ_n²), refitted whenever `predict` is called after new data. The curve's "shots" are
+//! therefore the number of demonstrations. Teachers: the CrKR prior (`gpr-prior`: a CrKR learner
+//! holding only the initial example) and the final policy of a CrKR run (`gpr-final`).
+//! The GP does not look at the costs: it reproduces its teacher, it cannot improve on it.
+
+use super::gp::DenseFit;
+use super::{ConfigError, LearnError, Learner};
+use metaprim_episode::Outcome;
+
+/// GP regression on a teacher's demonstrations.
+pub struct Gpr {
+    name: String,
+    teacher: Box<dyn Learner>,
+    bandwidths: Vec<f64>,
+    noise: f64,
+    states: Vec<Vec<f64>>,
+    metas: Vec<Vec<f64>>,
+    fit: Option<DenseFit>,
+    fallback: Vec<f64>,
+}
+
+impl Gpr {
+    /// GPR named `name` learning from `teacher`, with kernel `bandwidths` and noise variance
+    /// `noise` (> 0). Before any data, predictions are `fallback` (the initial meta-parameters).
+    pub fn new(
+        name: &str,
+        teacher: Box<dyn Learner>,
+        bandwidths: Vec<f64>,
+        noise: f64,
+        fallback: Vec<f64>,
+    ) -> Result<Self, LearnError> {
+        if !(noise > 0.0 && noise.is_finite()) || bandwidths.iter().any(|h| h.is_nan() || *h <= 0.0)
+        {
+            return Err(ConfigError::OutOfRange {
+                learner: "gpr",
+                option: "noise > 0 and bandwidths > 0",
+            }
+            .into());
+        }
+        Ok(Self {
+            name: name.into(),
+            teacher,
+            bandwidths,
+            noise,
+            states: Vec::new(),
+            metas: Vec::new(),
+            fit: None,
+            fallback,
+        })
+    }
+}
+
+impl Learner for Gpr {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn sample(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        self.teacher.sample(state, meta_out)
+    }
+    fn observe(
+        &mut self,
+        state: &[f64],
+        meta: &[f64],
+        _outcome: &Outcome,
+    ) -> Result<(), LearnError> {
+        self.states.push(state.to_vec());
+        self.metas.push(meta.to_vec());
+        self.fit = None;
+        Ok(())
+    }
+    fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
+        if self.states.is_empty() {
+            meta_out.copy_from_slice(&self.fallback);
+            return Ok(());
+        }
+        if self.fit.is_none() {
+            let dg = meta_out.len();
+            let mut mean = vec![0.0; dg];
+            for m in &self.metas {
+                for d in 0..dg {
+                    mean[d] += m[d] / self.metas.len() as f64;
+                }
+            }
+            let noise = vec![self.noise; self.states.len()];
+            self.fit = Some(DenseFit::fit(
+                &self.states,
+                &self.metas,
+                &noise,
+                &self.bandwidths,
+                &mean,
+            )?);
+        }
+        if let Some(f) = &self.fit {
+            f.predict(state, meta_out);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,386 @@
+//! Resumable studies: a checkpoint of every run of one or more studies, written atomically at
+//! a stated interval, when a run is done, and when SIGINT or SIGTERM stops the study.
+//!
+//! What a checkpoint holds, per run ([`RunSlot`]):
+//! - `Pending`: nothing yet (a resumed study starts the run from its first episode);
+//! - `Partial`: the run between two learning episodes: episodes done, its curve so far (the
+//!   evaluations and every episode's cost), the position of its state generator, the learner's
+//!   [`Learner::snapshot`](metaprim_learners::Learner::snapshot) (samples, factor, forgetting clock,
+//!   its own generator) and the task's [`Task::save_state`](crate::Task::save_state) (noise generators, drift, step
+//!   counter);
+//! - `Done`: the run's whole record.
+//!
+//! A run whose learner or task cannot be snapshotted (they return `None`: RWR, FD, GPR, a
+//! board behind `--via`, a task without `save_state`) is only checkpointed when it is done; a
+//! resumed study restarts it. Every learning episode is a pure function of this state, so a
+//! resumed study writes byte-identical files to an uninterrupted one, whatever the moment of
+//! the interruption (the test `host/tests/resume_cli.rs` kills runs at random points).
+//!
+//! The file ([`FILE`]) is postcard: a format number ([`FORMAT`]) and a key naming the command,
+//! its options, its seed and the program version (a resume with anything different is
+//! refused), then the slots. Beside it a partial `summary.json` says `"complete": false` and
+//! what each run has done; the study's own `summary.json` replaces it at the end, with
+//! `"complete": true`, and the checkpoint is then removed.
+
+use super::RunRecord;
+use crate::files as report;
+use metaprim_core::Rng;
+use metaprim_learners::LearnError;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// The checkpoint's file name in its directory.
+pub const FILE: &str = "checkpoint.bin";
+
+/// Format number of the checkpoint files this code writes and reads.
+pub const FORMAT: u32 = 1;
+
+/// Exit code of a study stopped by a signal after its checkpoint was written: 128 + the
+/// signal's number, as a shell reports it (130 for SIGINT, 143 for SIGTERM).
+pub fn exit_code(signal: i32) -> i32 {
+    128 + signal
+}
+
+static INTERRUPTED: AtomicUsize = AtomicUsize::new(0);
+
+/// Notes that the command was stopped by `signal` with its checkpoint written, for the exit
+/// code ([`interrupted`]).
+pub fn mark_interrupted(signal: i32) {
+    INTERRUPTED.store(signal.max(0) as usize, Ordering::Relaxed);
+}
+
+/// The signal that stopped the command after its checkpoint was written, if one did: the
+/// binary then exits with [`exit_code`].
+pub fn interrupted() -> Option<i32> {
+    match INTERRUPTED.load(Ordering::Relaxed) {
+        0 => None,
+        s => Some(s as i32),
+    }
+}
+
+/// One run's state in a checkpoint.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(serialize = "E: Serialize", deserialize = "E: DeserializeOwned"))]
+pub enum RunSlot<E> {
+    /// Not started, or not resumable mid-run: starts from its first episode.
+    Pending,
+    /// Between two learning episodes.
+    Partial(PartialRun<E>),
+    /// Finished.
+    Done(RunRecord<E>),
+}
+
+/// A run between learning episodes `episode - 1` and `episode`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound(serialize = "E: Serialize", deserialize = "E: DeserializeOwned"))]
+pub struct PartialRun<E> {
+    /// Learning episodes done.
+    pub episode: u64,
+    /// The evaluations so far.
+    pub evals: Vec<(u64, E)>,
+    /// Every episode's cost so far.
+    pub episode_costs: Vec<f64>,
+    /// The run's state generator.
+    pub state_rng: Rng,
+    /// The learner's snapshot.
+    pub learner: Vec<u8>,
+    /// The task's saved state.
+    pub task: Vec<u8>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Head {
+    format: u32,
+    key: String,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(bound(serialize = "E: Serialize", deserialize = "E: DeserializeOwned"))]
+struct Body<E> {
+    studies: Vec<Vec<RunSlot<E>>>,
+}
+
+/// SIGINT and SIGTERM set the returned flag to their number; a second one while the flag is
+/// set ends the process at once (exit 1), for a checkpoint that hangs. Installed once per
+/// process; later calls return the same flag.
+pub fn signal_flag() -> Arc<AtomicUsize> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicUsize>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicUsize::new(0));
+        let seen = Arc::new(AtomicBool::new(false));
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            // In this order: exit if a signal came before, then note this one.
+            let _ = signal_hook::flag::register_conditional_shutdown(sig, 1, seen.clone());
+            let _ = signal_hook::flag::register(sig, seen.clone());
+            let _ = signal_hook::flag::register_usize(sig, flag.clone(), sig as usize);
+        }
+        flag
+    })
+    .clone()
+}
+
+/// The program and version a checkpoint key names (its first two words: `metaprim 0.1.0`), for
+/// messages: the rest of a key is an internal dump of options, not for users.
+fn key_version(key: &str) -> String {
+    key.split(' ').take(2).collect::<Vec<_>>().join(" ")
+}
+
+/// The checkpoint of a command's studies (one, or the λ sweep's four), shared by their runs.
+pub struct Checkpointer<E> {
+    dir: PathBuf,
+    results: PathBuf,
+    key: String,
+    studies: Mutex<Vec<Vec<RunSlot<E>>>>,
+    tick: Arc<AtomicU64>,
+    alive: Arc<AtomicBool>,
+    signal: Arc<AtomicUsize>,
+    /// The command line that resumes the study from its directory alone (`metaprim cannon
+    /// --resume DIR`), recorded in the partial `summary.json` ([`Checkpointer::with_command`]).
+    command: Option<Vec<String>>,
+}
+
+impl<E: Serialize + DeserializeOwned + Clone> Checkpointer<E> {
+    /// A fresh checkpoint in `dir` of studies with `runs[i]` runs each, under `key`, for the
+    /// results directory `results` (what `--resume` takes); written at once (every run
+    /// pending), then every `interval` (`None`: only when a run is done or a signal arrives).
+    pub fn new(
+        dir: &Path,
+        results: &Path,
+        key: &str,
+        runs: &[usize],
+        interval: Option<Duration>,
+    ) -> Result<Self, String> {
+        let studies = runs
+            .iter()
+            .map(|&n| (0..n).map(|_| RunSlot::Pending).collect())
+            .collect();
+        let me = Self::with(dir, results, key, studies, interval);
+        me.write().map_err(|e| e.to_string())?;
+        Ok(me)
+    }
+
+    /// The checkpoint in `dir`, to finish the studies it was made for. Refused (a message for
+    /// exit 2): no checkpoint there, a file this code cannot read, or one made by another
+    /// command, other options, another seed or another version (`key`), or for another shape.
+    pub fn resume(
+        dir: &Path,
+        results: &Path,
+        key: &str,
+        runs: &[usize],
+        interval: Option<Duration>,
+    ) -> Result<Self, String> {
+        let p = dir.join(FILE);
+        let bytes = std::fs::read(&p).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                format!(
+                    "--resume {}: no checkpoint there ({} is missing): nothing to resume",
+                    results.display(),
+                    p.display()
+                )
+            } else {
+                format!("--resume {}: {e}", p.display())
+            }
+        })?;
+        let bad = |why: &str| format!("--resume {}: {why}", p.display());
+        let (head, rest) = postcard::take_from_bytes::<Head>(&bytes)
+            .map_err(|_| bad("not a metaprim checkpoint"))?;
+        if head.format != FORMAT {
+            return Err(bad(&format!(
+                "checkpoint format {} (this program reads {FORMAT})",
+                head.format
+            )));
+        }
+        if head.key != key {
+            return Err(bad(&format!(
+                "the checkpoint was made by {}, with other options than this command's: run `metaprim COMMAND --resume DIR` alone to finish it with its own options (its summary.json records them)",
+                key_version(&head.key)
+            )));
+        }
+        let body: Body<E> =
+            postcard::from_bytes(rest).map_err(|e| bad(&format!("cannot read it: {e}")))?;
+        if body.studies.len() != runs.len()
+            || body.studies.iter().zip(runs).any(|(s, &n)| s.len() != n)
+        {
+            return Err(bad("its studies and runs do not match this command's"));
+        }
+        Ok(Self::with(dir, results, key, body.studies, interval))
+    }
+
+    fn with(
+        dir: &Path,
+        results: &Path,
+        key: &str,
+        studies: Vec<Vec<RunSlot<E>>>,
+        interval: Option<Duration>,
+    ) -> Self {
+        let tick = Arc::new(AtomicU64::new(0));
+        let alive = Arc::new(AtomicBool::new(true));
+        if let Some(iv) = interval {
+            let (t, a) = (tick.clone(), alive.clone());
+            // Detached: it only bumps a counter, and ends with the checkpointer.
+            std::thread::spawn(move || {
+                while a.load(Ordering::Relaxed) {
+                    std::thread::sleep(iv);
+                    t.fetch_add(1, Ordering::Relaxed);
+                }
+            });
+        }
+        Self {
+            dir: dir.to_path_buf(),
+            results: results.to_path_buf(),
+            key: key.to_string(),
+            studies: Mutex::new(studies),
+            tick,
+            alive,
+            signal: signal_flag(),
+            command: None,
+        }
+    }
+
+    /// Records `argv` (the study's command and options without `--out`, `--resume`, `--force`,
+    /// `--threads` and `--checkpoint-secs`) in the partial `summary.json` as `"command"`, so that
+    /// `--resume DIR` alone can finish the study; the checkpoint's key still decides whether a
+    /// resume matches.
+    pub fn with_command(mut self, argv: Vec<String>) -> Self {
+        self.command = Some(argv);
+        self
+    }
+
+    /// The directory of the checkpoint and its partial `summary.json`.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The results directory (what `--resume` takes).
+    pub fn results(&self) -> &Path {
+        &self.results
+    }
+
+    /// The slot of run `run` of study `study`.
+    pub fn slot(&self, study: usize, run: usize) -> RunSlot<E> {
+        let g = self.studies.lock().unwrap_or_else(|p| p.into_inner());
+        g.get(study)
+            .and_then(|s| s.get(run))
+            .cloned()
+            .unwrap_or(RunSlot::Pending)
+    }
+
+    /// Sets a run's slot and writes the checkpoint.
+    pub fn put(&self, study: usize, run: usize, slot: RunSlot<E>) -> Result<(), LearnError> {
+        let mut g = self.studies.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(s) = g.get_mut(study).and_then(|s| s.get_mut(run)) {
+            *s = slot;
+        }
+        self.write_locked(&g)
+    }
+
+    /// Writes the checkpoint and the partial `summary.json` now.
+    pub fn write(&self) -> Result<(), LearnError> {
+        let g = self.studies.lock().unwrap_or_else(|p| p.into_inner());
+        self.write_locked(&g)
+    }
+
+    fn write_locked(&self, studies: &[Vec<RunSlot<E>>]) -> Result<(), LearnError> {
+        let p = self.dir.join(FILE);
+        let err = |p: &Path, e: &dyn std::fmt::Display| {
+            LearnError::Checkpoint(format!("{}: {e}", p.display()))
+        };
+        let mut bytes = postcard::to_stdvec(&Head {
+            format: FORMAT,
+            key: self.key.clone(),
+        })
+        .map_err(|e| err(&p, &e))?;
+        // Serialise a borrowed body: the slots are not cloned for a write.
+        #[derive(Serialize)]
+        #[serde(bound(serialize = "E: Serialize"))]
+        struct BodyRef<'a, E> {
+            studies: &'a [Vec<RunSlot<E>>],
+        }
+        bytes.extend(postcard::to_stdvec(&BodyRef { studies }).map_err(|e| err(&p, &e))?);
+        report::write_atomic_bytes(&p, &bytes).map_err(|e| err(&p, &e))?;
+        let s = self.dir.join("summary.json");
+        report::write_json(&s, &self.partial_summary(studies)).map_err(|e| err(&s, &e))
+    }
+
+    fn partial_summary(&self, studies: &[Vec<RunSlot<E>>]) -> serde_json::Value {
+        let studies: Vec<_> = studies
+            .iter()
+            .map(|runs| {
+                let runs: Vec<_> = runs
+                    .iter()
+                    .enumerate()
+                    .map(|(r, s)| {
+                        let (state, done) = match s {
+                            RunSlot::Pending => ("pending", 0),
+                            RunSlot::Partial(p) => ("partial", p.episode),
+                            RunSlot::Done(d) => ("done", d.episode_costs.len() as u64),
+                        };
+                        serde_json::json!({ "run": r, "state": state, "episodes_done": done })
+                    })
+                    .collect();
+                serde_json::json!({ "runs": runs })
+            })
+            .collect();
+        serde_json::json!({
+            "complete": false,
+            "checkpoint": FILE,
+            "command": self.command,
+            "resume": match &self.command {
+                Some(argv) => format!(
+                    "run `metaprim {} --resume {}` to finish the study (options that differ from the recorded command are refused)",
+                    argv.first().map_or("", String::as_str),
+                    self.results.display()
+                ),
+                None => format!(
+                    "run the same command and options with --resume {} to finish the study",
+                    self.results.display()
+                ),
+            },
+            "studies": studies,
+        })
+    }
+
+    /// Whether a periodic checkpoint is due for a run that last saw tick `seen` (updated).
+    pub fn due(&self, seen: &mut u64) -> bool {
+        let t = self.tick.load(Ordering::Relaxed);
+        if t != *seen {
+            *seen = t;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// The signal that asked the study to stop, if one did.
+    pub fn signal(&self) -> Option<i32> {
+        match self.signal.load(Ordering::Relaxed) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
+
+    /// The study is complete and its files written: removes the checkpoint (and a temporary
+    /// file a killed write left).
+    pub fn finish(self) -> Result<(), String> {
+        let p = self.dir.join(FILE);
+        if let Ok(t) = report::tmp_path(&p) {
+            let _ = std::fs::remove_file(t);
+        }
+        match std::fs::remove_file(&p) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(format!("{}: {e}", p.display()))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+impl<E> Drop for Checkpointer<E> {
+    fn drop(&mut self) {
+        self.alive.store(false, Ordering::Relaxed);
+    }
+}
