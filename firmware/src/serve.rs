@@ -102,7 +102,7 @@ impl Session {
                 self.resync = false;
                 self.stats.discarded += i as u64;
                 self.stats.resyncs = self.stats.resyncs.wrapping_add(1);
-                (&bytes[i + 1..], true)
+                (bytes.get(i + 1..).unwrap_or_default(), true)
             }
             None => {
                 self.stats.discarded += bytes.len() as u64;
@@ -125,11 +125,15 @@ fn lost_frame(buf: &mut [u8; MAX_FRAME]) -> usize {
 fn capture(frame: &mut [u8; MAX_FRAME], f: impl FnOnce(&mut dyn FnMut(&[u8]))) -> usize {
     let mut n = 0;
     f(&mut |b: &[u8]| {
-        let k = b.len().min(MAX_FRAME);
-        frame[..k].copy_from_slice(&b[..k]);
-        n = k;
+        frame.iter_mut().zip(b).for_each(|(o, &x)| *o = x);
+        n = b.len().min(MAX_FRAME);
     });
     n
+}
+
+/// The first `n` bytes of `frame` (all of it if `n` is larger: checked, no panic path).
+fn head(frame: &[u8; MAX_FRAME], n: usize) -> &[u8] {
+    frame.get(..n).unwrap_or(frame)
 }
 
 /// Writes all of `bytes`; `false` on an error or a write that took nothing.
@@ -169,7 +173,7 @@ pub fn serve_observed<U: Read + Write, O: Observer>(
     let mut s = Session::default();
     let mut frame = [0u8; MAX_FRAME];
     let n = capture(&mut frame, |tx| handler.announce(&mut |b: &[u8]| tx(b)));
-    send(&mut uart, &mut s, handler, &frame[..n]);
+    send(&mut uart, &mut s, handler, head(&frame, n));
     let _ = uart.flush();
     let mut buf = [0u8; CHUNK];
     loop {
@@ -181,13 +185,16 @@ pub fn serve_observed<U: Read + Write, O: Observer>(
                 continue;
             }
         };
+        // `read` never returns more than the buffer holds (embedded-io's contract); the `min`
+        // lets the compiler see it, so no panic path is linked for a driver that broke it.
+        let got = got.min(CHUNK);
         s.stats.bytes_in += got as u64;
         observer.received(got);
         let before = s.stats.frames_out;
         let (rest, resynced) = s.skip(&buf[..got]);
         if resynced {
             let k = lost_frame(&mut frame);
-            send(&mut uart, &mut s, handler, &frame[..k]);
+            send(&mut uart, &mut s, handler, head(&frame, k));
         }
         // The handler writes through a closure; failures are collected and counted after it.
         let (mut sent, mut failed) = (0u32, 0u32);
@@ -242,7 +249,7 @@ where
     let mut s = Session::default();
     let mut frame = [0u8; MAX_FRAME];
     let n = capture(&mut frame, |tx| handler.announce(&mut |b: &[u8]| tx(b)));
-    send(&mut uart, &mut s, handler, &frame[..n]).await;
+    send(&mut uart, &mut s, handler, head(&frame, n)).await;
     let _ = uart.flush().await;
     let mut buf = [0u8; CHUNK];
     loop {
@@ -254,18 +261,19 @@ where
                 continue;
             }
         };
+        let got = got.min(CHUNK);
         s.stats.bytes_in += got as u64;
         let (rest, resynced) = s.skip(&buf[..got]);
         if resynced {
             let k = lost_frame(&mut frame);
-            send(&mut uart, &mut s, handler, &frame[..k]).await;
+            send(&mut uart, &mut s, handler, head(&frame, k)).await;
         }
         for &b in rest {
             let n = capture(&mut frame, |tx| {
                 handler.receive(&[b], &mut |r: &[u8]| tx(r))
             });
             if n > 0 {
-                send(&mut uart, &mut s, handler, &frame[..n]).await;
+                send(&mut uart, &mut s, handler, head(&frame, n)).await;
             }
         }
     }

@@ -61,30 +61,34 @@ pub(crate) fn dot<T: Real>(a: &[T], b: &[T]) -> T {
 ///
 /// If `b` is given (n × dg, row-major) also accumulates `mean[g] += Σ_r y_r B_rg` in the same
 /// pass, which is the posterior mean term yᵀB of `predict`.
-pub(crate) fn forward_solve<T: Real>(l: &[T], y: &mut [T], b: Option<(&[T], usize, &mut [T])>) {
+///
+/// Every access is checked (no panic path): `StorageTooSmall` if `l` holds fewer than
+/// n(n + 1)/2 words or `b` fewer than n·dg (the learner's layout rules both out; `y` is then
+/// partly solved).
+pub(crate) fn forward_solve<T: Real>(
+    l: &[T],
+    y: &mut [T],
+    mut b: Option<(&[T], usize, &mut [T])>,
+) -> Result<(), CrkrError> {
     let n = y.len();
-    match b {
-        None => {
-            for r in 0..n {
-                let s = row_start(r);
-                let row = &l[s..s + r + 1];
-                let v = (y[r] - dot(&row[..r], &y[..r])) / row[r];
-                y[r] = v;
-            }
-        }
-        Some((b, dg, mean)) => {
-            for r in 0..n {
-                let s = row_start(r);
-                let row = &l[s..s + r + 1];
-                let v = (y[r] - dot(&row[..r], &y[..r])) / row[r];
-                y[r] = v;
-                let br = &b[r * dg..r * dg + dg];
-                for (m, &bg) in mean.iter_mut().zip(br) {
-                    *m += v * bg;
-                }
+    for r in 0..n {
+        let s = row_start(r);
+        let row = l.get(s..s + r + 1).ok_or(CrkrError::StorageTooSmall)?;
+        let (&diag, row) = row.split_last().ok_or(CrkrError::StorageTooSmall)?;
+        let (done, rest) = y.split_at_mut(r);
+        let yr = rest.first_mut().ok_or(CrkrError::StorageTooSmall)?;
+        let v = (*yr - dot(row, done)) / diag;
+        *yr = v;
+        if let Some((b, dg, mean)) = b.as_mut() {
+            let br = b
+                .get(r * *dg..r * *dg + *dg)
+                .ok_or(CrkrError::StorageTooSmall)?;
+            for (m, &bg) in mean.iter_mut().zip(br) {
+                *m += v * bg;
             }
         }
     }
+    Ok(())
 }
 
 /// Appends sample n to a factor of size n. `y` (len n) holds l = L⁻¹k(S, s_new), already solved
@@ -92,7 +96,8 @@ pub(crate) fn forward_solve<T: Real>(l: &[T], y: &mut [T], b: Option<(&[T], usiz
 /// γ − γ̄₀ (len dg). Writes row n of L and B.
 ///
 /// Errors (nothing in rows 0..n changes): `NotPositiveDefinite` if d² = diag_sq − lᵀl is not
-/// > 0; `NotFinite` if the new B row overflows.
+/// > 0; `NotFinite` if the new B row overflows; `StorageTooSmall` if `l` or `b` is shorter than
+/// rows 0..=n need (the learner's layout rules it out; every access is checked, no panic path).
 pub(crate) fn append<T: Real>(
     l: &mut [T],
     b: &mut [T],
@@ -109,23 +114,30 @@ pub(crate) fn append<T: Real>(
     let d = d2.sqrt();
     let mut acc = [T::ZERO; super::MAX_META_DIM];
     for (r, &yr) in y.iter().enumerate() {
-        let br = &b[r * dg..r * dg + dg];
+        let br = b
+            .get(r * dg..r * dg + dg)
+            .ok_or(CrkrError::StorageTooSmall)?;
         for (a, &bg) in acc.iter_mut().zip(br) {
             *a += yr * bg;
         }
     }
     let mut new_row = [T::ZERO; super::MAX_META_DIM];
-    for g in 0..dg {
-        let v = (gamma[g] - acc[g]) / d;
+    for ((o, &gm), &a) in new_row.iter_mut().zip(gamma).zip(&acc).take(dg) {
+        let v = (gm - a) / d;
         if !v.is_finite() {
             return Err(CrkrError::NotFinite);
         }
-        new_row[g] = v;
+        *o = v;
     }
     let s = row_start(n);
-    l[s..s + n].copy_from_slice(y);
-    l[s + n] = d;
-    b[n * dg..n * dg + dg].copy_from_slice(&new_row[..dg]);
+    let row = l.get_mut(s..=s + n).ok_or(CrkrError::StorageTooSmall)?;
+    let b_row = b
+        .get_mut(n * dg..n * dg + dg)
+        .ok_or(CrkrError::StorageTooSmall)?;
+    let (diag, row) = row.split_last_mut().ok_or(CrkrError::StorageTooSmall)?;
+    row.iter_mut().zip(y).for_each(|(o, &v)| *o = v);
+    *diag = d;
+    b_row.iter_mut().zip(&new_row).for_each(|(o, &v)| *o = v);
     Ok(())
 }
 
@@ -152,8 +164,10 @@ fn make_rot<T: Real>(v: T, x: T) -> (T, T, T) {
 
 /// Removes row and column `i` from the factor of size n (and row i of B), keeping L Lᵀ equal to
 /// K + λC of the remaining samples, by the fused shift + rank-one update described in the module
-/// docs. `cs` and `sn` are scratch of length ≥ n − i − 1. Cannot fail: a rank-one update keeps
-/// the diagonal ≥ its old value.
+/// docs. `cs` and `sn` are scratch of length ≥ n − i − 1. Cannot fail numerically: a rank-one
+/// update keeps the diagonal ≥ its old value. Every access is checked (no panic path), so it returns
+/// `IndexOutOfRange` for i ≥ n and `StorageTooSmall` for slices shorter than the layout (the
+/// learner rules both out; a failure part-way leaves the factor half-updated).
 ///
 /// If `y` (len ≥ n) holds L⁻¹k for some right-hand side k, it is carried along like one more
 /// column of B: on return `y[..n − 1]` is L̃⁻¹k̃ with k̃ = k without entry i (rounding differs from a
@@ -167,14 +181,21 @@ pub(crate) fn remove<T: Real>(
     cs: &mut [T],
     sn: &mut [T],
     mut y: Option<&mut [T]>,
-) {
-    debug_assert!(i < n);
+) -> Result<(), CrkrError> {
+    const E: CrkrError = CrkrError::StorageTooSmall;
+    if i >= n {
+        return Err(CrkrError::IndexOutOfRange);
+    }
     let m = n - i - 1; // rows of the trailing block
                        // Running row b₂ of B that the rotations fold into B₃.
     let mut bi = [T::ZERO; super::MAX_META_DIM];
-    bi[..dg].copy_from_slice(&b[i * dg..i * dg + dg]);
+    let b_i = b.get(i * dg..i * dg + dg).ok_or(E)?;
+    bi.iter_mut().zip(b_i).for_each(|(o, &v)| *o = v);
     // Running entry y_i of the carried solution.
-    let mut yi = y.as_deref().map_or(T::ZERO, |y| y[i]);
+    let mut yi = match y.as_deref() {
+        Some(y) => *y.get(i).ok_or(E)?,
+        None => T::ZERO,
+    };
 
     const G: usize = 4;
     let mut q0 = 0; // first trailing row (0-based within the block) of the group
@@ -188,12 +209,12 @@ pub(crate) fn remove<T: Real>(
         for a in 0..g {
             src[a] = row_start(r0 + a + 1);
             dst[a] = row_start(r0 + a);
-            x[a] = l[src[a] + i];
+            x[a] = *l.get(src[a] + i).ok_or(E)?;
         }
         // Unchanged prefix (columns 0..i), ascending rows: each write lands after the row
         // above has read the same position.
         for a in 0..g {
-            l.copy_within(src[a]..src[a] + i, dst[a]);
+            super::shift_down(l, src[a], src[a] + i, dst[a])?;
         }
         // Columns i..r0: rotations 0..q0 are known; interleave the group's rows.
         if g == G {
@@ -203,26 +224,28 @@ pub(crate) fn remove<T: Real>(
             // earlier), so segments 1..3 are walked as cells: one iterator reads, one writes,
             // both advance by one per column. Same operations in the same order as indexing `l`
             // directly, but no per-element bounds checks and no index arithmetic in the loop.
-            let (head, tail) = l.split_at_mut(src[3]);
-            let (head, seg3) = head.split_at_mut(dst[3]);
-            let (head, seg2) = head.split_at_mut(dst[2]);
-            let (head, seg1) = head.split_at_mut(dst[1]);
-            let seg0 = &mut head[dst[0]..];
+            let (head, tail) = l.split_at_mut_checked(src[3]).ok_or(E)?;
+            let (head, seg3) = head.split_at_mut_checked(dst[3]).ok_or(E)?;
+            let (head, seg2) = head.split_at_mut_checked(dst[2]).ok_or(E)?;
+            let (head, seg1) = head.split_at_mut_checked(dst[1]).ok_or(E)?;
+            let seg0 = head.get_mut(dst[0]..).ok_or(E)?;
             let w = r0 - i;
             let (c1, c2, c3) = (
-                cells(&mut seg1[i..r0 + 1]),
-                cells(&mut seg2[i..r0 + 1]),
-                cells(&mut seg3[i..r0 + 1]),
+                cells(seg1.get_mut(i..r0 + 1).ok_or(E)?),
+                cells(seg2.get_mut(i..r0 + 1).ok_or(E)?),
+                cells(seg3.get_mut(i..r0 + 1).ok_or(E)?),
             );
             let (mut x0, mut x1, mut x2, mut x3) = (x[0], x[1], x[2], x[3]);
-            let it = cs[..w]
+            let it = cs
+                .get(..w)
+                .ok_or(E)?
                 .iter()
-                .zip(&sn[..w])
-                .zip(seg0[i..r0].iter_mut())
-                .zip(c1.iter().zip(&c1[1..]))
-                .zip(c2.iter().zip(&c2[1..]))
-                .zip(c3.iter().zip(&c3[1..]))
-                .zip(&tail[1 + i..1 + r0]);
+                .zip(sn.get(..w).ok_or(E)?)
+                .zip(seg0.get_mut(i..r0).ok_or(E)?.iter_mut())
+                .zip(c1.iter().zip(c1.get(1..).ok_or(E)?))
+                .zip(c2.iter().zip(c2.get(1..).ok_or(E)?))
+                .zip(c3.iter().zip(c3.get(1..).ok_or(E)?))
+                .zip(tail.get(1 + i..1 + r0).ok_or(E)?);
             for ((((((&c, &s), o0), (o1, v0)), (o2, v1)), (o3, v2)), &v3) in it {
                 *o0 = rot(c, s, v0.get(), &mut x0);
                 o1.set(rot(c, s, v1.get(), &mut x1));
@@ -233,10 +256,10 @@ pub(crate) fn remove<T: Real>(
         } else {
             for k in i..r0 {
                 let q = k - i;
-                let (c, s) = (cs[q], sn[q]);
+                let (c, s) = (*cs.get(q).ok_or(E)?, *sn.get(q).ok_or(E)?);
                 for a in 0..g {
-                    let v = l[src[a] + 1 + k];
-                    l[dst[a] + k] = rot(c, s, v, &mut x[a]);
+                    let v = *l.get(src[a] + 1 + k).ok_or(E)?;
+                    *l.get_mut(dst[a] + k).ok_or(E)? = rot(c, s, v, &mut x[a]);
                 }
             }
         }
@@ -245,25 +268,28 @@ pub(crate) fn remove<T: Real>(
             let r = r0 + a;
             for k in r0..r {
                 let q = k - i;
-                let v = l[src[a] + 1 + k];
-                l[dst[a] + k] = rot(cs[q], sn[q], v, &mut x[a]);
+                let (c, s) = (*cs.get(q).ok_or(E)?, *sn.get(q).ok_or(E)?);
+                let v = *l.get(src[a] + 1 + k).ok_or(E)?;
+                *l.get_mut(dst[a] + k).ok_or(E)? = rot(c, s, v, &mut x[a]);
             }
-            let (rr, c, s) = make_rot(l[src[a] + 1 + r], x[a]);
-            l[dst[a] + r] = rr;
-            cs[q0 + a] = c;
-            sn[q0 + a] = s;
+            let (rr, c, s) = make_rot(*l.get(src[a] + 1 + r).ok_or(E)?, x[a]);
+            *l.get_mut(dst[a] + r).ok_or(E)? = rr;
+            *cs.get_mut(q0 + a).ok_or(E)? = c;
+            *sn.get_mut(q0 + a).ok_or(E)? = s;
             // B: new row r = c B_old[r+1] + s b; b ← c b − s B_old[r+1].
-            let (lo, hi) = b.split_at_mut((r + 1) * dg);
-            for ((o, &u), bt) in lo[r * dg..].iter_mut().zip(&hi[..dg]).zip(&mut bi[..dg]) {
+            let (lo, hi) = b.split_at_mut_checked((r + 1) * dg).ok_or(E)?;
+            let (lo, hi) = (lo.get_mut(r * dg..).ok_or(E)?, hi.get(..dg).ok_or(E)?);
+            for ((o, &u), bt) in lo.iter_mut().zip(hi).zip(&mut bi) {
                 *o = rot(c, s, u, bt);
             }
             if let Some(y) = y.as_deref_mut() {
-                let u = y[r + 1];
-                y[r] = rot(c, s, u, &mut yi);
+                let u = *y.get(r + 1).ok_or(E)?;
+                *y.get_mut(r).ok_or(E)? = rot(c, s, u, &mut yi);
             }
         }
         q0 += g;
     }
+    Ok(())
 }
 
 /// Full factorization of the n × n matrix A (A_rt = kernel(r, t) for t < r, A_rr = `diag(r)`),

@@ -40,27 +40,56 @@ pub(crate) struct View<'a, T> {
     pub h: &'a [T],
 }
 
-/// Index of the worst (highest) cost among `idx`, ties to the lowest index.
-fn worst_of<T: Real>(costs: &[T], idx: impl Iterator<Item = usize>) -> Option<usize> {
-    let mut best: Option<usize> = None;
-    for j in idx {
+/// Index of the worst (highest) cost among the (index, cost) pairs of `idx` (increasing
+/// indices), ties to the lowest index.
+fn worst_of<T: Real>(idx: impl Iterator<Item = (usize, T)>) -> Option<usize> {
+    let mut best: Option<(usize, T)> = None;
+    for (j, c) in idx {
         match best {
-            Some(b) if costs[j] <= costs[b] => {}
-            _ => best = Some(j),
+            Some((_, b)) if c <= b => {}
+            _ => best = Some((j, c)),
         }
     }
-    best
+    best.map(|(j, _)| j)
+}
+
+/// All samples as (index, cost) pairs for [`worst_of`].
+fn all<T: Real>(costs: &[T]) -> impl Iterator<Item = (usize, T)> + '_ {
+    costs.iter().copied().enumerate()
+}
+
+/// The worse of the neighbours `w` and `j` (higher cost, ties to the lower index); `None` if
+/// either index is outside `costs`.
+fn worse<T: Real>(costs: &[T], w: Option<usize>, j: usize) -> Option<usize> {
+    let cj = *costs.get(j)?;
+    Some(match w {
+        Some(w) => {
+            let cw = *costs.get(w)?;
+            if cj < cw || (cj == cw && j > w) {
+                w
+            } else {
+                j
+            }
+        }
+        None => j,
+    })
+}
+
+/// The samples' states, one slice of ds per sample (none if ds = 0, which the learner refuses).
+fn rows<'a, T>(v: &View<'a, T>) -> core::slice::ChunksExact<'a, T> {
+    v.states.chunks_exact(v.ds.max(1))
 }
 
 /// Largest k of the single-pass neighbour search.
 const FAST_K: usize = 16;
 
 /// The worst-cost sample among the `k` nearest (scaled distance, ties to lower index) to `state`.
-/// `dist` is scratch of length ≥ n. Requires n ≥ 1, k ≥ 1.
-fn local_worst<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) -> usize {
+/// `dist` is scratch of length ≥ n. Requires n ≥ 1, k ≥ 1; `None` only for slices shorter than
+/// the view says (every access is checked: no panic path).
+fn local_worst<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) -> Option<usize> {
     let n = v.costs.len();
     if k >= n {
-        return worst_of(v.costs, 0..n).unwrap_or(0);
+        return Some(worst_of(all(v.costs)).unwrap_or(0));
     }
     if k > FAST_K {
         return local_worst_passes(v, state, k, dist);
@@ -68,50 +97,53 @@ fn local_worst<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) 
     // The k nearest so far, ascending by (distance, index). Samples come in increasing index, so
     // a new one goes before an entry exactly when its distance is strictly smaller. NaN
     // distances are never neighbours (as in the k-pass search).
+    let k = k.min(FAST_K);
     let mut near_d = [T::ZERO; FAST_K];
     let mut near_j = [0usize; FAST_K];
     let mut m = 0;
-    for j in 0..n {
-        let d = scaled_sq_dist(&v.states[j * v.ds..(j + 1) * v.ds], state, v.h);
-        if d.is_nan() || (m == k && d >= near_d[m - 1]) {
+    for (j, row) in rows(v).take(n).enumerate() {
+        let d = scaled_sq_dist(row, state, v.h);
+        if d.is_nan() || (m == k && near_d.get(m - 1).is_none_or(|&last| d >= last)) {
             continue;
         }
         let mut p = if m == k { m - 1 } else { m };
-        while p > 0 && d < near_d[p - 1] {
+        while p > 0 && p < FAST_K && d < near_d[p - 1] {
             near_d[p] = near_d[p - 1];
             near_j[p] = near_j[p - 1];
             p -= 1;
         }
-        near_d[p] = d;
-        near_j[p] = j;
+        *near_d.get_mut(p)? = d;
+        *near_j.get_mut(p)? = j;
         if m < k {
             m += 1;
         }
     }
     // Worst cost among them, ties to the lowest index.
     let mut worst: Option<usize> = None;
-    for &j in &near_j[..m] {
-        worst = match worst {
-            Some(w) if v.costs[j] < v.costs[w] || (v.costs[j] == v.costs[w] && j > w) => Some(w),
-            _ => Some(j),
-        };
+    for &j in near_j.get(..m)? {
+        worst = Some(worse(v.costs, worst, j)?);
     }
-    worst.unwrap_or(0)
+    Some(worst.unwrap_or(0))
 }
 
 /// [`local_worst`] by k selection passes over a distance array (any k).
-fn local_worst_passes<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mut [T]) -> usize {
+fn local_worst_passes<T: Real>(
+    v: &View<'_, T>,
+    state: &[T],
+    k: usize,
+    dist: &mut [T],
+) -> Option<usize> {
     let n = v.costs.len();
-    for j in 0..n {
-        dist[j] = scaled_sq_dist(&v.states[j * v.ds..(j + 1) * v.ds], state, v.h);
+    let dist = dist.get_mut(..n)?;
+    for (dj, row) in dist.iter_mut().zip(rows(v)) {
+        *dj = scaled_sq_dist(row, state, v.h);
     }
     // k selection passes: the next nearest after (prev_d, prev_j) in lexicographic order.
     let mut prev: Option<(T, usize)> = None;
     let mut worst: Option<usize> = None;
     for _ in 0..k {
         let mut next: Option<(T, usize)> = None;
-        for j in 0..n {
-            let d = dist[j];
+        for (j, &d) in dist.iter().enumerate() {
             let after = match prev {
                 None => true,
                 Some((pd, pj)) => d > pd || (d == pd && j > pj),
@@ -126,12 +158,9 @@ fn local_worst_passes<T: Real>(v: &View<'_, T>, state: &[T], k: usize, dist: &mu
         }
         let Some((d, j)) = next else { break };
         prev = Some((d, j));
-        worst = match worst {
-            Some(w) if v.costs[j] < v.costs[w] || (v.costs[j] == v.costs[w] && j > w) => Some(w),
-            _ => Some(j),
-        };
+        worst = Some(worse(v.costs, worst, j)?);
     }
-    worst.unwrap_or(0)
+    Some(worst.unwrap_or(0))
 }
 
 /// Cell index of coordinate `x` for cell width `w` (already scaled by the bandwidth).
@@ -149,34 +178,28 @@ fn cell<T: Real>(x: T, w: T) -> i64 {
 }
 
 /// Applies `policy` for a new sample (`state`, `cost`) to a full buffer of n ≥ 1 samples.
+/// `None` only when the view's slices are shorter than it says (the learner's layout rules that
+/// out; every access is checked, so there is no panic path).
 pub(crate) fn choose<T: Real>(
     policy: Eviction<T>,
     v: &View<'_, T>,
     state: &[T],
     cost: T,
     dist: &mut [T],
-) -> EvictionChoice {
-    let n = v.costs.len();
-    let better = |j: usize| cost < v.costs[j];
+) -> Option<EvictionChoice> {
+    let choice = |j: usize| {
+        v.costs.get(j).map(|&c| EvictionChoice {
+            index: j,
+            accept: cost < c,
+        })
+    };
     match policy {
-        Eviction::Oldest => EvictionChoice {
+        Eviction::Oldest => Some(EvictionChoice {
             index: 0,
             accept: true,
-        },
-        Eviction::WorstCost => {
-            let j = worst_of(v.costs, 0..n).unwrap_or(0);
-            EvictionChoice {
-                index: j,
-                accept: better(j),
-            }
-        }
-        Eviction::LocalWorst { k } => {
-            let j = local_worst(v, state, usize::from(k.max(1)), dist);
-            EvictionChoice {
-                index: j,
-                accept: better(j),
-            }
-        }
+        }),
+        Eviction::WorstCost => choice(worst_of(all(v.costs)).unwrap_or(0)),
+        Eviction::LocalWorst { k } => choice(local_worst(v, state, usize::from(k.max(1)), dist)?),
         Eviction::Cell { width } => {
             let ds = v.ds;
             // Per dimension: the cell width, the new state's cell index and, where it is small
@@ -185,32 +208,31 @@ pub(crate) fn choose<T: Real>(
             // of an f64 floor per sample (software on the board); large indices take the exact
             // path. Same cells either way.
             let mut dims = [(T::ZERO, 0i64, None::<T>); super::MAX_STATE_DIM];
-            for (d, e) in dims[..ds].iter_mut().enumerate() {
-                let w = width * v.h[d];
-                let c = cell(state[d], w);
+            for ((e, &h), &s) in dims.iter_mut().zip(v.h).zip(state).take(ds) {
+                let w = width * h;
+                let c = cell(s, w);
                 let fast = c.unsigned_abs() < 1 << 22;
                 *e = (w, c, fast.then(|| T::from_f64(c as f64)));
             }
-            let same = |j: usize| {
-                v.states[j * ds..(j + 1) * ds]
-                    .iter()
-                    .zip(&dims[..ds])
-                    .all(|(&x, &(w, c, lo))| match lo {
-                        Some(lo) => {
-                            let q = x / w;
-                            lo <= q && q < lo + T::ONE
-                        }
-                        None => cell(x, w) == c,
-                    })
+            let same = |row: &[T]| {
+                row.iter().zip(&dims).all(|(&x, &(w, c, lo))| match lo {
+                    Some(lo) => {
+                        let q = x / w;
+                        lo <= q && q < lo + T::ONE
+                    }
+                    None => cell(x, w) == c,
+                })
             };
-            let j = match worst_of(v.costs, (0..n).filter(|&j| same(j))) {
+            let in_cell = rows(v)
+                .zip(v.costs)
+                .enumerate()
+                .filter(|(_, (row, _))| same(row))
+                .map(|(j, (_, &c))| (j, c));
+            let j = match worst_of(in_cell) {
                 Some(j) => j,
-                None => local_worst(v, state, 8, dist),
+                None => local_worst(v, state, 8, dist)?,
             };
-            EvictionChoice {
-                index: j,
-                accept: better(j),
-            }
+            choice(j)
         }
     }
 }
@@ -263,8 +285,9 @@ mod tests {
                     cell(states[j * ds + d], w) == cell(state[d], w)
                 })
             };
-            let j = worst_of(v.costs, (0..n).filter(|&j| same(j)))
-                .unwrap_or_else(|| local_worst(&v, &state, 8, &mut dist));
+            let got = got.expect("a full view always gives a choice");
+            let j = worst_of((0..n).filter(|&j| same(j)).map(|j| (j, costs[j])))
+                .unwrap_or_else(|| local_worst(&v, &state, 8, &mut dist).unwrap());
             let info = |jj: usize| -> [(f32, f32, f32, f32, i64, i64); 3] {
                 core::array::from_fn(|d| {
                     let w = width * h[d];
@@ -307,6 +330,7 @@ mod tests {
                 }
                 let fast = local_worst(&v, &state, k, &mut dist);
                 let slow = local_worst_passes(&v, &state, k, &mut dist);
+                assert!(fast.is_some(), "trial {trial} n {n} k {k}");
                 assert_eq!(fast, slow, "trial {trial} n {n} k {k}");
             }
         }

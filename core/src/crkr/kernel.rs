@@ -33,6 +33,9 @@ pub(crate) fn gaussian<T: Real>(a: &[T], b: &[T], h: &[T]) -> T {
 #[inline]
 pub(crate) fn vector<T: Real>(states: &[T], state: &[T], h: &[T], out: &mut [T]) {
     let ds = state.len();
+    if ds == 0 {
+        return; // no state dimension: the learner refuses it; here it only avoids a panic path
+    }
     for (yj, sj) in out.iter_mut().zip(states.chunks_exact(ds)) {
         *yj = gaussian(sj, state, h);
     }

@@ -261,12 +261,14 @@ impl<T: Real> Config<T> {
             return Err(CrkrError::BadConfig);
         }
         if let Some(p) = &self.prior_mean {
-            if !p[..dg].iter().all(|v| v.is_finite()) {
+            if !p.iter().take(dg).all(|v| v.is_finite()) {
                 return Err(CrkrError::BadConfig);
             }
         }
-        if !self.exploration_scale[..dg]
+        if !self
+            .exploration_scale
             .iter()
+            .take(dg)
             .all(|&v| v.is_finite() && v >= T::ZERO)
         {
             return Err(CrkrError::BadConfig);
@@ -385,15 +387,44 @@ pub const fn storage_len(dims: Dims) -> usize {
 /// Words of `T` per `u32` kept in the storage (16 bits each, exact in f32 and f64).
 const U32_WORDS: usize = 2;
 
-/// Writes `v` as two `T` words of 16 bits (low first).
-fn put_u32<T: Real>(w: &mut [T], v: u32) {
-    w[0] = T::from_f64(f64::from(v & 0xffff));
-    w[1] = T::from_f64(f64::from(v >> 16));
+/// Writes `v` as two `T` words of 16 bits (low first) at word `at` of `w`. `StorageTooSmall`
+/// if `w` is shorter (checked, as every access of the storage: no panic path).
+fn put_u32<T: Real>(w: &mut [T], at: usize, v: u32) -> Result<(), CrkrError> {
+    let [lo, hi] = w
+        .get_mut(at..at + U32_WORDS)
+        .ok_or(CrkrError::StorageTooSmall)?
+    else {
+        return Err(CrkrError::StorageTooSmall);
+    };
+    *lo = T::from_f64(f64::from(v & 0xffff));
+    *hi = T::from_f64(f64::from(v >> 16));
+    Ok(())
 }
 
-/// Reads a `u32` written by [`put_u32`].
-fn get_u32<T: Real>(w: &[T]) -> u32 {
-    (w[0].to_f64() as u32 & 0xffff) | ((w[1].to_f64() as u32 & 0xffff) << 16)
+/// Reads a `u32` written by [`put_u32`] at word `at` of `w`; `None` if `w` is shorter.
+fn get_u32<T: Real>(w: &[T], at: usize) -> Option<u32> {
+    let [lo, hi] = w.get(at..at + U32_WORDS)? else {
+        return None;
+    };
+    Some((lo.to_f64() as u32 & 0xffff) | ((hi.to_f64() as u32 & 0xffff) << 16))
+}
+
+/// Moves `s[from..end]` down to start at `to` (`to ≤ from`, overlapping allowed), as
+/// `copy_within` does, but returns `StorageTooSmall` instead of panicking when the range is
+/// outside `s` (the learner's layout rules that out).
+pub(crate) fn shift_down<T: Copy>(
+    s: &mut [T],
+    from: usize,
+    end: usize,
+    to: usize,
+) -> Result<(), CrkrError> {
+    let sub = s.get_mut(to..end).ok_or(CrkrError::StorageTooSmall)?;
+    let k = from.checked_sub(to).ok_or(CrkrError::StorageTooSmall)?;
+    if k > sub.len() {
+        return Err(CrkrError::StorageTooSmall);
+    }
+    sub.copy_within(k.., 0);
+    Ok(())
 }
 
 /// Whether `v` is a word [`put_u32`] can write: an integer in [0, 2¹⁶).
@@ -459,17 +490,25 @@ struct Parts<'a, T> {
     clock: &'a mut [T],
 }
 
-fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
-    let (l, rest) = st[..lay.end].split_at_mut(lay.b);
-    let (b, rest) = rest.split_at_mut(lay.states - lay.b);
-    let (states, rest) = rest.split_at_mut(lay.metas - lay.states);
-    let (metas, rest) = rest.split_at_mut(lay.costs - lay.metas);
-    let (costs, rest) = rest.split_at_mut(lay.stamps - lay.costs);
-    let (stamps, rest) = rest.split_at_mut(lay.s1 - lay.stamps);
-    let (s1, rest) = rest.split_at_mut(lay.s2 - lay.s1);
-    let (s2, rest) = rest.split_at_mut(lay.s3 - lay.s2);
-    let (s3, clock) = rest.split_at_mut(lay.clock - lay.s3);
-    Parts {
+/// The parts of `st` at `lay`'s offsets; `StorageTooSmall` if `st` is shorter than `lay.end`
+/// (checked by [`Crkr::new`] and [`Crkr::from_raw`]; checked here again so that no panic path
+/// exists).
+fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Result<Parts<'a, T>, CrkrError> {
+    let cut = |rest: &'a mut [T], at: usize| {
+        rest.split_at_mut_checked(at)
+            .ok_or(CrkrError::StorageTooSmall)
+    };
+    let st = st.get_mut(..lay.end).ok_or(CrkrError::StorageTooSmall)?;
+    let (l, rest) = cut(st, lay.b)?;
+    let (b, rest) = cut(rest, lay.states - lay.b)?;
+    let (states, rest) = cut(rest, lay.metas - lay.states)?;
+    let (metas, rest) = cut(rest, lay.costs - lay.metas)?;
+    let (costs, rest) = cut(rest, lay.stamps - lay.costs)?;
+    let (stamps, rest) = cut(rest, lay.s1 - lay.stamps)?;
+    let (s1, rest) = cut(rest, lay.s2 - lay.s1)?;
+    let (s2, rest) = cut(rest, lay.s3 - lay.s2)?;
+    let (s3, clock) = cut(rest, lay.clock - lay.s3)?;
+    Ok(Parts {
         l,
         b,
         states,
@@ -480,7 +519,29 @@ fn split<'a, T>(st: &'a mut [T], lay: &Layout) -> Parts<'a, T> {
         s2,
         s3,
         clock,
-    }
+    })
+}
+
+/// y = k(S, `state`) into scratch `s3[..n]` for the first n samples of `states` (kernel::vector
+/// over checked slices); returns y. `StorageTooSmall` if a part is shorter than n samples.
+fn kernel_into<'p, T: Real>(
+    states: &[T],
+    s3: &'p mut [T],
+    h: &[T],
+    n: usize,
+    state: &[T],
+) -> Result<&'p mut [T], CrkrError> {
+    let e = CrkrError::StorageTooSmall;
+    let y = s3.get_mut(..n).ok_or(e)?;
+    kernel::vector(states.get(..n * state.len()).ok_or(e)?, state, h, y);
+    Ok(y)
+}
+
+/// `state` padded to a memo key (see [`Crkr`]'s `memo`).
+fn memo_of<T: Real>(state: &[T]) -> [T; MAX_STATE_DIM] {
+    let mut m = [T::ZERO; MAX_STATE_DIM];
+    m.iter_mut().zip(state).for_each(|(o, &v)| *o = v);
+    m
 }
 
 /// The CrKR learner (paper sec. 2.3, Algorithm 1).
@@ -511,8 +572,10 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     /// for a config built for other dimensions; `StorageTooSmall`.
     pub fn new(storage: S, dims: Dims, config: Config<T>) -> Result<Self, (CrkrError, S)> {
         let mut me = Self::over(storage, dims, config)?;
-        me.set_clock(0);
-        Ok(me)
+        match me.set_clock(0) {
+            Ok(()) => Ok(me),
+            Err(e) => Err((e, me.storage)),
+        }
     }
 
     /// [`Crkr::new`] without touching the storage (the clock words keep what they hold).
@@ -561,21 +624,21 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     /// Observations so far: the forgetting window's clock (wrapping at 2³²), advanced by
     /// [`Crkr::observe`] only.
     pub fn clock(&self) -> u32 {
-        get_u32(&self.storage.as_ref()[self.lay.clock..self.lay.end])
+        // `new`/`from_raw` checked that the storage holds the clock: never the fallback.
+        get_u32(self.storage.as_ref(), self.lay.clock).unwrap_or(0)
     }
 
-    fn set_clock(&mut self, v: u32) {
-        let (c, e) = (self.lay.clock, self.lay.end);
-        put_u32(&mut self.storage.as_mut()[c..e], v);
+    fn set_clock(&mut self, v: u32) -> Result<(), CrkrError> {
+        put_u32(self.storage.as_mut(), self.lay.clock, v)
     }
 
     /// The clock value when sample `i` was stored ([`Crkr::clock`]; for a lone survivor older
     /// than the window, moved up as the module docs say); `None` if `i >= len()`.
     pub fn birth(&self, i: usize) -> Option<u32> {
-        (i < self.len).then(|| {
-            let o = self.lay.stamps + i * U32_WORDS;
-            get_u32(&self.storage.as_ref()[o..o + U32_WORDS])
-        })
+        if i >= self.len {
+            return None;
+        }
+        get_u32(self.storage.as_ref(), self.lay.stamps + i * U32_WORDS)
     }
 
     /// Number of stored samples.
@@ -635,16 +698,22 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     /// State of sample `i` (len ds); `None` if `i >= len()`.
     pub fn state(&self, i: usize) -> Option<&[T]> {
         let o = self.lay.states + i * self.ds;
-        (i < self.len).then(|| &self.storage.as_ref()[o..o + self.ds])
+        (i < self.len)
+            .then(|| self.storage.as_ref().get(o..o + self.ds))
+            .flatten()
     }
     /// Meta-parameters of sample `i` (len dg); `None` if `i >= len()`.
     pub fn meta(&self, i: usize) -> Option<&[T]> {
         let o = self.lay.metas + i * self.dg;
-        (i < self.len).then(|| &self.storage.as_ref()[o..o + self.dg])
+        (i < self.len)
+            .then(|| self.storage.as_ref().get(o..o + self.dg))
+            .flatten()
     }
     /// Cost of sample `i`; `None` if `i >= len()`.
     pub fn cost(&self, i: usize) -> Option<T> {
-        (i < self.len).then(|| self.storage.as_ref()[self.lay.costs + i])
+        (i < self.len)
+            .then(|| self.storage.as_ref().get(self.lay.costs + i).copied())
+            .flatten()
     }
 
     fn check_state(&self, state: &[T]) -> Result<(), CrkrError> {
@@ -681,27 +750,28 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         if self.len == self.cap {
             return Err(CrkrError::Full);
         }
-        self.solve_at(state);
+        self.solve_at(state)?;
         self.push_unchecked(state, meta, cost)
     }
 
     /// Makes scratch `s3[..len]` hold y = L⁻¹k(state) for the current factor: the memo of the last
     /// `predict` if it was at this state (same bits), else kernel vector + forward solve.
-    fn solve_at(&mut self, state: &[T]) {
-        let (n, ds) = (self.len, self.ds);
-        if let Some(m) = &self.memo {
-            if m[..ds] == *state {
-                return;
-            }
+    fn solve_at(&mut self, state: &[T]) -> Result<(), CrkrError> {
+        let n = self.len;
+        if self
+            .memo
+            .is_some_and(|m| m.iter().zip(state).all(|(a, b)| a == b))
+        {
+            return Ok(());
         }
-        let h = &self.config.bandwidths[..ds];
-        let p = split(self.storage.as_mut(), &self.lay);
-        let y = &mut p.s3[..n];
-        kernel::vector(&p.states[..n * ds], state, h, y);
-        cholesky::forward_solve(p.l, y, None);
-        let mut m = [T::ZERO; MAX_STATE_DIM];
-        m[..ds].copy_from_slice(state);
-        self.memo = Some(m);
+        self.memo = None;
+        let h = self.config.bandwidths.get(..self.ds);
+        let p = split(self.storage.as_mut(), &self.lay)?;
+        let h = h.ok_or(CrkrError::StorageTooSmall)?;
+        let y = kernel_into(p.states, p.s3, h, n, state)?;
+        cholesky::forward_solve(p.l, y, None)?;
+        self.memo = Some(memo_of(state));
+        Ok(())
     }
 
     /// `push` after validation and with room, with `s3[..len]` = L⁻¹k(state) (see
@@ -711,19 +781,27 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         let lambda = self.config.lambda;
         let prior = self.config.prior_mean;
         self.memo = None;
-        let p = split(self.storage.as_mut(), &self.lay);
-        let y = &p.s3[..n];
+        let p = split(self.storage.as_mut(), &self.lay)?;
+        let y = p.s3.get(..n).ok_or(CrkrError::StorageTooSmall)?;
         let mut g = [T::ZERO; MAX_META_DIM];
-        for t in 0..dg {
-            g[t] = meta[t] - prior.map_or(T::ZERO, |pm| pm[t]);
+        let prior = prior.unwrap_or([T::ZERO; MAX_META_DIM]);
+        for ((o, &v), &pm) in g.iter_mut().zip(meta).zip(&prior) {
+            *o = v - pm;
         }
+        // Every slot of the new sample is looked up before anything is written.
+        let e = CrkrError::StorageTooSmall;
+        let now = get_u32(p.clock, 0).ok_or(e)?;
+        let slots = (
+            p.states.get_mut(n * ds..(n + 1) * ds).ok_or(e)?,
+            p.metas.get_mut(n * dg..(n + 1) * dg).ok_or(e)?,
+            p.costs.get_mut(n).ok_or(e)?,
+        );
         let diag = kernel::self_similarity::<T>() + lambda * cost;
-        cholesky::append(p.l, p.b, dg, y, diag, &g[..dg])?;
-        p.states[n * ds..(n + 1) * ds].copy_from_slice(state);
-        p.metas[n * dg..(n + 1) * dg].copy_from_slice(meta);
-        p.costs[n] = cost;
-        let now = get_u32(p.clock);
-        put_u32(&mut p.stamps[n * U32_WORDS..(n + 1) * U32_WORDS], now);
+        cholesky::append(p.l, p.b, dg, y, diag, g.get(..dg).ok_or(e)?)?;
+        slots.0.iter_mut().zip(state).for_each(|(o, &v)| *o = v);
+        slots.1.iter_mut().zip(meta).for_each(|(o, &v)| *o = v);
+        *slots.2 = cost;
+        put_u32(p.stamps, n * U32_WORDS, now)?;
         self.len = n + 1;
         Ok(())
     }
@@ -737,15 +815,29 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         if !self.factor_ok {
             return Err(CrkrError::NotPositiveDefinite);
         }
-        let (n, ds, dg) = (self.len, self.ds, self.dg);
         self.memo = None;
-        let p = split(self.storage.as_mut(), &self.lay);
-        cholesky::remove(p.l, p.b, dg, n, i, p.s1, p.s2, None);
-        p.states.copy_within((i + 1) * ds..n * ds, i * ds);
-        p.metas.copy_within((i + 1) * dg..n * dg, i * dg);
-        p.costs.copy_within(i + 1..n, i);
-        p.stamps
-            .copy_within((i + 1) * U32_WORDS..n * U32_WORDS, i * U32_WORDS);
+        self.remove_at(i, false)
+    }
+
+    /// Removes sample `i < len` from the factor and the sample arrays; with `carry`, scratch
+    /// `s3[..len]` (y = L⁻¹k of a pending sample) is carried through the rotations.
+    fn remove_at(&mut self, i: usize, carry: bool) -> Result<(), CrkrError> {
+        let (n, ds, dg) = (self.len, self.ds, self.dg);
+        let p = split(self.storage.as_mut(), &self.lay)?;
+        let y = if carry {
+            Some(p.s3.get_mut(..n).ok_or(CrkrError::StorageTooSmall)?)
+        } else {
+            None
+        };
+        // The factor is updated first: a failure there (only a layout bug can fail) leaves
+        // `len` as it was, and the learner refuses further work through `factor_ok`.
+        self.factor_ok = false;
+        cholesky::remove(p.l, p.b, dg, n, i, p.s1, p.s2, y)?;
+        shift_down(p.states, (i + 1) * ds, n * ds, i * ds)?;
+        shift_down(p.metas, (i + 1) * dg, n * dg, i * dg)?;
+        shift_down(p.costs, i + 1, n, i)?;
+        shift_down(p.stamps, (i + 1) * U32_WORDS, n * U32_WORDS, i * U32_WORDS)?;
+        self.factor_ok = true;
         self.len = n - 1;
         Ok(())
     }
@@ -767,15 +859,16 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         }
         let (n, ds) = (self.len, self.ds);
         let policy = self.config.eviction;
-        let h = &self.config.bandwidths[..ds];
-        let p = split(self.storage.as_mut(), &self.lay);
+        let e = CrkrError::StorageTooSmall;
+        let h = self.config.bandwidths.get(..ds).ok_or(e)?;
+        let p = split(self.storage.as_mut(), &self.lay)?;
         let view = eviction::View {
-            states: &p.states[..n * ds],
-            costs: &p.costs[..n],
+            states: p.states.get(..n * ds).ok_or(e)?,
+            costs: p.costs.get(..n).ok_or(e)?,
             ds,
             h,
         };
-        Ok(eviction::choose(policy, &view, state, cost, p.s2))
+        eviction::choose(policy, &view, state, cost, p.s2).ok_or(e)
     }
 
     /// Append, or when full apply the eviction policy. This is what Algorithm 1 calls. Counts
@@ -785,7 +878,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     pub fn insert(&mut self, state: &[T], meta: &[T], cost: T) -> Result<Insertion, CrkrError> {
         self.check_sample(state, meta, cost)?;
         if self.len < self.cap {
-            self.solve_at(state);
+            self.solve_at(state)?;
             self.push_unchecked(state, meta, cost)?;
             return Ok(Insertion::Appended);
         }
@@ -796,18 +889,9 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         }
         // y = L⁻¹k(s) before the removal (the memo of a `predict` at s, or solved now), carried
         // through the rotations of the removal: the append then needs no forward solve.
-        self.solve_at(state);
-        let i = choice.index;
-        let (n, ds, dg) = (self.len, self.ds, self.dg);
+        self.solve_at(state)?;
         self.memo = None;
-        let p = split(self.storage.as_mut(), &self.lay);
-        cholesky::remove(p.l, p.b, dg, n, i, p.s1, p.s2, Some(&mut p.s3[..n]));
-        p.states.copy_within((i + 1) * ds..n * ds, i * ds);
-        p.metas.copy_within((i + 1) * dg..n * dg, i * dg);
-        p.costs.copy_within(i + 1..n, i);
-        p.stamps
-            .copy_within((i + 1) * U32_WORDS..n * U32_WORDS, i * U32_WORDS);
-        self.len = n - 1;
+        self.remove_at(choice.index, true)?;
         self.evictions += 1;
         self.push_unchecked(state, meta, cost)?;
         Ok(Insertion::Replaced {
@@ -832,7 +916,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             return Err(CrkrError::NotPositiveDefinite);
         }
         let now = self.clock().wrapping_add(1);
-        self.set_clock(now);
+        self.set_clock(now)?;
         let mut forgotten = 0;
         if let Some(age) = self.config.max_age {
             let old = |me: &Self| me.birth(0).is_some_and(|b| now.wrapping_sub(b) > age);
@@ -844,7 +928,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
                 // The lone survivor: keep it exactly expired so that no age held exceeds age + 1.
                 let o = self.lay.stamps;
                 let born = now.wrapping_sub(age).wrapping_sub(1);
-                put_u32(&mut self.storage.as_mut()[o..o + U32_WORDS], born);
+                put_u32(self.storage.as_mut(), o, born)?;
             }
         }
         let insertion = match sample {
@@ -872,7 +956,7 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         let h = &self.config.bandwidths[..ds];
         let lambda = self.config.lambda;
         let prior = self.config.prior_mean;
-        let p = split(self.storage.as_mut(), &self.lay);
+        let p = split(self.storage.as_mut(), &self.lay)?;
         let (states, metas, costs) = (&*p.states, &*p.metas, &*p.costs);
         let r = cholesky::factorize(
             p.l,
@@ -912,7 +996,9 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     /// bit-identical predictions and the same forgetting. The eviction/rejection counters are
     /// not part of it.
     pub fn raw_storage(&self) -> &[T] {
-        &self.storage.as_ref()[..self.lay.end]
+        let st = self.storage.as_ref();
+        // `new`/`from_raw` checked that the storage holds `lay.end` words: never the fallback.
+        st.get(..self.lay.end).unwrap_or(st)
     }
 
     /// Rebuilds a learner of `dims` from storage holding a `raw_storage` image with `len`
@@ -942,23 +1028,31 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             return Err(CrkrError::IndexOutOfRange);
         }
         let (ds, dg) = (self.ds, self.dg);
-        let p = split(self.storage.as_mut(), &self.lay);
-        let fin = |s: &[T]| s.iter().all(|v| v.is_finite());
-        if !fin(&p.l[..cholesky::row_start(len)])
-            || !fin(&p.b[..len * dg])
-            || !fin(&p.states[..len * ds])
-            || !fin(&p.metas[..len * dg])
-            || !fin(&p.costs[..len])
+        let p = split(self.storage.as_mut(), &self.lay)?;
+        let e = CrkrError::StorageTooSmall;
+        let fin = |s: Option<&[T]>| s.map(|s| s.iter().all(|v| v.is_finite())).ok_or(e);
+        let costs = p.costs.get(..len);
+        if !fin(p.l.get(..cholesky::row_start(len)))?
+            || !fin(p.b.get(..len * dg))?
+            || !fin(p.states.get(..len * ds))?
+            || !fin(p.metas.get(..len * dg))?
+            || !fin(costs)?
         {
             return Err(CrkrError::NotFinite);
         }
-        if !p.costs[..len].iter().all(|&c| c > T::ZERO) {
+        if !costs.ok_or(e)?.iter().all(|&c| c > T::ZERO) {
             return Err(CrkrError::NonPositiveCost);
         }
-        if !(0..len).all(|r| p.l[cholesky::row_start(r) + r] > T::ZERO) {
+        if !(0..len).all(|r| {
+            p.l.get(cholesky::row_start(r) + r)
+                .is_some_and(|&d| d > T::ZERO)
+        }) {
             return Err(CrkrError::NotPositiveDefinite);
         }
-        if !p.stamps[..len * U32_WORDS]
+        if !p
+            .stamps
+            .get(..len * U32_WORDS)
+            .ok_or(e)?
             .iter()
             .chain(p.clock.iter())
             .all(|&v| is_u16_word(v))

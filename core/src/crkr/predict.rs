@@ -1,7 +1,9 @@
 //! The policy of Algorithm 1: predictive mean and variance at a state (paper sec. 2.3), and
 //! drawing meta-parameters from N(γ̄(s), σ²(s) diag(scale²)).
 
-use super::{cholesky, kernel, split, Crkr, CrkrError, VarianceMode, MAX_META_DIM, MAX_STATE_DIM};
+use super::{
+    cholesky, kernel, kernel_into, memo_of, split, Crkr, CrkrError, VarianceMode, MAX_META_DIM,
+};
 use crate::{Real, Rng};
 
 impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
@@ -18,28 +20,28 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             return Err(CrkrError::NotPositiveDefinite);
         }
         let (n, ds, dg) = (self.len, self.ds, self.dg);
-        let h = &self.config.bandwidths[..ds];
-        let p = split(self.storage.as_mut(), &self.lay);
+        let e = CrkrError::StorageTooSmall;
+        let h = self.config.bandwidths.get(..ds).ok_or(e)?;
+        self.memo = None;
+        let p = split(self.storage.as_mut(), &self.lay)?;
         // y lives in s3 and stays there as the memo for an `insert` at the same state.
-        let y = &mut p.s3[..n];
-        kernel::vector(&p.states[..n * ds], state, h, y);
+        let y = kernel_into(p.states, p.s3, h, n, state)?;
         let mut acc = [T::ZERO; MAX_META_DIM];
-        cholesky::forward_solve(p.l, y, Some((&*p.b, dg, &mut acc[..dg])));
-        let mut m = [T::ZERO; MAX_STATE_DIM];
-        m[..ds].copy_from_slice(state);
-        self.memo = Some(m);
+        let acc_dg = acc.get_mut(..dg).ok_or(e)?;
+        cholesky::forward_solve(p.l, y, Some((&*p.b, dg, acc_dg)))?;
+        self.memo = Some(memo_of(state));
         let mut var = kernel::self_similarity::<T>() - cholesky::dot(y, y);
         if self.config.variance == VarianceMode::Text {
             var += self.config.lambda;
         }
         let var = var.max(T::ZERO);
-        for t in 0..dg {
-            let prior = self.config.prior_mean.map_or(T::ZERO, |pm| pm[t]);
-            let m = prior + acc[t];
+        let prior = self.config.prior_mean.unwrap_or([T::ZERO; MAX_META_DIM]);
+        for ((o, &a), &prior) in mean_out.iter_mut().zip(&acc).zip(&prior) {
+            let m = prior + a;
             if !m.is_finite() {
                 return Err(CrkrError::NotFinite);
             }
-            mean_out[t] = m;
+            *o = m;
         }
         Ok(var)
     }
@@ -49,9 +51,9 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     pub fn sample(&mut self, state: &[T], rng: &mut Rng, out: &mut [T]) -> Result<T, CrkrError> {
         let var = self.predict(state, out)?;
         let sigma = var.sqrt();
-        for (t, o) in out.iter_mut().enumerate() {
+        for (o, &scale) in out.iter_mut().zip(&self.config.exploration_scale) {
             let z: T = rng.gaussian();
-            *o += sigma * self.config.exploration_scale[t] * z;
+            *o += sigma * scale * z;
         }
         Ok(var)
     }

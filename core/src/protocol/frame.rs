@@ -90,7 +90,7 @@ pub fn cobs_decode_in_place(data: &mut [u8]) -> Option<usize> {
     let mut r = 0usize;
     let mut w = 0usize;
     while r < data.len() {
-        let code = data[r];
+        let code = *data.get(r)?;
         if code == 0 {
             return None;
         }
@@ -99,17 +99,18 @@ pub fn cobs_decode_in_place(data: &mut [u8]) -> Option<usize> {
         if end > data.len() {
             return None;
         }
+        // Checked accesses (no panic path): w ≤ r always, so they never fail on valid input.
         for i in 0..run {
-            let b = data[r + 1 + i];
+            let b = *data.get(r + 1 + i)?;
             if b == 0 {
                 return None;
             }
-            data[w] = b;
+            *data.get_mut(w)? = b;
             w += 1;
         }
         r = end;
         if code != 0xFF && r < data.len() {
-            data[w] = 0;
+            *data.get_mut(w)? = 0;
             w += 1;
         }
     }
@@ -123,14 +124,18 @@ pub fn encode<M: Serialize>(msg: &M, out: &mut [u8]) -> Result<usize, FrameError
     let used = postcard::to_slice(msg, &mut raw[..MAX_MESSAGE])
         .map_err(|_| FrameError::BufferTooSmall)?
         .len();
-    let crc = CRC32.checksum(&raw[..used]);
-    raw[used..used + 4].copy_from_slice(&crc.to_le_bytes());
+    // Checked slicing throughout (no panic path in the board image): postcard wrote at most
+    // MAX_MESSAGE bytes, so the CRC always fits.
+    let small = FrameError::BufferTooSmall;
+    let crc = CRC32.checksum(raw.get(..used).ok_or(small)?);
+    let tail = raw.get_mut(used..used + 4).ok_or(small)?;
+    tail.iter_mut()
+        .zip(crc.to_le_bytes())
+        .for_each(|(o, b)| *o = b);
     let limit = out.len().min(MAX_FRAME);
-    let n = cobs_encode(&raw[..used + 4], &mut out[..limit]).ok_or(FrameError::BufferTooSmall)?;
-    if n >= limit {
-        return Err(FrameError::BufferTooSmall);
-    }
-    out[n] = 0;
+    let out = out.get_mut(..limit).ok_or(small)?;
+    let n = cobs_encode(raw.get(..used + 4).ok_or(small)?, out).ok_or(small)?;
+    *out.get_mut(n).ok_or(small)? = 0;
     Ok(n + 1)
 }
 
@@ -153,8 +158,14 @@ pub fn decode_with_crc<M: DeserializeOwned>(body: &mut [u8]) -> Result<(M, u32),
     if n < 4 {
         return Err(FrameError::Cobs);
     }
-    let (payload, crc) = body[..n].split_at(n - 4);
-    let want = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
+    let (payload, crc) = body
+        .get(..n)
+        .and_then(|b| b.split_at_checked(n - 4))
+        .ok_or(FrameError::Cobs)?;
+    let &[c0, c1, c2, c3] = crc else {
+        return Err(FrameError::Cobs);
+    };
+    let want = u32::from_le_bytes([c0, c1, c2, c3]);
     if CRC32.checksum(payload) != want {
         return Err(FrameError::Crc);
     }
@@ -203,18 +214,21 @@ impl FrameDecoder {
             if len == 0 {
                 return Some(Err(FrameError::Empty));
             }
-            return Some(Ok(&mut self.buf[..len]));
+            return Some(self.buf.get_mut(..len).ok_or(FrameError::TooLong));
         }
         if self.overflow {
             return None;
         }
-        if self.len >= MAX_FRAME {
-            self.overflow = true;
-            self.len = 0;
-            return None;
+        match self.buf.get_mut(self.len) {
+            Some(slot) => {
+                *slot = byte;
+                self.len += 1;
+            }
+            None => {
+                self.overflow = true;
+                self.len = 0;
+            }
         }
-        self.buf[self.len] = byte;
-        self.len += 1;
         None
     }
 

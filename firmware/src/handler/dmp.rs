@@ -52,6 +52,40 @@ fn map_dmp(e: DmpError) -> WireError {
     }
 }
 
+/// The DMP's meta-parameters (paper Appendix A) from a learner's meta-parameter vector, in the
+/// three layouts of [`RequestBody::RunDmp`](metaprim_core::protocol::RequestBody::RunDmp):
+/// `[T]` (duration only: the loaded goals, fixed-goal DMP), `[g₁..g₇, T]` (goals and duration,
+/// fixed goal) and `[g₁..g₇, ġ₁..ġ₇, T]` (moving goal, paper eq. 7-8). `start` and `goal` are
+/// the loaded shape's; `meta` is assumed clamped to the robot's limits already. Errors:
+/// `WrongDims` for another length. Shared by `RunDmp` and the real-time loop
+/// ([`crate::realtime`]).
+pub fn meta_params(
+    meta: &[f32],
+    start: [f32; DMP_DOFS],
+    goal: [f32; DMP_DOFS],
+) -> Result<(MetaParams<f32, DMP_DOFS>, Formulation), WireError> {
+    let (&duration, head) = meta.split_last().ok_or(WireError::WrongDims)?;
+    let mut params = MetaParams::new(start, goal, duration);
+    let copy = |to: &mut [f32; DMP_DOFS], from: &[f32]| {
+        to.iter_mut().zip(from).for_each(|(o, &v)| *o = v);
+    };
+    let formulation = match head.len() {
+        0 => Formulation::FixedGoal,
+        DMP_DOFS => {
+            copy(&mut params.goal, head);
+            Formulation::FixedGoal
+        }
+        n if n == 2 * DMP_DOFS => {
+            let (g, v) = head.split_at(DMP_DOFS);
+            copy(&mut params.goal, g);
+            copy(&mut params.goal_velocity, v);
+            Formulation::MovingGoal
+        }
+        _ => return Err(WireError::WrongDims),
+    };
+    Ok((params, formulation))
+}
+
 impl<'a> Handler<'a> {
     pub(super) fn load_dmp(
         &mut self,
@@ -84,12 +118,9 @@ impl<'a> Handler<'a> {
         if meta.len() != dg {
             return Err(WireError::WrongDims);
         }
-        let (goal_at, vel_at) = match dg {
-            1 => (None, None),
-            n if n == DMP_DOFS + 1 => (Some(0), None),
-            n if n == 2 * DMP_DOFS + 1 => (Some(0), Some(DMP_DOFS)),
-            _ => return Err(WireError::WrongDims),
-        };
+        if dg != 1 && dg != DMP_DOFS + 1 && dg != 2 * DMP_DOFS + 1 {
+            return Err(WireError::WrongDims);
+        }
         finite(meta)?;
         finite(&[dt_s])?;
         if dt_s <= 0.0 {
@@ -97,17 +128,8 @@ impl<'a> Handler<'a> {
         }
         let mut m = padded(meta, 0.0);
         let clamped = self.clamp(&mut m, dg)?;
-        let mut params = MetaParams::new(self.shapes.start, self.shapes.goal, m[dg - 1]);
-        if let Some(g) = goal_at {
-            params.goal.copy_from_slice(&m[g..g + DMP_DOFS]);
-        }
-        let formulation = match vel_at {
-            Some(v) => {
-                params.goal_velocity.copy_from_slice(&m[v..v + DMP_DOFS]);
-                Formulation::MovingGoal
-            }
-            None => Formulation::FixedGoal,
-        };
+        let used = m.get(..dg).ok_or(WireError::WrongDims)?;
+        let (params, formulation) = meta_params(used, self.shapes.start, self.shapes.goal)?;
         let dmp =
             Dmp::from_weights(DmpConfig::new(formulation), self.shapes.weights).map_err(map_dmp)?;
         let state = dmp.begin(&params).map_err(map_dmp)?;

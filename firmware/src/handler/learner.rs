@@ -100,9 +100,10 @@ impl<'a> Handler<'a> {
             Some(r) => (r, true),
             None => (core::mem::replace(&mut self.rng, Rng::new(0)), false),
         };
-        let res = self
-            .learner()
-            .and_then(|l| l.sample(state, &mut r, &mut out[..dg]).map_err(map_crkr));
+        let res = self.learner().and_then(|l| {
+            let out = out.get_mut(..dg).ok_or(WireError::WrongDims)?;
+            l.sample(state, &mut r, out).map_err(map_crkr)
+        });
         let rng = if host {
             Some(r)
         } else {
@@ -129,7 +130,7 @@ impl<'a> Handler<'a> {
         let mut out = [0.0f32; MAX_DIM];
         let variance = self
             .learner()?
-            .predict(state, &mut out[..dg])
+            .predict(state, out.get_mut(..dg).ok_or(WireError::WrongDims)?)
             .map_err(map_crkr)?;
         let clamped = self.clamp(&mut out, dg)?;
         let mean = Vector::from_slice(&out[..dg]).map_err(|_| WireError::Internal)?;

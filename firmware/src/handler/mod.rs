@@ -33,7 +33,7 @@ mod dmp;
 mod learner;
 mod snapshot;
 
-pub use dmp::{DMP_BASES, DMP_DOFS, DMP_MAX_STEPS};
+pub use dmp::{meta_params, DMP_BASES, DMP_DOFS, DMP_MAX_STEPS};
 pub use metaprim_core::protocol::SnapshotHeader;
 
 use metaprim_core::crkr::{self, Crkr};
@@ -107,7 +107,7 @@ pub(super) fn finite(v: &[f32]) -> Result<(), WireError> {
 
 pub(super) fn padded(v: &[f32], fill: f32) -> [f32; MAX_DIM] {
     let mut out = [fill; MAX_DIM];
-    out[..v.len()].copy_from_slice(v);
+    out.iter_mut().zip(v).for_each(|(o, &x)| *o = x);
     out
 }
 
@@ -186,8 +186,8 @@ impl<'a> Handler<'a> {
             result: Ok(Response::Hello(self.capabilities())),
         };
         let mut buf = [0u8; MAX_FRAME];
-        if let Ok(n) = encode(&reply, &mut buf) {
-            tx(&buf[..n]);
+        if let Some(frame) = encode(&reply, &mut buf).ok().and_then(|n| buf.get(..n)) {
+            tx(frame);
         }
     }
 
@@ -255,7 +255,7 @@ impl<'a> Handler<'a> {
                 )
             })
             .unwrap_or(0);
-        tx(&buf[..n]);
+        tx(buf.get(..n).unwrap_or_default());
     }
 
     fn on_request(&mut self, req: Request, crc: u32, tx: &mut impl FnMut(&[u8])) {
@@ -264,7 +264,7 @@ impl<'a> Handler<'a> {
             if let Some((last_seq, last_crc)) = self.last {
                 if req.seq == last_seq && crc == last_crc {
                     self.errors.duplicates = self.errors.duplicates.wrapping_add(1);
-                    tx(&self.cache[..self.cache_len]);
+                    tx(self.cache.get(..self.cache_len).unwrap_or_default());
                     return;
                 }
                 if (req.seq.wrapping_sub(last_seq) as i32) <= 0 {
@@ -300,7 +300,7 @@ impl<'a> Handler<'a> {
             .unwrap_or(0);
         self.cache_len = n;
         self.last = Some((req.seq, crc));
-        tx(&self.cache[..n]);
+        tx(self.cache.get(..n).unwrap_or_default());
     }
 
     /// Applies one request (exactly once).

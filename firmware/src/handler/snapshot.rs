@@ -49,7 +49,7 @@ impl<'a> Handler<'a> {
         }
         let i = i - 2;
         if i < hn {
-            return hbuf[i];
+            return hbuf.get(i).copied().unwrap_or(0);
         }
         let i = i - hn;
         match &self.slot {
@@ -68,7 +68,7 @@ impl<'a> Handler<'a> {
         let total = 2 + hn + 4 * words;
         let mut d = CRC32.digest();
         d.update(&(hn as u16).to_le_bytes());
-        d.update(&hbuf[..hn]);
+        d.update(hbuf.get(..hn).ok_or(WireError::Internal)?);
         if let Slot::Ready(l, _) = &self.slot {
             for w in l.raw_storage() {
                 d.update(&w.to_le_bytes());
