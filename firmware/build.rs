@@ -7,8 +7,9 @@ use std::{env, fs, path::PathBuf};
 /// (binary, its memory map in this directory, the map of its `diag` measurement image). The
 /// netduino image's map is the project's budget; its `diag` image (a second learner storage for
 /// the boot benchmarks, semihosting formatting) gets the chip's whole memory instead.
-const IMAGES: [(&str, &str, &str); 2] = [
+const IMAGES: [(&str, &str, &str); 3] = [
     ("metaprim-firmware", "memory.x", "memory.x"),
+    ("metaprim-firmware-rt", "memory.x", "memory.x"),
     (
         "metaprim-firmware-netduino",
         "memory-netduino.x",

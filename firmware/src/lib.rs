@@ -7,14 +7,17 @@
 //!
 //! A board's firmware is then glue: bring up the clocks and a UART (its HAL's, or a driver that
 //! implements `embedded_io::{Read, Write}`), build the handler over static storage, and call
-//! `serve(uart, &mut handler)`. The two images of this crate do exactly that for QEMU's
-//! `mps2-an386` (`src/main.rs`) and `netduinoplus2` (`src/netduino/main.rs`). The safety gate
+//! `serve(uart, &mut handler)`. The two serving images of this crate do exactly that for QEMU's
+//! `mps2-an386` (`src/main.rs`) and `netduinoplus2` (`src/netduino/main.rs`); [`realtime`] adds
+//! a DMP stepped at the control rate beside the served learner (the third image,
+//! `metaprim-firmware-rt`, `src/rt/main.rs`, in RTIC). The safety gate
 //! every meta-parameter passes on its way to the actuators is the handler's clamp to the
 //! robot's limits (`metaprim_robots::Limits::clamp`).
 #![no_std]
 #![deny(missing_docs)]
 
 pub mod handler;
+pub mod realtime;
 pub mod serve;
 
 pub use handler::{Handler, HandlerError};

@@ -59,3 +59,11 @@ pub fn link() -> Link {
     // is its only driver.
     unsafe { uart::CmsdkUart::new(UART0_BASE, UART0_BAUDDIV, Irq::Uart0Rx) }
 }
+
+/// The host link for an image that runs interrupt handlers (the real-time image): the same UART
+/// without its RX interrupt ([`uart::CmsdkUart::new_polled`]). Call once, at boot.
+#[allow(dead_code)] // only the real-time image calls it
+pub fn link_polled() -> Link {
+    // SAFETY: as in `link`; an image calls one of the two, once.
+    unsafe { uart::CmsdkUart::new_polled(UART0_BASE, UART0_BAUDDIV, Irq::Uart0Rx) }
+}

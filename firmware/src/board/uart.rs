@@ -56,6 +56,23 @@ impl CmsdkUart {
         uart
     }
 
+    /// As [`CmsdkUart::new`] but without the RX interrupt, and leaving PRIMASK and the NVIC
+    /// alone: for an image whose interrupts run handlers (the real-time image). Waiting for
+    /// input sleeps until the next interrupt of any kind (its control timer), then looks again.
+    /// Under QEMU run it with `-icount shift=0,sleep=off`, so that a sleeping CPU jumps to the
+    /// timer's next release instead of letting the host's clock into virtual time.
+    ///
+    /// # Safety
+    /// As [`CmsdkUart::new`].
+    pub unsafe fn new_polled(base: usize, bauddiv: u32, irq: Irq) -> Self {
+        let uart = Self { base, irq };
+        uart.write(BAUDDIV, bauddiv.max(16));
+        uart.write(CTRL, CTRL_TX_EN | CTRL_RX_EN);
+        let _ = uart.read(DATA);
+        uart.write(INTSTATUS, INT_RX);
+        uart
+    }
+
     #[inline(always)]
     fn read(&self, reg: usize) -> u32 {
         // SAFETY: `new`'s contract: `base` is this UART's register block.

@@ -36,7 +36,20 @@ static mut STORAGE: [f32; WORDS] = [0.0; WORDS];
 pub fn run<L: Read + Write>(link: L) -> ! {
     #[cfg(feature = "diag")]
     let mut diag = diag::Diag::new();
-    // SAFETY: `run` is called once, from `main`, and is the only code that names STORAGE.
+    let handler = handler();
+    #[cfg(feature = "diag")]
+    let _ = metaprim_firmware::serve::serve_observed(link, handler, &mut diag);
+    #[cfg(not(feature = "diag"))]
+    let _ = metaprim_firmware::serve(link, handler);
+    // A UART never ends; a link that did leaves nothing to serve.
+    halt()
+}
+
+/// The board's handler over the static storage (the board configuration above). Call once:
+/// a second call finds the singleton taken and halts.
+pub fn handler() -> &'static mut Handler<'static> {
+    // SAFETY: `handler` is called once (the singleton below halts on a second call before this
+    // reference could be used twice), and it is the only code that names STORAGE.
     let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
     // The handler (a few KB: frame buffers, reply cache) lives in a static too.
     let Some(handler) = cortex_m::singleton!(: Option<Handler<'static>> =
@@ -47,12 +60,7 @@ pub fn run<L: Read + Write>(link: L) -> ! {
     let Some(handler) = handler.as_mut() else {
         halt()
     };
-    #[cfg(feature = "diag")]
-    let _ = metaprim_firmware::serve::serve_observed(link, handler, &mut diag);
-    #[cfg(not(feature = "diag"))]
-    let _ = metaprim_firmware::serve(link, handler);
-    // A UART never ends; a link that did leaves nothing to serve.
-    halt()
+    handler
 }
 
 /// The configuration above is fixed and valid; should it ever not be, stop.
