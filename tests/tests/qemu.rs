@@ -7,6 +7,8 @@
 //! thumbv7em-none-eabihf`, a no-op when it is up to date) and fail with a clear message when
 //! `qemu-system-arm` or the target is missing (`.ci/test` installs both).
 
+mod common;
+
 use std::io::{Read, Write};
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -456,29 +458,7 @@ on_both_boards!(
 /// Drives `machine`'s `diag` image: configure with `eviction`, fill 128 samples, `episodes`
 /// sample-and-report episodes; with `extras` also predict, stats, snapshot and restore.
 fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: bool) {
-    assert!(qemu::qemu_available(), "qemu-system-arm is not installed");
-    let opts = BuildOptions {
-        features: vec!["diag".into()],
-        target_dir: Some(qemu::workspace_root().join("target").join("fw-diag")),
-        machine,
-    };
-    let diag_image = qemu::build_image(&opts).unwrap_or_else(|e| panic!("{e}"));
-    let mut q = QemuOptions::for_machine(machine, diag_image);
-    q.extra_args = vec!["-icount".into(), "shift=0".into()];
-    q.boot_timeout = Duration::from_secs(120);
-    let board = QemuBoard::boot(&q).unwrap_or_else(|e| panic!("boot: {e}"));
-    board
-        .set_read_timeout(Some(Duration::from_millis(20)))
-        .unwrap();
-    let mut c = Client::new(
-        board,
-        ClientConfig {
-            timeout: Duration::from_secs(10),
-            retries: 0,
-            min_timeout: Duration::from_secs(10),
-            ..ClientConfig::default()
-        },
-    );
+    let mut c = common::boot_counted(machine, common::diag_image(machine), "shift=0");
     let mut labels: Vec<&'static str> = Vec::new();
     let mut call = |c: &mut Client<QemuBoard>, label: &'static str, body: RequestBody| {
         labels.push(label);
@@ -516,9 +496,7 @@ fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: 
         },
     );
     let mut rng = Rng::new(7);
-    let draw = |rng: &mut Rng, n: usize, lo: f32, hi: f32| {
-        v(&(0..n).map(|_| rng.uniform(lo, hi)).collect::<Vec<_>>())
-    };
+    let draw = common::draw;
     for _ in 0..128 {
         let (state, meta) = (draw(&mut rng, ds, 0.0, 1.0), draw(&mut rng, dg, -1.0, 1.0));
         let cost = rng.uniform(0.1f32, 1.1);
@@ -575,26 +553,15 @@ fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: 
     std::thread::sleep(Duration::from_millis(500));
     let out = c.into_inner().shutdown();
     println!("board {machine}");
-    // The image's calibration: a loop of 2N + 1 instructions took T ticks.
-    let per_tick = out
-        .lines()
-        .find_map(|l| {
-            let rest = l.strip_prefix("diag calib iterations=")?;
-            let (n, t) = rest.split_once(" ticks=")?;
-            Some((2.0 * n.parse::<f64>().ok()? + 1.0) / t.trim().parse::<f64>().ok()?)
-        })
-        .expect("the diag image prints its calibration");
+    let per_tick = common::per_tick(&out, "diag calib");
     let instr = |ticks: u32| (f64::from(ticks) * per_tick).round() as u64;
     let mut reqs: Vec<(u32, usize)> = Vec::new();
     for line in out.lines() {
         if line.starts_with("diag req=") {
-            let field = |k: &str| -> usize {
-                line.split_whitespace()
-                    .find_map(|f| f.strip_prefix(k))
-                    .and_then(|x| x.parse().ok())
-                    .unwrap()
-            };
-            reqs.push((field("ticks=") as u32, field("stack_peak=")));
+            reqs.push((
+                common::field(line, "ticks") as u32,
+                common::field(line, "stack_peak") as usize,
+            ));
         } else {
             println!("{line}");
         }

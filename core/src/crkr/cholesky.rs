@@ -96,8 +96,9 @@ pub(crate) fn forward_solve<T: Real>(
 /// γ − γ̄₀ (len dg). Writes row n of L and B.
 ///
 /// Errors (nothing in rows 0..n changes): `NotPositiveDefinite` if d² = diag_sq − lᵀl is not
-/// > 0; `NotFinite` if the new B row overflows; `StorageTooSmall` if `l` or `b` is shorter than
-/// rows 0..=n need (the learner's layout rules it out; every access is checked, no panic path).
+/// positive; `NotFinite` if the new B row overflows; `StorageTooSmall` if `l` or `b` is shorter
+/// than rows 0..=n need (the learner's layout rules it out; every access is checked, no panic
+/// path).
 pub(crate) fn append<T: Real>(
     l: &mut [T],
     b: &mut [T],

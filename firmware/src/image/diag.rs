@@ -8,10 +8,17 @@ use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction};
 use super::{cycles, stack};
 
 /// SysTick and the counters of the measurement run. As the board loop's observer it times each
-/// read's handling (decode, apply, encode, UART writes) and prints a line for each that replied.
+/// request's handling (decoding its bytes over all the reads that brought them, apply, encode,
+/// UART writes; not the waits between reads) and prints a line for each that replied,
+/// with the stack peak since the previous such line (it repaints the stack after each).
 pub struct Diag {
     requests: u32,
     t0: u32,
+    /// Ticks spent on the reads of the frame being collected (a frame longer than one read
+    /// arrives in several; the waits between them are not counted).
+    busy: u32,
+    /// Bytes of those reads.
+    bytes: usize,
 }
 
 impl metaprim_firmware::serve::Observer for Diag {
@@ -20,8 +27,17 @@ impl metaprim_firmware::serve::Observer for Diag {
     }
 
     fn handled(&mut self, bytes: usize, frames: u32) {
+        self.busy = self
+            .busy
+            .wrapping_add(cycles::elapsed(self.t0, cycles::now()));
+        self.bytes += bytes;
         if frames > 0 {
-            self.report(bytes, self.t0);
+            let (busy, bytes) = (self.busy, self.bytes);
+            (self.busy, self.bytes) = (0, 0);
+            self.report(bytes, busy);
+            // Each request's line then gives its own stack peak (with the loop's read and the
+            // previous line's formatting below it, an upper bound), not the peak since boot.
+            stack::repaint();
         }
     }
 }
@@ -48,12 +64,17 @@ impl Diag {
         // module's semihosting formatting, so an upper bound).
         stack::repaint();
         hprintln!("diag repainted stack_peak={}", stack::peak_bytes());
-        Self { requests: 0, t0: 0 }
+        Self {
+            requests: 0,
+            t0: 0,
+            busy: 0,
+            bytes: 0,
+        }
     }
 
-    /// Prints the work since `t0`: `diag req=K bytes=B ticks=T stack_peak=S`.
-    pub fn report(&mut self, bytes: usize, t0: u32) {
-        let ticks = cycles::elapsed(t0, cycles::now());
+    /// Prints one request's work, `ticks` over the reads of its `bytes`:
+    /// `diag req=K bytes=B ticks=T stack_peak=S`.
+    pub fn report(&mut self, bytes: usize, ticks: u32) {
         self.requests += 1;
         hprintln!(
             "diag req={} bytes={} ticks={} stack_peak={}",

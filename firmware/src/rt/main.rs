@@ -1,14 +1,14 @@
 //! The real-time image (`metaprim-firmware-rt`, QEMU's `mps2-an386`, RTIC 2): a timer interrupt
 //! steps a 7-DoF DMP at the control rate while thread mode serves the learner over UART0.
 //!
-//! - **Control** (`control`, bound to SysTick, priority 1): one [`Episodes::tick`] per period,
+//! - **Control** (`control`, bound to SysTick, priority 1): one `metaprim_firmware::realtime::Episodes::tick` per period,
 //!   an Euler step of the 7-DoF, 25-basis DMP (paper eq. 1-3; the moving goal of eq. 7-8 for
 //!   15 meta-parameters), and between episodes the hand-over of the next meta-parameters,
 //!   taken from the shared `next` slot. It times itself with SysTick: the ticks from its
 //!   release (the counter's wrap) to its start and to its end, and whether the counter wrapped
 //!   again before it ended (COUNTFLAG): that is a *missed deadline*.
 //! - **Thread mode** (`idle`): the board loop (`metaprim_firmware::serve`) with the same handler
-//!   as the serving images, over a [`Tap`] that turns each `Sampled` reply (a CrKR draw) into
+//!   as the serving images, over a `realtime::Tap` that turns each `Sampled` reply (a CrKR draw) into
 //!   the next episode's meta-parameters, written into `next` under the RTIC lock (priority
 //!   ceiling: BASEPRI masks the control interrupt for the copy of one `MetaParams`, nothing
 //!   else). A CrKR update (`Report` at a full buffer) runs unlocked, so it never delays a step.
@@ -16,7 +16,7 @@
 //!   `rt steps=.. missed=.. episodes=.. swaps=.. refused=.. errors=.. worst_start_ticks=..
 //!   worst_end_ticks=.. period_ticks=..`.
 //!
-//! Timing: the period is [`PERIOD_TICKS`] SysTick ticks of the mps2-an386's 25 MHz clock. Under
+//! Timing: the period is `PERIOD_TICKS` (4 200) SysTick ticks of the mps2-an386's 25 MHz clock. Under
 //! `qemu-system-arm -icount shift=0,sleep=off` one instruction is 1 ns of virtual time (and a
 //! sleeping CPU skips to the next timer event, so the host's clock never leaks in), so a tick is 40
 //! instructions and a period 168 000 instructions: 1 ms on a 168 MHz Cortex-M4 (an STM32F405)
