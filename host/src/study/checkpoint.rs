@@ -104,23 +104,43 @@ struct Body<E> {
     studies: Vec<Vec<RunSlot<E>>>,
 }
 
+/// The flag a signal sets (its number; 0: none), shared by every study of the process.
+fn stop_flag() -> &'static Arc<AtomicUsize> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicUsize>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| Arc::new(AtomicUsize::new(0)))
+}
+
+/// Set by [`embedded_signal_flag`]: the process handles its signals itself.
+static EMBEDDED: AtomicBool = AtomicBool::new(false);
+
 /// SIGINT and SIGTERM set the returned flag to their number; a second one while the flag is
 /// set ends the process at once (exit 1), for a checkpoint that hangs. Installed once per
-/// process; later calls return the same flag.
+/// process; later calls return the same flag. After [`embedded_signal_flag`] no handler is
+/// installed.
 pub fn signal_flag() -> Arc<AtomicUsize> {
-    static FLAG: std::sync::OnceLock<Arc<AtomicUsize>> = std::sync::OnceLock::new();
-    FLAG.get_or_init(|| {
-        let flag = Arc::new(AtomicUsize::new(0));
-        let seen = Arc::new(AtomicBool::new(false));
-        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            // In this order: exit if a signal came before, then note this one.
-            let _ = signal_hook::flag::register_conditional_shutdown(sig, 1, seen.clone());
-            let _ = signal_hook::flag::register(sig, seen.clone());
-            let _ = signal_hook::flag::register_usize(sig, flag.clone(), sig as usize);
-        }
-        flag
-    })
-    .clone()
+    static HANDLERS: std::sync::Once = std::sync::Once::new();
+    if !EMBEDDED.load(Ordering::SeqCst) {
+        HANDLERS.call_once(|| {
+            let seen = Arc::new(AtomicBool::new(false));
+            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                // In this order: exit if a signal came before, then note this one.
+                let _ = signal_hook::flag::register_conditional_shutdown(sig, 1, seen.clone());
+                let _ = signal_hook::flag::register(sig, seen.clone());
+                let _ = signal_hook::flag::register_usize(sig, stop_flag().clone(), sig as usize);
+            }
+        });
+    }
+    stop_flag().clone()
+}
+
+/// The flag of [`signal_flag`] for a process that handles SIGINT and SIGTERM itself (the
+/// Python package, whose interpreter turns SIGINT into `KeyboardInterrupt`): from the first
+/// call on, no signal handler is installed; the process stores the signal's number in the
+/// flag to stop its studies (each then writes its checkpoint, as on a signal) and stores 0
+/// before the next study. Call it before any study runs.
+pub fn embedded_signal_flag() -> Arc<AtomicUsize> {
+    EMBEDDED.store(true, Ordering::SeqCst);
+    stop_flag().clone()
 }
 
 /// The checkpoint of a command's studies (one, or the λ sweep's four), shared by their runs.
