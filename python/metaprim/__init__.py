@@ -1,42 +1,84 @@
 """metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
-Regression (CrKR; Kober, Wilhelm, Oztop and Peters, Autonomous Robots 2012), at Rust speed.
+Regression (CrKR; Kober, Wilhelm, Oztop and Peters, *Reinforcement Learning to Adjust
+Parametrized Motor Primitives to New Situations*, Autonomous Robots 2012), at Rust speed.
 
-- :class:`Crkr` - the learner (paper sec. 2.3, Algorithm 1): bounded buffer, incremental
+- `Crkr` - the learner (paper sec. 2.3, Algorithm 1): bounded buffer, incremental
   Cholesky updates, eviction policies, forgetting window; snapshots and pickling.
-- :class:`Dmp` - a dynamical movement primitive fitted from a demonstration (eq. 1-4).
-- :mod:`metaprim.tasks` - the paper's tasks as environments (``Cannon``, ``Darts``,
-  ``TableTennis``, ``ThrowGame``).
-- :class:`Board` - the learner on a controller board behind a link (``"loopback"``,
-  ``"tcp:HOST:PORT"``, ``"serial:PATH@BAUD"``); :class:`BoardServer` a simulated one on TCP.
-- :func:`study` - a whole study of the ``metaprim`` command line, run in process.
+- `Dmp` - a dynamical movement primitive fitted from a demonstration (eq. 1-4).
+- `metaprim.tasks` - the paper's tasks as environments (`Cannon`, `Darts`,
+  `TableTennis`, `ThrowGame`) and `GymEnv`, one of them as a `gymnasium.Env`.
+- `Board` - the learner on a controller board behind a link (`"loopback"`,
+  `"tcp:HOST:PORT"`, `"serial:PATH@BAUD"`); `BoardServer` a simulated one on TCP.
+- `study` - a whole study of the `metaprim` command line, run in process.
 
-Every error is an exception of :mod:`metaprim.errors`. Long calls release the GIL.
+Every error is an exception of `metaprim.errors`. Long calls release the GIL, and Ctrl-C
+stops them within 0.1 s (`KeyboardInterrupt`).
+
+## The learner's equations
+
+A state `s` (what the robot observes of the situation: a target's distance, the wind) has the
+meta-parameters `γ` of a movement primitive (a goal, a duration, a release velocity) as its
+policy. CrKR keeps `n` samples `(s_i, γ_i, c_i)`: states `S`, meta-parameters `Γ` (one row per
+sample), costs `c_i`, and predicts with
+
+- the **kernel**, a Gaussian with one bandwidth `h_d` per state dimension:
+  `k(s, s') = exp(-Σ_d (s_d - s'_d)² / (2 h_d²))`, so `k(s, s) = 1`; `K` is the `n × n` matrix of
+  `k(s_i, s_j)` and `k(s)` the vector of `k(s, s_i)`;
+- the **mean** (sec. 2.3, CrKR's mean after eq. 6, with a prior mean `γ⁰`, `prior=`; `None` is
+  the paper's `γ⁰ = 0`):
+  `mean(s) = γ⁰ + k(s)ᵀ (K + λC)⁻¹ (Γ - γ⁰)`, with `C = diag(c_1 ... c_n)` and `λ` = `lam`;
+- the **variance**, in one of two forms (`variance=`):
+  - `"text"` (the default; the equation in the text of sec. 2.3):
+    `σ²(s) = k(s, s) + λ - k(s)ᵀ (K + λC)⁻¹ k(s)`, at most `1 + λ` (far from every sample);
+  - `"box"` (as printed in Algorithm 1): `σ²(s) = k(s, s) - k(s)ᵀ (K + λC)⁻¹ k(s)`, without
+    `+ λ`, at most 1;
+
+  both clamped at 0 against rounding;
+- the **exploration**: `Crkr.sample` draws `γ ~ N(mean(s), σ²(s) diag(exploration_scale²))`.
+
+## Cost conventions
+
+A cost `c > 0` is what a rollout's outcome costs, lower is better; CrKR reads it as `c = 1/R`
+for a reward `R > 0`, so a sample of low cost gets a small entry of `λC` and the mean follows
+it closely, one of high cost is regularised towards the prior (`Crkr.insert` refuses `c <= 0`
+with `NonPositiveCostError`). Each task says what its cost is (`metaprim.tasks`): the cannon's
+`(b_x - s_x)² + 0.01 (ḃ_x² + ḃ_z²)` at impact (squared miss in m² plus the squared impact
+speed), the
+darts' `10 ||d - s|| + τ`, the table tennis' paddle-to-ball distance in m. A task's
+`step(meta)` clamps `meta` to the robot's `meta_limits` and returns `(cost, info)`;
+`info["meta_used"]` is what ran, `info["meta_clamped"]` whether it was clamped, `info["accepted"]` is the task's rule for offering the
+episode to the learner (the paper's cannon keeps only shots that landed in range), and
+gymnasium's reward is `-cost`.
 """
 
 import csv
 import json
 import os
+import sys
+import tempfile
+from typing import Any, Dict, List, Union
 
 from . import errors
 from .errors import *  # noqa: F401,F403
-from ._native import (  # noqa: F401
-    Board,
-    BoardServer,
-    Crkr,
-    Dmp,
-    MAX_CAPACITY,
-    STREAMS,
-    __version__,
-    cli,
-    derive_seed,
-)
-from . import tasks  # noqa: E402
+from ._native import Board as Board
+from ._native import BoardServer as BoardServer
+from ._native import Crkr as Crkr
+from ._native import Dmp as Dmp
+from ._native import MAX_CAPACITY as MAX_CAPACITY
+from ._native import STREAMS as STREAMS
+from ._native import __version__ as __version__
+from ._native import cli as cli
+from ._native import derive_seed as derive_seed
+from . import tasks as tasks
+
+#: Python names of `study` options that are not the flag's name with dashes.
+_RENAMED = {"lam": "lambda"}
 
 
-def _flag_args(options):
-    args = []
+def _flag_args(options: Dict[str, Any]) -> List[str]:
+    args: List[str] = []
     for key, value in options.items():
-        flag = "--" + key.replace("_", "-")
+        flag = "--" + _RENAMED.get(key, key).replace("_", "-")
         if value is True:
             args.append(flag)
         elif value is False or value is None:
@@ -44,11 +86,11 @@ def _flag_args(options):
         elif isinstance(value, (list, tuple)):
             args += [flag, ",".join(repr(float(v)) if isinstance(v, float) else str(v) for v in value)]
         else:
-            args += [flag, repr(value) if isinstance(value, float) else str(value)]
+            args += [flag, repr(value) if isinstance(value, float) else os.fspath(value) if isinstance(value, os.PathLike) else str(value)]
     return args
 
 
-def _number(text):
+def _number(text: str) -> Union[int, float, str]:
     for kind in (int, float):
         try:
             return kind(text)
@@ -57,21 +99,43 @@ def _number(text):
     return text
 
 
-def study(task, out, **options):
-    """Runs ``metaprim TASK --out OUT --OPTION VALUE ...`` in process (the GIL released) and
-    returns ``{"curve": [row dicts of curve.csv], "summary": summary.json, "out": OUT}``.
+def study(task: str, out: "Union[str, os.PathLike[str]]", *, resume: bool = False, **options: Any) -> Dict[str, Any]:
+    """Runs the `metaprim TASK` study in process (the GIL released) and returns
+    `{"summary": summary.json as a dict, "curve": [row dicts of curve.csv], "out": OUT,
+    "log": what the command printed}`; nothing is printed.
 
-    Options are the command's, with underscores for dashes: ``study("cannon", "out/c",
-    runs=2, shots=2000, seed=1, bandwidths=[0.5, 1.2])``; ``True`` is a bare flag (``force``).
-    The same seed writes the same files as the ``metaprim`` binary.
+    Options are the command's with Python names: underscores for dashes, `lam` for `--lambda`
+    (`lambda` is a Python keyword); `True` is a bare flag (`force=True`), `False` and `None`
+    leave the option out, a list is comma-separated: `study("cannon", "out/c", runs=2,
+    shots=2000, seed=1, lam=0.5, bandwidths=[0.5, 1.2])`. The same seed writes the same files
+    as the `metaprim` binary.
+
+    Ctrl-C (`KeyboardInterrupt`) stops a resumable study (`cannon`, `darts`, `table-tennis`)
+    after it wrote its checkpoint into `out`, as the binary does on SIGINT; the same call
+    with `resume=True` finishes it, to the same files as an uninterrupted run.
+
+    The command's own output (a summary table, "wrote ...") is captured from the process's
+    standard output (file descriptor 1) while it runs and returned as `"log"`; anything
+    another thread prints at the OS level meanwhile lands there too.
     """
     out = os.fspath(out)
-    cli([task] + _flag_args(options) + ["--out", out])
+    args = [task] + _flag_args(options) + ["--resume" if resume else "--out", out]
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with tempfile.TemporaryFile() as log:
+        os.dup2(log.fileno(), 1)
+        try:
+            cli(args)
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        log.seek(0)
+        text = log.read().decode("utf-8", "replace")
     with open(os.path.join(out, "curve.csv"), newline="") as f:
         rows = [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
     with open(os.path.join(out, "summary.json")) as f:
         summary = json.load(f)
-    return {"curve": rows, "summary": summary, "out": out}
+    return {"summary": summary, "curve": rows, "out": out, "log": text}
 
 
 __all__ = [

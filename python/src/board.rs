@@ -22,17 +22,18 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
 use std::net::TcpListener;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
-use crate::arrays;
-use crate::crkr::{insertion_name, settings};
+use crate::arrays::{self, States};
+use crate::crkr::{dimensions, insertion_name, settings};
 use crate::errors;
-use crate::locked::Locked;
+use crate::locked::{self as locked, Interrupt, Locked};
 use crate::tasks::json_to_py;
 
 struct Conn {
-    client: BoardClient,
+    /// `None` after `close()`.
+    client: Option<BoardClient>,
     rng: Rng,
     /// (state_dim, meta_dim) once configured.
     dims: Option<(usize, usize)>,
@@ -40,6 +41,16 @@ struct Conn {
 }
 
 impl Conn {
+    /// The open link, or the error every request after `close()` gets.
+    fn client(&mut self) -> Result<&mut BoardClient, ClientError> {
+        self.client.as_mut().ok_or_else(|| {
+            ClientError::Io(std::io::Error::new(
+                std::io::ErrorKind::NotConnected,
+                "the Board is closed (close() or the end of its with block): open a new one",
+            ))
+        })
+    }
+
     fn dims(&self, what: &str) -> PyResult<(usize, usize)> {
         self.dims
             .ok_or_else(|| errors::config(format!("{what}: configure() the board's learner first")))
@@ -60,8 +71,10 @@ fn wire(v: &[f64]) -> PyResult<metaprim_core::protocol::Vector> {
 ///
 /// `via` is "loopback" (the firmware's handler in process, a board of `capacity` samples and
 /// the real board's dimensions), "tcp:HOST:PORT" or "serial:PATH@BAUD". Opens the link and
-/// shakes hands (`capabilities`); then `configure` the learner, optionally `load_limits`, and
-/// use `sample`, `insert`, `predict` as with `Crkr`. Link failures raise LinkError; bad input
+/// shakes hands (`capabilities`); then `configure` the learner and `load_limits` (required: the
+/// board hands out no meta-parameters without the robot's limits), and use `sample`,
+/// `insert`, `predict` as with `Crkr`. `close()` (or the end of a `with Board(...) as b:`
+/// block) closes the link. Link failures raise LinkError; bad input
 /// raises the same exceptions as `Crkr` (the board refuses it).
 #[pyclass(module = "metaprim", name = "Board", frozen)]
 pub struct PyBoard {
@@ -77,11 +90,14 @@ impl PyBoard {
     fn new(
         py: Python<'_>,
         via: &str,
-        capacity: usize,
-        timeout_ms: u64,
-        seed: u64,
+        capacity: i128,
+        timeout_ms: i128,
+        seed: i128,
         token: Option<&str>,
     ) -> PyResult<Self> {
+        let capacity = arrays::size(capacity, 1, usize::from(u16::MAX), "capacity")?;
+        let timeout_ms = arrays::count(timeout_ms, 1, 60_000, "timeout_ms")?;
+        let seed = arrays::seed(seed, "seed")?;
         // A networked board's session token (`metaprim link serve --token`); without one, the
         // client sends METAPRIM_TOKEN if it is set.
         let token = match token {
@@ -91,16 +107,6 @@ impl PyBoard {
         let v: Via = via
             .parse()
             .map_err(|e: String| errors::config(e.replace("--via ", "via ")))?;
-        if !(1..=usize::from(u16::MAX)).contains(&capacity) {
-            return Err(errors::config(format!(
-                "capacity must be between 1 and 65535, got {capacity}"
-            )));
-        }
-        if !(1..=60_000).contains(&timeout_ms) {
-            return Err(errors::config(format!(
-                "timeout_ms must be between 1 and 60000, got {timeout_ms}"
-            )));
-        }
         let (client, caps) = py
             .detach(|| {
                 let t = link::open(&v, capacity, seed).map_err(errors_link_open)?;
@@ -117,7 +123,7 @@ impl PyBoard {
             .map_err(|f| f.into_py("handshake"))?;
         Ok(Self {
             conn: Locked::new(Conn {
-                client,
+                client: Some(client),
                 rng: Rng::new(seed),
                 dims: None,
                 len: 0,
@@ -140,18 +146,21 @@ impl PyBoard {
     fn configure(
         &self,
         py: Python<'_>,
-        capacity: usize,
-        state_dim: usize,
-        meta_dim: usize,
+        capacity: i128,
+        state_dim: i128,
+        meta_dim: i128,
         bandwidths: &Bound<'_, PyAny>,
         lam: f64,
         eviction: &str,
         prior: Option<&Bound<'_, PyAny>>,
-        seed: u64,
+        seed: i128,
         variance: &str,
         exploration_scale: Option<&Bound<'_, PyAny>>,
-        max_age: Option<u32>,
+        max_age: Option<i128>,
     ) -> PyResult<()> {
+        let (capacity, state_dim, meta_dim, max_age) =
+            dimensions(capacity, state_dim, meta_dim, max_age)?;
+        let seed = arrays::seed(seed, "seed")?;
         let s = settings(
             capacity,
             state_dim,
@@ -208,7 +217,7 @@ impl PyBoard {
             remote::learner_config(&opts, &init).map_err(|e| errors::learn(e, "configure"))?;
         self.conn
             .long(py, |c| {
-                c.client.request(endpoints::Configure { config })?;
+                c.client()?.request(endpoints::Configure { config })?;
                 c.rng = Rng::new(seed);
                 c.dims = Some((state_dim, meta_dim));
                 c.len = 0;
@@ -231,7 +240,9 @@ impl PyBoard {
             wire(&arrays::vector(hi, dg, "hi")?)?,
         );
         self.conn
-            .long(py, |c| c.client.request(endpoints::LoadLimits { lo, hi }))?
+            .long(py, |c| {
+                c.client()?.request(endpoints::LoadLimits { lo, hi })
+            })?
             .map_err(|e| errors::client(e, "load_limits"))
     }
 
@@ -244,10 +255,8 @@ impl PyBoard {
         let ds = self.conn.long(py, |c| c.dims("sample"))??.0;
         let state = wire(&arrays::vector(s, ds, "s")?)?;
         let r = self.conn.long(py, |c| {
-            let r = c.client.request(endpoints::Sample {
-                state,
-                rng: Some(c.rng.clone()),
-            })?;
+            let rng = Some(c.rng.clone());
+            let r = c.client()?.request(endpoints::Sample { state, rng })?;
             if let Some(rng) = r.rng {
                 c.rng = rng;
             }
@@ -259,19 +268,41 @@ impl PyBoard {
         ))
     }
 
-    /// The board's mean policy and variance at `s`: `(mean, variance)`.
+    /// The board's mean policy and variance at `s` (clamped to its limits): `(mean,
+    /// variance)`, mean of shape (meta_dim,) and a float; for a batch of states of shape
+    /// (k, state_dim), one request per state, means of shape (k, meta_dim) and variances of
+    /// shape (k,). Ctrl-C stops a batch between requests (KeyboardInterrupt).
     fn predict<'py>(
         &self,
         py: Python<'py>,
         s: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let ds = self.conn.long(py, |c| c.dims("predict"))??.0;
-        let state = wire(&arrays::vector(s, ds, "s")?)?;
-        let r = self
-            .conn
-            .long(py, |c| c.client.request(endpoints::Predict { state }))?
-            .map_err(|e| errors::client(e, "predict"))?;
-        (arrays::out1(py, f32s(&r.mean)), f64::from(r.variance)).into_pyobject(py)
+        let (ds, dg) = self.conn.long(py, |c| c.dims("predict"))??;
+        let (batch, values) = match arrays::states(s, ds, "s")? {
+            States::Single(v) => (None, v),
+            States::Batch(k, v) => (Some(k), v),
+        };
+        let states = values.chunks(ds).map(wire).collect::<PyResult<Vec<_>>>()?;
+        let r = self.conn.long(py, |c| {
+            let mut signals = Interrupt::new();
+            let mut means = Vec::with_capacity(states.len() * dg);
+            let mut vars = Vec::with_capacity(states.len());
+            for state in states {
+                signals.poll()?;
+                let r = c
+                    .client()
+                    .and_then(|cl| cl.request(endpoints::Predict { state }))
+                    .map_err(|e| errors::client(e, "predict"))?;
+                means.extend(f32s(&r.mean));
+                vars.push(f64::from(r.variance));
+            }
+            Ok::<_, PyErr>((means, vars))
+        })?;
+        let (means, vars) = r?;
+        match batch {
+            None => (arrays::out1(py, means), vars[0]).into_pyobject(py),
+            Some(k) => (arrays::out2(py, k, dg, means)?, arrays::out1(py, vars)).into_pyobject(py),
+        }
     }
 
     /// Reports an episode (s, meta, cost) to the board's learner: "appended", "replaced" or
@@ -287,7 +318,7 @@ impl PyBoard {
         let state = wire(&arrays::vector(s, ds, "s")?)?;
         let meta = wire(&arrays::vector(meta, dg, "meta")?)?;
         let r = self.conn.long(py, |c| {
-            match c.client.request(endpoints::Report {
+            match c.client()?.request(endpoints::Report {
                 state,
                 meta,
                 cost: cost as f32,
@@ -312,7 +343,7 @@ impl PyBoard {
     /// samples it forgot.
     fn tick(&self, py: Python<'_>) -> PyResult<u16> {
         let r = self.conn.long(py, |c| {
-            let (forgotten, len) = c.client.request(endpoints::Tick)?;
+            let (forgotten, len) = c.client()?.request(endpoints::Tick)?;
             c.len = usize::from(len);
             Ok::<_, ClientError>(forgotten)
         })?;
@@ -323,7 +354,7 @@ impl PyBoard {
     fn snapshot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let b = self
             .conn
-            .long(py, |c| c.client.snapshot())?
+            .long(py, |c| c.client()?.snapshot())?
             .map_err(|e| errors::client(e, "snapshot"))?;
         Ok(PyBytes::new(py, &b))
     }
@@ -332,7 +363,7 @@ impl PyBoard {
     /// damaged bytes raise SnapshotError or LinkError and leave the board without a learner.
     fn restore(&self, py: Python<'_>, data: Vec<u8>) -> PyResult<u16> {
         let r = self.conn.long(py, |c| {
-            let n = c.client.restore(&data)?;
+            let n = c.client()?.restore(&data)?;
             c.len = usize::from(n);
             Ok::<_, ClientError>(n)
         })?;
@@ -348,7 +379,7 @@ impl PyBoard {
     fn reset(&self, py: Python<'_>) -> PyResult<()> {
         self.conn
             .long(py, |c| {
-                c.client.request(endpoints::Reset)?;
+                c.client()?.request(endpoints::Reset)?;
                 c.dims = None;
                 c.len = 0;
                 Ok::<_, ClientError>(())
@@ -361,9 +392,8 @@ impl PyBoard {
         let (s, l) = self
             .conn
             .long(py, |c| {
-                c.client
-                    .request(endpoints::Stats)
-                    .map(|s| (s, c.client.stats()))
+                let cl = c.client()?;
+                cl.request(endpoints::Stats).map(|s| (s, cl.stats()))
             })?
             .map_err(|e| errors::client(e, "stats"))?;
         let v = serde_json::to_value(s).map_err(|e| errors::other(e.to_string()))?;
@@ -376,6 +406,38 @@ impl PyBoard {
         link.set_item("bytes_rx", l.bytes_rx)?;
         d.set_item("link", link)?;
         Ok(d)
+    }
+
+    /// Closes the link (a TCP connection, a serial port, a QEMU process, the in-process
+    /// handler); later requests raise LinkError. Closing twice is harmless.
+    fn close(&self, py: Python<'_>) -> PyResult<()> {
+        let client = self.conn.long(py, |c| c.client.take())?;
+        py.detach(|| drop(client));
+        Ok(())
+    }
+
+    /// Whether `close()` was called.
+    #[getter]
+    fn closed(&self, py: Python<'_>) -> PyResult<bool> {
+        self.conn.long(py, |c| c.client.is_none())
+    }
+
+    fn __enter__(slf: Bound<'_, Self>) -> Bound<'_, Self> {
+        slf
+    }
+
+    /// Closes the link at the end of a `with` block; exceptions propagate.
+    #[pyo3(signature = (exc_type=None, exc_value=None, traceback=None))]
+    fn __exit__(
+        &self,
+        py: Python<'_>,
+        exc_type: Option<&Bound<'_, PyAny>>,
+        exc_value: Option<&Bound<'_, PyAny>>,
+        traceback: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<bool> {
+        let _ = (exc_type, exc_value, traceback);
+        self.close(py)?;
+        Ok(false)
     }
 
     fn __len__(&self, py: Python<'_>) -> PyResult<usize> {
@@ -406,36 +468,66 @@ impl Failure {
     }
 }
 
-/// A simulated board (the firmware's handler) on a local TCP port, for `Board("tcp:...")`.
+/// A simulated board (the firmware's handler) on a local TCP port, for `Board("tcp:...")`:
+/// the server of `metaprim link serve` (`metaprim_host::link::serve_tcp`), with its rules.
 ///
-/// BoardServer(listen="127.0.0.1:0", *, seed=0); `address` is "HOST:PORT"; `serve(connections=1)`
-/// serves that many connections one after the other (blocking, without the GIL) and returns
-/// the bytes received; `stop()` (from another thread) ends it.
+/// BoardServer(listen="127.0.0.1:0", *, seed=0, idle_ms=5000, io_timeout_ms=2000, token=None)
+///
+/// One session at a time (a second client gets a `Busy` reply and is disconnected); a session
+/// that completes no valid request for `idle_ms` is dropped (a forgotten `Board` does not hold
+/// the server), and so is one whose replies cannot be written for `io_timeout_ms`. With a
+/// `token`, a session's first request must be a Hello carrying it; without one, only loopback
+/// addresses may be listened on. `address` is "HOST:PORT"; `serve(connections=1)` serves that
+/// many sessions (blocking, without the GIL) and returns the bytes received; `stop()` (from
+/// another thread) or Ctrl-C (KeyboardInterrupt) ends it.
 #[pyclass(module = "metaprim", name = "BoardServer", frozen)]
 pub struct PyBoardServer {
     listener: Locked<TcpListener>,
     address: String,
     seed: u64,
+    config: link::ServeConfig,
     stop: AtomicBool,
 }
 
 #[pymethods]
 impl PyBoardServer {
     #[new]
-    #[pyo3(signature = (listen="127.0.0.1:0", *, seed=0))]
-    fn new(listen: &str, seed: u64) -> PyResult<Self> {
+    #[pyo3(signature = (listen="127.0.0.1:0", *, seed=0, idle_ms=5000, io_timeout_ms=2000, token=None))]
+    fn new(
+        listen: &str,
+        seed: i128,
+        idle_ms: i128,
+        io_timeout_ms: i128,
+        token: Option<&str>,
+    ) -> PyResult<Self> {
+        let seed = arrays::seed(seed, "seed")?;
+        let idle = arrays::count(idle_ms, 1, 3_600_000, "idle_ms")?;
+        let io = arrays::count(io_timeout_ms, 1, 3_600_000, "io_timeout_ms")?;
+        let token = match token {
+            Some(t) => link::client::parse_token(t).map_err(|e| errors::config(e.to_string()))?,
+            None => None,
+        };
+        link::check_listen(listen, token.is_some()).map_err(|e| errors::config(e.to_string()))?;
         let l = TcpListener::bind(listen)
             .map_err(|e| errors::link(format!("cannot listen on {listen}: {e}")))?;
         let address = l
             .local_addr()
             .map_err(|e| errors::link(e.to_string()))?
             .to_string();
+        // Accepting polls (every `poll`) so that the stop flag is seen without a connection.
         l.set_nonblocking(true)
             .map_err(|e| errors::link(e.to_string()))?;
+        let config = link::ServeConfig {
+            idle: Duration::from_millis(idle),
+            io_timeout: Duration::from_millis(io),
+            token,
+            ..link::ServeConfig::default()
+        };
         Ok(Self {
             listener: Locked::new(l),
             address,
             seed,
+            config,
             stop: AtomicBool::new(false),
         })
     }
@@ -446,54 +538,60 @@ impl PyBoardServer {
         self.address.clone()
     }
 
-    /// Serves `connections` connections, one after the other; returns the bytes received.
+    /// Serves `connections` sessions, one after the other (a client that connects during a
+    /// session is refused as busy, and not counted); returns the bytes received. Returns
+    /// early on `stop()`; Ctrl-C stops it and raises KeyboardInterrupt.
     #[pyo3(signature = (connections=1))]
-    fn serve(&self, py: Python<'_>, connections: usize) -> PyResult<u64> {
-        let stop = &self.stop;
-        let seed = self.seed;
-        self.listener
-            .long(py, |l| -> std::io::Result<u64> {
-                let n = Handler::storage_len(
-                    link::BOARD_CAPACITY,
-                    link::BOARD_STATE_DIM,
-                    link::BOARD_META_DIM,
-                );
-                let mut storage = vec![0.0f32; n];
-                let mut handler = Handler::new(
-                    &mut storage,
-                    link::BOARD_CAPACITY,
-                    link::BOARD_STATE_DIM,
-                    link::BOARD_META_DIM,
-                    seed,
-                )
-                .map_err(|e| std::io::Error::other(e.to_string()))?;
-                let mut total = 0;
-                for _ in 0..connections {
-                    let stream = loop {
-                        if stop.load(Ordering::Relaxed) {
-                            return Ok(total);
-                        }
-                        match l.accept() {
-                            Ok((s, _)) => break s,
-                            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                                std::thread::sleep(Duration::from_millis(5));
+    fn serve(&self, py: Python<'_>, connections: i128) -> PyResult<u64> {
+        let connections = arrays::count(connections, 0, u64::MAX, "connections")?;
+        self.stop.store(false, Ordering::SeqCst);
+        let (stop, config, seed) = (&self.stop, &self.config, self.seed);
+        let sessions = AtomicU64::new(0);
+        let bytes = AtomicU64::new(0);
+        let r = self.listener.long(py, |l| {
+            locked::interruptible_detached(
+                || -> Result<(), String> {
+                    if connections == 0 {
+                        return Ok(());
+                    }
+                    let n = Handler::storage_len(
+                        link::BOARD_CAPACITY,
+                        link::BOARD_STATE_DIM,
+                        link::BOARD_META_DIM,
+                    );
+                    let mut storage = vec![0.0f32; n];
+                    let mut handler = Handler::new(
+                        &mut storage,
+                        link::BOARD_CAPACITY,
+                        link::BOARD_STATE_DIM,
+                        link::BOARD_META_DIM,
+                        seed,
+                    )
+                    .map_err(|e| e.to_string())?;
+                    let log = |e: link::serve::Event| {
+                        if let link::serve::Event::Session(_, b, _) = e {
+                            bytes.fetch_add(b, Ordering::SeqCst);
+                            if sessions.fetch_add(1, Ordering::SeqCst) + 1 >= connections {
+                                stop.store(true, Ordering::SeqCst);
                             }
-                            Err(e) => return Err(e),
                         }
                     };
-                    stream.set_nonblocking(false)?;
-                    stream.set_nodelay(true)?;
-                    stream.set_read_timeout(Some(Duration::from_millis(20)))?;
-                    let rx = stream.try_clone()?;
-                    total += link::serve(&mut handler, rx, stream, stop)?;
-                }
-                Ok(total)
-            })?
-            .map_err(|e| errors::link(format!("board server: {e}")))
+                    link::serve_tcp(l, &mut handler, config, stop, &log);
+                    Ok(())
+                },
+                || stop.store(true, Ordering::SeqCst),
+            )
+        })?;
+        self.stop.store(false, Ordering::SeqCst);
+        match r? {
+            (_, Some(e)) => Err(e),
+            (Err(e), None) => Err(errors::link(format!("board server: {e}"))),
+            (Ok(()), None) => Ok(bytes.load(Ordering::SeqCst)),
+        }
     }
 
-    /// Makes a running `serve` return (within ~20 ms).
+    /// Makes a running `serve` return (within its poll interval, 50 ms).
     fn stop(&self) {
-        self.stop.store(true, Ordering::Relaxed);
+        self.stop.store(true, Ordering::SeqCst);
     }
 }

@@ -28,7 +28,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::arrays::{self, States};
 use crate::errors;
-use crate::locked::Locked;
+use crate::locked::{Interrupt, Locked};
+use crate::tasks::json_to_py;
 
 /// Largest capacity: the factor of 8192 samples is 33.6 M f64 words (268 MB).
 pub const MAX_CAPACITY: usize = 8192;
@@ -166,6 +167,26 @@ pub fn settings(
     })
 }
 
+/// Checks the integer arguments shared by `Crkr` and `Board.configure`: `(capacity,
+/// state_dim, meta_dim, max_age)`, each a `ConfigError` naming it when out of range.
+pub fn dimensions(
+    capacity: i128,
+    state_dim: i128,
+    meta_dim: i128,
+    max_age: Option<i128>,
+) -> PyResult<(usize, usize, usize, Option<u32>)> {
+    use metaprim_core::crkr::{MAX_META_DIM, MAX_STATE_DIM};
+    Ok((
+        arrays::size(capacity, 1, MAX_CAPACITY, "capacity")?,
+        arrays::size(state_dim, 1, MAX_STATE_DIM, "state_dim")?,
+        arrays::size(meta_dim, 1, MAX_META_DIM, "meta_dim")?,
+        match max_age {
+            None => None,
+            Some(a) => Some(arrays::count(a, 0, u64::from(u32::MAX), "max_age")? as u32),
+        },
+    ))
+}
+
 /// The name of an insertion.
 pub fn insertion_name(i: Insertion) -> &'static str {
     match i {
@@ -203,10 +224,13 @@ pub struct PyCrkr {
     exploration: Vec<f64>,
     prior: Option<Vec<f64>>,
     config: Config<f64>,
+    /// The seed the learner was made with (`None`: restored from a snapshot that does not
+    /// record it).
+    seed: Option<u64>,
 }
 
 impl PyCrkr {
-    fn from_parts(crkr: Crkr<f64, Vec<f64>>, rng: Rng, s: Settings) -> Self {
+    fn from_parts(crkr: Crkr<f64, Vec<f64>>, rng: Rng, seed: Option<u64>, s: Settings) -> Self {
         let (cap, ds, dg, len) = (
             crkr.capacity(),
             crkr.state_dim(),
@@ -224,6 +248,7 @@ impl PyCrkr {
             exploration: s.exploration,
             prior: s.prior,
             config: s.config,
+            seed,
         }
     }
 
@@ -241,6 +266,43 @@ impl PyCrkr {
             "exploration_scale": self.exploration,
             "max_age": self.config.max_age,
             "rng": st.rng,
+            "seed": self.seed,
+        })
+    }
+
+    /// What `other`'s configuration has that this one's has not, as `name snapshot X, this Y`
+    /// items (empty: the same learner).
+    fn differences(&self, other: &Self) -> Vec<String> {
+        let (a, b) = (self.params_json(), other.params_json());
+        let mut out = Vec::new();
+        if let (Value::Object(a), Value::Object(b)) = (&a, &b) {
+            for (k, va) in a {
+                if k == "seed" {
+                    continue; // the generator's position is part of the state restored
+                }
+                let vb = &b[k];
+                if va != vb {
+                    out.push(format!("{k} (snapshot {vb}, this learner {va})"));
+                }
+            }
+        }
+        out
+    }
+
+    /// The constructor's arguments that made this learner (what `get_params` returns).
+    fn params_json(&self) -> Value {
+        json!({
+            "capacity": self.cap,
+            "state_dim": self.ds,
+            "meta_dim": self.dg,
+            "bandwidths": self.bandwidths,
+            "lam": self.config.lambda,
+            "eviction": eviction_name(self.config.eviction, self.refuse_when_full),
+            "prior": self.prior,
+            "seed": self.seed,
+            "variance": match self.config.variance { VarianceMode::Text => "text", VarianceMode::Box => "box" },
+            "exploration_scale": self.exploration,
+            "max_age": self.config.max_age,
         })
     }
 
@@ -340,7 +402,7 @@ impl PyCrkr {
         let crkr = py
             .detach(|| Crkr::from_raw(storage, dims, len, s.config))
             .map_err(|(e, _)| errors::snapshot(format!("Crkr snapshot refused: {e}")))?;
-        Ok(Self::from_parts(crkr, rng, s))
+        Ok(Self::from_parts(crkr, rng, h["seed"].as_u64(), s))
     }
 
     fn encode(&self, py: Python<'_>) -> PyResult<Vec<u8>> {
@@ -368,18 +430,21 @@ impl PyCrkr {
     #[pyo3(signature = (capacity, state_dim, meta_dim, bandwidths, lam, eviction="local:8", prior=None, seed=0, *, variance="text", exploration_scale=None, max_age=None))]
     fn new(
         py: Python<'_>,
-        capacity: usize,
-        state_dim: usize,
-        meta_dim: usize,
+        capacity: i128,
+        state_dim: i128,
+        meta_dim: i128,
         bandwidths: &Bound<'_, PyAny>,
         lam: f64,
         eviction: &str,
         prior: Option<&Bound<'_, PyAny>>,
-        seed: u64,
+        seed: i128,
         variance: &str,
         exploration_scale: Option<&Bound<'_, PyAny>>,
-        max_age: Option<u32>,
+        max_age: Option<i128>,
     ) -> PyResult<Self> {
+        let (capacity, state_dim, meta_dim, max_age) =
+            dimensions(capacity, state_dim, meta_dim, max_age)?;
+        let seed = arrays::seed(seed, "seed")?;
         let s = settings(
             capacity,
             state_dim,
@@ -402,7 +467,7 @@ impl PyCrkr {
         let crkr = py
             .detach(|| Crkr::new(vec![0.0; n], dims, cfg))
             .map_err(|(e, _)| errors::crkr(e, "Crkr"))?;
-        Ok(Self::from_parts(crkr, Rng::new(seed), s))
+        Ok(Self::from_parts(crkr, Rng::new(seed), Some(seed), s))
     }
 
     /// Draws meta-parameters γ ~ N(mean(s), var(s) diag(exploration_scale²)) for state `s`
@@ -443,18 +508,22 @@ impl PyCrkr {
                 (arrays::out1(py, m), v).into_pyobject(py)
             }
             States::Batch(k, s) => {
+                // Ctrl-C is polled between states (one state costs O(n²): 0.05 s at n = 8192).
                 let r = self.st.long(py, |st| {
+                    let mut signals = Interrupt::new();
                     let mut m = vec![0.0; k * dg];
                     let mut v = vec![0.0; k];
                     for i in 0..k {
+                        signals.poll()?;
                         v[i] = st
                             .crkr
-                            .predict(&s[i * ds..(i + 1) * ds], &mut m[i * dg..(i + 1) * dg])?;
+                            .predict(&s[i * ds..(i + 1) * ds], &mut m[i * dg..(i + 1) * dg])
+                            .map_err(|e| errors::crkr(e, "predict"))?;
                     }
-                    Ok::<_, metaprim_core::crkr::CrkrError>((m, v))
+                    Ok::<_, PyErr>((m, v))
                 })?;
-                let (m, v) = r.map_err(|e| errors::crkr(e, "predict"))?;
-                (arrays::out2(py, k, m)?, arrays::out1(py, v)).into_pyobject(py)
+                let (m, v) = r?;
+                (arrays::out2(py, k, dg, m)?, arrays::out1(py, v)).into_pyobject(py)
             }
         }
     }
@@ -499,7 +568,13 @@ impl PyCrkr {
     }
 
     /// Removes sample `i` (later samples shift down). Raises SampleIndexError past the end.
-    fn remove(&self, py: Python<'_>, i: usize) -> PyResult<()> {
+    fn remove(&self, py: Python<'_>, i: i128) -> PyResult<()> {
+        let len = self.__len__();
+        let i = usize::try_from(i).map_err(|_| {
+            errors::SampleIndexError::new_err(format!(
+                "remove: index {i} out of range 0..{len} (negative indices are not counted from the end)"
+            ))
+        })?;
         let r = self.st.long(py, |st| {
             let o = st.crkr.remove(i);
             self.len.store(st.crkr.len(), Ordering::Relaxed);
@@ -524,8 +599,8 @@ impl PyCrkr {
             }
             (s, g, c, n)
         })?;
-        let s: Bound<'py, PyArray2<f64>> = arrays::out2(py, n, s)?;
-        (s, arrays::out2(py, n, g)?, arrays::out1(py, c)).into_pyobject(py)
+        let s: Bound<'py, PyArray2<f64>> = arrays::out2(py, n, self.ds, s)?;
+        (s, arrays::out2(py, n, self.dg, g)?, arrays::out1(py, c)).into_pyobject(py)
     }
 
     /// The whole learner (samples, factor, forgetting window, configuration and the
@@ -548,13 +623,11 @@ impl PyCrkr {
     /// snapshot of other dimensions (the learner is then unchanged).
     fn restore(&self, py: Python<'_>, data: &[u8]) -> PyResult<()> {
         let other = Self::decode(py, data)?;
-        if (other.cap, other.ds, other.dg) != (self.cap, self.ds, self.dg)
-            || other.refuse_when_full != self.refuse_when_full
-            || other.config != self.config
-        {
+        let differ = self.differences(&other);
+        if !differ.is_empty() {
             return Err(errors::config(format!(
-                "restore: the snapshot is of a learner with capacity {}, dimensions ({}, {}) or another configuration; this one has capacity {}, dimensions ({}, {}) (use Crkr.from_snapshot)",
-                other.cap, other.ds, other.dg, self.cap, self.ds, self.dg
+                "restore: the snapshot's learner differs from this one in {} (use Crkr.from_snapshot for a learner of its own configuration)",
+                differ.join(", ")
             )));
         }
         let mut moved = other.st.into_inner()?;
@@ -562,6 +635,16 @@ impl PyCrkr {
             std::mem::swap(st, &mut moved);
             self.len.store(st.crkr.len(), Ordering::Relaxed);
         })
+    }
+
+    /// The constructor's arguments of this learner as a dict (scikit-learn's `get_params`):
+    /// `Crkr(**c.get_params())` makes a fresh, empty learner of the same configuration and
+    /// seed. `deep` is accepted for scikit-learn's signature; there are no nested estimators.
+    /// `seed` is None for a learner restored from a snapshot that does not record it.
+    #[pyo3(signature = (deep=true))]
+    fn get_params<'py>(&self, py: Python<'py>, deep: bool) -> PyResult<Bound<'py, PyAny>> {
+        let _ = deep;
+        json_to_py(py, &self.params_json())
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {

@@ -222,14 +222,20 @@ pub struct PyTask {
 }
 
 fn pairs<'py>(py: Python<'py>, v: &[(f64, f64)]) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    arrays::out2(py, v.len(), v.iter().flat_map(|&(a, b)| [a, b]).collect())
+    arrays::out2(
+        py,
+        v.len(),
+        2,
+        v.iter().flat_map(|&(a, b)| [a, b]).collect(),
+    )
 }
 
 #[pymethods]
 impl PyTask {
     #[new]
     #[pyo3(signature = (kind, robot="wam", seed=0))]
-    fn new(py: Python<'_>, kind: &str, robot: &str, seed: u64) -> PyResult<Self> {
+    fn new(py: Python<'_>, kind: &str, robot: &str, seed: i128) -> PyResult<Self> {
+        let seed = arrays::seed(seed, "seed")?;
         let (kind, robot) = (kind.to_string(), robot.to_string());
         let env = py
             .detach(|| build(&kind, &robot, seed))
@@ -245,13 +251,19 @@ impl PyTask {
         })
     }
 
-    /// Rebuilds the task as run 0 of a study with `seed` and seeds the state stream.
-    #[pyo3(signature = (seed=0))]
-    fn reset(&self, py: Python<'_>, seed: u64) -> PyResult<()> {
+    /// Rebuilds the task as run 0 of a study with `seed` and seeds the state stream; with
+    /// `seed=None` (gymnasium's convention) keeps the task and its state stream where they are
+    /// and only forgets the last sampled state.
+    #[pyo3(signature = (seed=None))]
+    fn reset(&self, py: Python<'_>, seed: Option<i128>) -> PyResult<()> {
+        let seed = seed.map(|s| arrays::seed(s, "seed")).transpose()?;
         self.st
             .long(py, |st| {
                 st.current = None;
-                st.env.reset(seed)
+                match seed {
+                    Some(s) => st.env.reset(s),
+                    None => Ok(()),
+                }
             })?
             .map_err(errors::config)
     }
@@ -267,7 +279,10 @@ impl PyTask {
     }
 
     /// Runs one episode with meta-parameters `meta` at the last sampled state (or `state`);
-    /// returns `(cost, info)`.
+    /// returns `(cost, info)`. `meta` is first clamped to `meta_limits`, as the robot's
+    /// controller clamps a command (and as the CLI's learners clamp what they sample):
+    /// `info["meta_used"]` is what ran and `info["meta_clamped"]` whether it differs from
+    /// `meta`.
     #[pyo3(signature = (meta, state=None))]
     fn step<'py>(
         &self,
@@ -275,7 +290,13 @@ impl PyTask {
         meta: &Bound<'py, PyAny>,
         state: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let g = arrays::vector(meta, self.dg, "meta")?;
+        let asked = arrays::vector(meta, self.dg, "meta")?;
+        let g: Vec<f64> = asked
+            .iter()
+            .zip(&self.limits)
+            .map(|(&x, &(lo, hi))| if x.is_nan() { x } else { x.clamp(lo, hi) })
+            .collect();
+        let clamped = g.iter().zip(&asked).any(|(a, b)| a != b);
         let s = match state {
             Some(s) => Some(arrays::vector(s, self.ds, "state")?),
             None => None,
@@ -284,11 +305,13 @@ impl PyTask {
             let s = s.or_else(|| st.current.clone())?;
             Some(st.env.run(&s, &g))
         })?;
-        let (cost, info) = r
+        let (cost, mut info) = r
             .ok_or_else(|| {
                 errors::config("step: no state: call sample_state() first or pass state=")
             })?
             .map_err(errors::task)?;
+        info["meta_used"] = json!(g);
+        info["meta_clamped"] = clamped.into();
         (cost, json_to_py(py, &info)?).into_pyobject(py)
     }
 
@@ -358,8 +381,12 @@ impl PyTask {
 /// CLI derives it.
 #[pyfunction]
 #[pyo3(name = "derive_seed")]
-pub fn py_derive_seed(seed: u64, tag: u64, index: u64) -> u64 {
-    derive_seed(seed, tag, index)
+pub fn py_derive_seed(seed: i128, tag: i128, index: i128) -> PyResult<u64> {
+    Ok(derive_seed(
+        arrays::seed(seed, "seed")?,
+        arrays::seed(tag, "tag")?,
+        arrays::seed(index, "index")?,
+    ))
 }
 
 /// The stream tags of [`py_derive_seed`].

@@ -1,6 +1,12 @@
 """metaprim.Board: the firmware's learner over a link (loopback in process, TCP to a
 BoardServer), snapshots, limits, and bad input."""
 
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Tuple
+
+
 import math
 import threading
 
@@ -11,8 +17,8 @@ import metaprim
 from metaprim import errors
 
 
-def configured(board, **kw):
-    args = dict(capacity=32, state_dim=2, meta_dim=2, bandwidths=[0.5, 0.5], lam=0.5,
+def configured(board: metaprim.Board, **kw: Any) -> Any:
+    args: Dict[str, Any] = dict(capacity=32, state_dim=2, meta_dim=2, bandwidths=[0.5, 0.5], lam=0.5,
                 eviction="local:4", prior=[1.0, 2.0], seed=9)
     args.update(kw)
     board.configure(**args)
@@ -20,7 +26,7 @@ def configured(board, **kw):
     return board
 
 
-def drive(learner, n=40, seed=0):
+def drive(learner: Any, n: int = 40, seed: int = 0) -> Any:
     rng = np.random.default_rng(seed)
     for _ in range(n):
         s = rng.uniform(-1, 1, 2)
@@ -29,7 +35,7 @@ def drive(learner, n=40, seed=0):
     return learner.predict([0.2, -0.3])
 
 
-def test_loopback_board_learns_like_the_in_process_learner_in_f32():
+def test_loopback_board_learns_like_the_in_process_learner_in_f32() -> None:
     board = configured(metaprim.Board("loopback"))
     assert board.capabilities["version"] >= 3 and board.capabilities["capacity"] >= 32
     local = metaprim.Crkr(32, 2, 2, [0.5, 0.5], 0.5, eviction="local:4", prior=[1.0, 2.0], seed=9)
@@ -42,7 +48,7 @@ def test_loopback_board_learns_like_the_in_process_learner_in_f32():
     assert stats["board"]["reports"] == 40 and stats["link"]["requests"] > 80
 
 
-def test_board_snapshot_restores_the_same_policy():
+def test_board_snapshot_restores_the_same_policy() -> None:
     board = configured(metaprim.Board("loopback"))
     drive(board, n=20)
     blob = board.snapshot()
@@ -58,7 +64,7 @@ def test_board_snapshot_restores_the_same_policy():
         board.restore(blob[:-3] + b"xyz")
 
 
-def test_the_board_clamps_to_the_loaded_limits():
+def test_the_board_clamps_to_the_loaded_limits() -> None:
     board = configured(metaprim.Board("loopback"), prior=[5.0, 5.0])
     board.load_limits([-1.0, -1.0], [1.0, 1.0])
     for _ in range(5):
@@ -68,7 +74,7 @@ def test_the_board_clamps_to_the_loaded_limits():
     assert np.array_equal(m, [1.0, 1.0])
 
 
-def test_bad_input_raises():
+def test_bad_input_raises() -> None:
     with pytest.raises(errors.ConfigError):
         metaprim.Board("carrier-pigeon")
     with pytest.raises(errors.ConfigError):
@@ -99,7 +105,7 @@ def test_bad_input_raises():
     assert len(board) == 0
 
 
-def test_a_closed_port_is_a_link_error():
+def test_a_closed_port_is_a_link_error() -> None:
     server = metaprim.BoardServer()
     address = server.address
     del server  # nothing listens there any more
@@ -107,7 +113,7 @@ def test_a_closed_port_is_a_link_error():
         metaprim.Board("tcp:" + address, timeout_ms=20)
 
 
-def test_tcp_board_server_serves_a_board():
+def test_tcp_board_server_serves_a_board() -> None:
     server = metaprim.BoardServer()
     t = threading.Thread(target=server.serve, kwargs=dict(connections=1))
     t.start()

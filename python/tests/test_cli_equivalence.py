@@ -8,6 +8,12 @@ one, as CI does) is recomputed here step by step in Python, with
 runner seeds them (`derive_seed`). Every test cost must agree to the last bit: this checks the
 package's learner, task, seeding and acceptance plumbing against the CLI's."""
 
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Tuple
+
+
 import csv
 import os
 import pathlib
@@ -24,7 +30,7 @@ SEED, RUNS, SHOTS = 5, 2, 300
 ARGS = ["--runs", str(RUNS), "--shots", str(SHOTS), "--seed", str(SEED), "--bandwidths", "0.5,1.2"]
 
 
-def log_points(episodes):
+def log_points(episodes: int) -> Any:
     # host/src/study/mod.rs `log_points`: 0, then ~20 per decade, rounded, and `episodes`.
     v, i = [0], 0
     while True:
@@ -39,7 +45,7 @@ def log_points(episodes):
     return v
 
 
-def python_study():
+def python_study() -> Any:
     """The CLI's cannon study (run r = 0, 1) written with the package's pieces."""
     S = metaprim.STREAMS
     test = Cannon()
@@ -73,17 +79,17 @@ def python_study():
     return rows
 
 
-def read_curve(path):
+def read_curve(path: Path) -> Any:
     with open(path, newline="") as f:
         return [(r["algo"], int(r["run"]), int(r["shots"]), float(r["test_cost"])) for r in csv.DictReader(f)]
 
 
 @pytest.fixture(scope="module")
-def computed():
+def computed() -> Any:
     return python_study()
 
 
-def test_python_loop_equals_the_committed_cli_curve(computed):
+def test_python_loop_equals_the_committed_cli_curve(computed: List[Tuple[str, int, int, float]]) -> None:
     want = read_curve(DATA / "python" / "cannon_seed5_curve.csv")
     assert len(want) == len(computed) > 20
     assert computed == want  # exact: same bits
@@ -91,7 +97,7 @@ def test_python_loop_equals_the_committed_cli_curve(computed):
     assert computed[-1][3] < 0.5 * computed[0][3]
 
 
-def test_python_loop_equals_the_study_run_in_process(computed, tmp_path):
+def test_python_loop_equals_the_study_run_in_process(computed: List[Tuple[str, int, int, float]], tmp_path: Path) -> None:
     out = metaprim.study("cannon", tmp_path / "c", runs=RUNS, shots=SHOTS, seed=SEED, bandwidths=[0.5, 1.2])
     got = [(r["algo"], r["run"], r["shots"], float(r["test_cost"])) for r in out["curve"]]
     assert got == computed
@@ -99,13 +105,13 @@ def test_python_loop_equals_the_study_run_in_process(computed, tmp_path):
 
 
 @pytest.mark.skipif(not os.environ.get("METAPRIM_BIN"), reason="METAPRIM_BIN (the CLI binary) not given")
-def test_python_loop_equals_the_cli_binary_now(computed, tmp_path):
+def test_python_loop_equals_the_cli_binary_now(computed: List[Tuple[str, int, int, float]], tmp_path: Path) -> None:
     out = tmp_path / "bin"
     subprocess.run([os.environ["METAPRIM_BIN"], "cannon", *ARGS, "--out", str(out)], check=True, capture_output=True)
     assert read_curve(out / "curve.csv") == computed
 
 
-def test_a_bad_option_is_an_error_naming_it(tmp_path):
+def test_a_bad_option_is_an_error_naming_it(tmp_path: Path) -> None:
     with pytest.raises(metaprim.ConfigError, match="--shots"):
         metaprim.study("cannon", tmp_path / "x", shots="many")
     with pytest.raises(metaprim.MetaprimError, match="shots"):

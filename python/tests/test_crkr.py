@@ -1,6 +1,12 @@
 """metaprim.Crkr: the reference vectors (as core/tests/crkr_vectors.rs checks them), the
 buffer and its policies, determinism, snapshots and pickling, and bad input."""
 
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Tuple
+
+
 import math
 import pickle
 
@@ -11,17 +17,17 @@ import metaprim
 from metaprim import errors
 
 
-def close_mean(got, want):
+def close_mean(got: Any, want: Any) -> Any:
     # The reference file's tolerance: |diff| <= 1e-9 (1 + |expected|).
     assert np.all(np.abs(got - want) <= 1e-9 * (1 + np.abs(want))), (got, want)
 
 
-def close_var(got, want):
+def close_var(got: Any, want: Any) -> Any:
     assert np.all(np.abs(got - want) <= 1e-9), (got, want)
 
 
 @pytest.mark.parametrize("mode", ["text", "box"])
-def test_reference_vectors_give_the_rust_tests_means_and_variances(crkr_vectors, mode):
+def test_reference_vectors_give_the_rust_tests_means_and_variances(crkr_vectors: Dict[str, Any], mode: str) -> None:
     cases = crkr_vectors["cases"]
     assert len(cases) >= 5
     for case in cases:
@@ -39,7 +45,7 @@ def test_reference_vectors_give_the_rust_tests_means_and_variances(crkr_vectors,
             assert np.array_equal(m1, m) and v1 == v
 
 
-def test_reference_sequence_of_adds_and_removes(crkr_vectors):
+def test_reference_sequence_of_adds_and_removes(crkr_vectors: Dict[str, Any]) -> None:
     seq = crkr_vectors["sequence"]
     c = metaprim.Crkr(len(seq["ops"]), 2, 2, seq["bandwidths"], seq["lam"])
     queries = np.array(seq["queries"])
@@ -56,7 +62,7 @@ def test_reference_sequence_of_adds_and_removes(crkr_vectors):
     assert checked == len(seq["ops"])
 
 
-def test_defaults_are_the_cores():
+def test_defaults_are_the_cores() -> None:
     c = metaprim.Crkr(4, 1, 1, 0.5, 0.25)
     assert c.variance == "text" and c.eviction == "local:8" and c.prior is None
     # Without samples: mean 0 (no prior) and variance k(s,s) + lambda = 1 + lambda.
@@ -67,8 +73,8 @@ def test_defaults_are_the_cores():
     assert m[0] == 2.0 and v == 1.0
 
 
-def test_same_seed_same_samples_and_other_seed_other_samples():
-    def run(seed):
+def test_same_seed_same_samples_and_other_seed_other_samples() -> None:
+    def run(seed: int) -> Any:
         c = metaprim.Crkr(16, 2, 2, [0.4, 0.4], 0.5, seed=seed, exploration_scale=[1.0, 2.0])
         rng = np.random.default_rng(0)
         out = []
@@ -84,7 +90,7 @@ def test_same_seed_same_samples_and_other_seed_other_samples():
     assert not np.array_equal(a, run(8))
 
 
-def test_full_buffer_policies():
+def test_full_buffer_policies() -> None:
     rng = np.random.default_rng(1)
     c = metaprim.Crkr(5, 1, 1, 0.3, 0.5, eviction="local:2")
     outcomes = [c.insert([rng.uniform()], [rng.uniform()], rng.uniform(0.1, 2)) for _ in range(30)]
@@ -97,7 +103,7 @@ def test_full_buffer_policies():
     assert list(o.samples()[0][:, 0]) == [2.0, 3.0, 4.0]
 
 
-def test_forgetting_window_keeps_the_last_observations():
+def test_forgetting_window_keeps_the_last_observations() -> None:
     c = metaprim.Crkr(50, 1, 1, 0.3, 0.5, max_age=10)
     for i in range(40):
         if i % 3 == 0:
@@ -110,7 +116,7 @@ def test_forgetting_window_keeps_the_last_observations():
     assert len(c) > 0 and states.min() >= 40 - 11
 
 
-def test_snapshot_restores_bit_identical_predictions_and_random_stream():
+def test_snapshot_restores_bit_identical_predictions_and_random_stream() -> None:
     c = metaprim.Crkr(8, 2, 1, [0.5, 0.5], 0.5, eviction="cell:0.5", prior=[1.0], seed=3, max_age=30)
     rng = np.random.default_rng(2)
     for _ in range(20):
@@ -131,7 +137,7 @@ def test_snapshot_restores_bit_identical_predictions_and_random_stream():
         assert all(np.array_equal(other.sample(q[0]), g) for g in draws)
 
 
-def test_corrupt_or_foreign_snapshots_are_refused():
+def test_corrupt_or_foreign_snapshots_are_refused() -> None:
     c = metaprim.Crkr(4, 1, 1, 0.5, 0.5)
     c.insert([0.1], [0.2], 0.3)
     blob = bytearray(c.snapshot())
@@ -144,7 +150,7 @@ def test_corrupt_or_foreign_snapshots_are_refused():
     assert len(other) == 0
 
 
-def test_bad_input_raises_the_right_exception():
+def test_bad_input_raises_the_right_exception() -> None:
     c = metaprim.Crkr(2, 2, 1, [0.5, 0.5], 0.5, eviction="none")
     with pytest.raises(errors.ShapeError):
         c.predict([1.0, 2.0, 3.0])
@@ -198,15 +204,15 @@ def test_bad_input_raises_the_right_exception():
         dict(exploration_scale=[-1.0, 1.0]),
     ],
 )
-def test_bad_configuration_raises(kwargs):
-    args = dict(capacity=4, state_dim=2, meta_dim=2, bandwidths=0.5, lam=0.5)
+def test_bad_configuration_raises(kwargs: Dict[str, Any]) -> None:
+    args: Dict[str, Any] = dict(capacity=4, state_dim=2, meta_dim=2, bandwidths=0.5, lam=0.5)
     args.update(kwargs)
     with pytest.raises((errors.ConfigError, errors.ShapeError)) as e:
         metaprim.Crkr(**args)
     assert isinstance(e.value, ValueError)
 
 
-def test_prior_with_nan_is_refused():
+def test_prior_with_nan_is_refused() -> None:
     with pytest.raises(errors.NotFiniteError):
         metaprim.Crkr(4, 1, 2, 0.5, 0.5, prior=[1.0, math.nan])
     with pytest.raises(errors.ShapeError):

@@ -6,25 +6,31 @@ study can only finish if that Python code runs *while the study is inside Rust*:
 held for the call, the relay would never run and the study would fail with a LinkError (its
 requests time out). The files must then equal those of the same study on a loopback board."""
 
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Tuple
+
+
 import select
 import socket
 import threading
 
 import metaprim
 
-ARGS = dict(runs=1, shots=150, seed=2, bandwidths=[0.5, 1.2], capacity=64)
+ARGS: Dict[str, Any] = dict(runs=1, shots=150, seed=2, bandwidths=[0.5, 1.2], capacity=64)
 
 
-def test_a_study_runs_while_a_python_thread_relays_its_board_traffic(tmp_path):
+def test_a_study_runs_while_a_python_thread_relays_its_board_traffic(tmp_path: Path) -> None:
     server = metaprim.BoardServer()
     serving = threading.Thread(target=server.serve, kwargs=dict(connections=1), daemon=True)
     serving.start()
     front = socket.create_server(("127.0.0.1", 0))
     front.settimeout(30)
     port = front.getsockname()[1]
-    result = {}
+    result: Dict[str, Any] = {}
 
-    def run_study():
+    def run_study() -> None:
         try:
             result["out"] = metaprim.study("cannon", tmp_path / "tcp", via=f"tcp:127.0.0.1:{port}", **ARGS)
         except Exception as e:  # reported by the assertion below
@@ -55,11 +61,11 @@ def test_a_study_runs_while_a_python_thread_relays_its_board_traffic(tmp_path):
     assert result["out"]["curve"] == loop["curve"]
 
 
-def test_two_threads_share_one_learner_without_a_crash():
+def test_two_threads_share_one_learner_without_a_crash() -> None:
     c = metaprim.Crkr(256, 2, 2, 0.5, 0.5, eviction="oldest")
     errors = []
 
-    def worker(k):
+    def worker(k: int) -> None:
         try:
             for i in range(300):
                 s = [k + i / 300, 0.5]

@@ -1,5 +1,11 @@
 """metaprim.tasks: the paper's tasks as environments."""
 
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Tuple
+
+
 import math
 
 import numpy as np
@@ -11,8 +17,8 @@ from metaprim.tasks import Cannon, Darts, TableTennis, ThrowGame
 
 
 @pytest.mark.parametrize("make", [Cannon, lambda: Darts(robot="wam"), ThrowGame, TableTennis])
-def test_every_task_steps_and_repeats_with_a_seed(make):
-    def episodes(seed):
+def test_every_task_steps_and_repeats_with_a_seed(make: Callable[[], Any]) -> None:
+    def episodes(seed: int) -> Any:
         task = make()
         task.reset(seed)
         (s0, g0, c0) = task.demonstrations[0]
@@ -34,17 +40,19 @@ def test_every_task_steps_and_repeats_with_a_seed(make):
     assert not all(np.array_equal(x[0], y[0]) for x, y in zip(a, c))
 
 
-def test_the_cannon_knows_its_optimum_and_its_demonstration_hits():
+def test_the_cannon_knows_its_optimum_and_its_demonstration_hits() -> None:
     task = Cannon()
     (s0, g0, c0), = task.demonstrations
     cost, info = task.step(g0, state=s0)
     assert cost == pytest.approx(c0, rel=1e-12) and info["accepted"] and abs(info["bx_m"] - s0[0]) < 1e-9
-    meta, best = task.optimum([2.0, 0.5])
+    optimum = task.optimum([2.0, 0.5])
+    assert optimum is not None
+    meta, best = optimum
     assert best <= task.step(g0, state=[2.0, 0.5])[0]
     assert Darts().optimum([0.0, 0.0]) is None
 
 
-def test_crkr_learns_the_cannon_from_python():
+def test_crkr_learns_the_cannon_from_python() -> None:
     """A reduced study: after 600 shots the mean policy's cost on fixed states is far below
     the initial policy's (the paper's Fig. 4 in miniature)."""
     task = Cannon()
@@ -55,7 +63,7 @@ def test_crkr_learns_the_cannon_from_python():
     crkr.insert(s0, g0, c0)
     states = np.array([[d, w] for d in (1.2, 1.8, 2.4, 2.9) for w in (0.1, 0.5, 0.9)])
 
-    def test_cost():
+    def test_cost() -> Any:
         return np.mean([task.step(crkr.predict(s)[0], state=s)[0] for s in states])
 
     before = test_cost()
@@ -70,7 +78,7 @@ def test_crkr_learns_the_cannon_from_python():
     assert test_cost() < 0.3 * before
 
 
-def test_bad_input_raises():
+def test_bad_input_raises() -> None:
     task = Cannon()
     with pytest.raises(errors.ConfigError):
         task.step([1.0, 10.0])  # no state sampled yet
@@ -87,7 +95,7 @@ def test_bad_input_raises():
         Darts(robot="ur5")
 
 
-def test_darts_clamps_to_the_robots_limits():
+def test_darts_clamps_to_the_robots_limits() -> None:
     task = Darts(robot="wam")
     task.reset(1)
     task.sample_state()
@@ -96,7 +104,7 @@ def test_darts_clamps_to_the_robots_limits():
     assert np.all(np.array(info["meta"]) <= lim[:, 1])
 
 
-def test_gym_adapter_if_gymnasium_is_installed():
+def test_gym_adapter_if_gymnasium_is_installed() -> None:
     gymnasium = pytest.importorskip("gymnasium")
     env = metaprim.tasks.GymEnv(Cannon())
     obs, _ = env.reset(seed=2)
