@@ -83,10 +83,11 @@ def learn(shots: int, seed: int = 1, test_states: int = 25) -> Dict[str, List[fl
 
 # %%
 def plot_matplotlib(curve: Dict[str, List[float]], path: Path) -> None:
-    import matplotlib
+    # (The [plot] extra: without it mypy finds no matplotlib, with it the ignore is unused.)
+    import matplotlib  # type: ignore[import-not-found, unused-ignore]
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # type: ignore[import-not-found, unused-ignore]
 
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
     x = [max(n, 1) for n in curve["shots"]]
