@@ -111,6 +111,7 @@ def plot_png(curve: Dict[str, List[float]], path: Path, size: Tuple[int, int] = 
     x = np.log10(np.maximum(np.array(curve["shots"], dtype=float), 1.0))
     ys = [np.log10(np.array(curve[k], dtype=float)) for k in ("test_cost", "optimum")]
     lo, hi = min(float(y.min()) for y in ys), max(float(y.max()) for y in ys)
+    lo, hi = lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)  # the curves clear of the axes
     span_x = max(float(x.max() - x.min()), 1e-9)
     span_y = max(hi - lo, 1e-9)
 
