@@ -114,21 +114,25 @@ def study(task: str, out: "Union[str, os.PathLike[str]]", *, resume: bool = Fals
     after it wrote its checkpoint into `out`, as the binary does on SIGINT; the same call
     with `resume=True` finishes it, to the same files as an uninterrupted run.
 
-    The command's own output (a summary table, "wrote ...") is captured from the process's
-    standard output (file descriptor 1) while it runs and returned as `"log"`; anything
-    another thread prints at the OS level meanwhile lands there too.
+    The command's own output (a summary table, "wrote ...", its timing line) is captured from
+    the process's standard output and error (file descriptors 1 and 2) while it runs and
+    returned as `"log"`; anything another thread prints at the OS level meanwhile lands there
+    too. Errors are exceptions.
     """
     out = os.fspath(out)
     args = [task] + _flag_args(options) + ["--resume" if resume else "--out", out]
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
     with tempfile.TemporaryFile() as log:
         os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
         try:
             cli(args)
         finally:
-            os.dup2(saved, 1)
-            os.close(saved)
+            for fd, old in zip((1, 2), saved):
+                os.dup2(old, fd)
+                os.close(old)
         log.seek(0)
         text = log.read().decode("utf-8", "replace")
     with open(os.path.join(out, "curve.csv"), newline="") as f:

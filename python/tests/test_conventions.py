@@ -258,7 +258,7 @@ def test_study_takes_python_names_returns_the_summary_and_prints_nothing(
     out = metaprim.study("cannon", tmp_path / "c", runs=1, shots=100, seed=3, lam=0.7,
                          bandwidths=[0.5, 1.2])
     printed = capfd.readouterr()
-    assert printed.out == "" and out["log"] != ""
+    assert printed.out == "" and printed.err == "" and "wall" in out["log"]
     summary = out["summary"]
     assert isinstance(summary, dict) and summary["complete"] is True
     assert json.dumps(summary).count("0.7") >= 1  # the lambda it ran with
