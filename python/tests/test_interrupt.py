@@ -73,10 +73,12 @@ def test_ctrl_c_stops_a_server_waiting_for_clients() -> None:
 
 
 def test_ctrl_c_stops_a_study_which_leaves_a_checkpoint_and_resumes_to_the_same_files(tmp_path: Path) -> None:
-    # About 4 s of work here (2 700 shots/s in the wheel's build); stopped after 0.5 s.
-    args: Dict[str, Any] = dict(runs=2, shots=6000, seed=4, threads=1, checkpoint_secs=0)
+    # The oracle's bandwidths (no re-selection steps of seconds each in the wheel's build):
+    # a few seconds of work here, stopped after 1 s.
+    args: Dict[str, Any] = dict(runs=2, shots=20_000, seed=4, threads=1, checkpoint_secs=0,
+                                bandwidths_from="optimum")
     out = tmp_path / "stopped"
-    r = interrupt(lambda: metaprim.study("cannon", out, **args), after_s=0.5)
+    r = interrupt(lambda: metaprim.study("cannon", out, **args), after_s=1.0)
     assert not r["finished"]
     print(f"study: KeyboardInterrupt {1000 * r['latency_s']:.1f} ms after SIGINT")
     assert "resume" in str(r["error"])
