@@ -80,6 +80,7 @@ mod cholesky;
 mod eviction;
 mod kernel;
 mod predict;
+pub mod widths;
 
 pub use eviction::EvictionChoice;
 
@@ -642,6 +643,18 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
         let o = self.lay.metas + i * self.dg;
         (i < self.len).then(|| &self.storage.as_ref()[o..o + self.dg])
     }
+    /// The samples held, as a choice of widths reads them ([`widths::Schedule::observed`]).
+    pub(crate) fn samples(&self) -> widths::Samples<'_, T> {
+        let (n, st) = (self.len, self.storage.as_ref());
+        widths::Samples::of_valid(
+            &st[self.lay.states..self.lay.states + n * self.ds],
+            &st[self.lay.metas..self.lay.metas + n * self.dg],
+            &st[self.lay.costs..self.lay.costs + n],
+            self.ds,
+            self.dg,
+        )
+    }
+
     /// Cost of sample `i`; `None` if `i >= len()`.
     pub fn cost(&self, i: usize) -> Option<T> {
         (i < self.len).then(|| self.storage.as_ref()[self.lay.costs + i])

@@ -1,0 +1,597 @@
+//! Kernel widths chosen from the learner's own samples: the *samples schedule* (the host's
+//! `--bandwidths-from samples`, and the same code on a board).
+//!
+//! The paper leaves CrKR's kernel hyper-parameters open: "the open parameters were optimized by
+//! cross-validation on a small test set prior to the experiment" (sec. 3.1), and "output noise
+//! and other possible hyper-parameters of the kernel can also be obtained by approximating the
+//! unweighted meta-parameter function" (sec. 2.4). A learner has no test set and no optimum, so
+//! here the data are the samples its buffer holds, and the approximation is CrKR's own mean
+//! judged by closed-form leave-one-out (LOO):
+//!
+//! - For a candidate h, A = K_h + λC over the n samples (the matrix of the CrKR mean, paper
+//!   sec. 2.3; C = diag(c)). With the targets centred on their mean, Γ̃ = Γ − mean(Γ), the LOO
+//!   residual of sample i is r_i = (A⁻¹Γ̃)_i / (A⁻¹)_ii (the prediction of γ_i from the other
+//!   samples with CrKR's noise λ·c_i, in closed form).
+//! - The error is Σ_d Σ_i w_i r_id² with w_i = 1/c_i ([`Weights::InverseCost`]): samples near the
+//!   optimum (low cost) say what the meta-parameter function is, exploration noise on costly
+//!   ones says little. [`Weights::Uniform`] is the oracle's (a test set of per-state optima).
+//! - The candidates are a grid: every combination of [`FACTORS`] times each state dimension's
+//!   range for up to 3 dimensions ([`candidate_count`]: 8, 64 or 512), one factor for all
+//!   dimensions beyond. The smallest finite error wins (ties: the first candidate). A candidate
+//!   whose A is not numerically positive definite at the scalar `T` is skipped.
+//! - With more than [`MAX_SAMPLES`] samples only the [`MAX_SAMPLES`] cheapest take part (in
+//!   order of cost, ties by index); with fewer than [`MIN_SAMPLES`] the widths stay.
+//!
+//! [`Schedule`] says when: after `first` episodes, and again after 2·`first`, 4·`first`, ...
+//! (a doubling schedule: the choice follows the buffer as it fills with better samples, at a
+//! cost logarithmic in the run). A choice refactorizes the learner with the chosen widths
+//! ([`Crkr::set_config`]), also when they equal the widths in use.
+//!
+//! # Numerics and memory
+//! Per candidate: the Cholesky factor L of A (n³/6 multiply-adds), diag(A⁻¹)_i = ‖L⁻¹e_i‖²
+//! (one forward solve from row i each, n³/6 in all) and, per meta-parameter, A⁻¹Γ̃ by a forward
+//! and a backward solve (n² each). No allocation: the caller provides [`scratch_len`]`(capacity)`
+//! words of `T` (the factor, three vectors and the selected samples' indices, each an integer
+//! below 2¹⁶ held in one word, exact in f32 and f64), so a board sizes a `static` with a
+//! `const fn`, as for the learner itself.
+//!
+//! ```
+//! use metaprim_core::crkr::widths::{scratch_len, Schedule, Step};
+//! use metaprim_core::crkr::{storage_len, Config, Crkr, Dims};
+//!
+//! let dims = Dims { capacity: 40, state_dim: 1, meta_dim: 1 };
+//! let mut crkr = Crkr::new(vec![0.0f64; storage_len(dims)], dims, Config::new(&[0.3], 0.5)?)
+//!     .map_err(|(e, _)| e)?;
+//! let mut scratch = vec![0.0f64; scratch_len(dims.capacity)];
+//! // Choose after 20 episodes (then 40, 80, ...) over a state range of width 2.
+//! let mut schedule = Schedule::new(20, &[2.0])?;
+//! let mut last = Step::Counted;
+//! for i in 0..20 {
+//!     let s = -1.0 + 0.1 * i as f64;
+//!     crkr.observe(Some((&[s], &[(3.0 * s).sin()], 1.0)))?;
+//!     last = schedule.observed(&mut crkr, &mut scratch)?;
+//! }
+//! let Step::Chose { widths, .. } = last else { panic!("a choice at episode 20") };
+//! assert_eq!(crkr.config().bandwidths[0], widths[0]);
+//! # Ok::<(), metaprim_core::crkr::CrkrError>(())
+//! ```
+
+use super::{cholesky, kernel, Crkr, CrkrError, MAX_STATE_DIM};
+use crate::Real;
+
+/// Width factors of the candidates, in units of each state dimension's range: for the
+/// cannon's distances (range 2 m) 0.1 m to 2 m, for its wind (range 1 m/s) 0.05 to 1 m/s,
+/// which spans the hand choice 0.3 and the oracle's (0.5, 1.2).
+pub const FACTORS: [f64; 8] = [0.05, 0.075, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0];
+
+/// Fewest samples a choice looks at; with fewer held, the widths stay.
+pub const MIN_SAMPLES: usize = 10;
+
+/// Most samples a choice looks at (the cheapest ones of a larger buffer): the cost per
+/// candidate is O(n³).
+pub const MAX_SAMPLES: usize = 300;
+
+/// Largest first phase of a [`Schedule`] (episodes before the first choice).
+pub const MAX_FIRST: u32 = 1000;
+
+/// Number of candidates for `state_dim` dimensions: 8^ds for ds ≤ 3, else 8 (one factor for
+/// every dimension); 0 for no dimension.
+pub const fn candidate_count(state_dim: usize) -> usize {
+    match state_dim {
+        0 => 0,
+        1..=3 => FACTORS.len().pow(state_dim as u32),
+        _ => FACTORS.len(),
+    }
+}
+
+/// Candidate `k` (`< candidate_count(ranges.len())`) over the state ranges `ranges` (each
+/// finite and > 0), written to `out[..ranges.len()]`: for ds ≤ 3 the digits of `k` in base 8,
+/// the first dimension the most significant, pick each dimension's factor; beyond, factor `k`
+/// for all. Each width is `T::from_f64(factor) · range`. Errors: `BadConfig` for `k` out of
+/// range or a bad range, `DimensionMismatch` for a short `out`.
+pub fn candidate<T: Real>(ranges: &[T], k: usize, out: &mut [T]) -> Result<(), CrkrError> {
+    let ds = ranges.len();
+    if k >= candidate_count(ds) || ds > MAX_STATE_DIM || !ranges.iter().all(|&r| positive(r)) {
+        return Err(CrkrError::BadConfig);
+    }
+    let out = out.get_mut(..ds).ok_or(CrkrError::DimensionMismatch)?;
+    let base = FACTORS.len();
+    for (d, (o, &r)) in out.iter_mut().zip(ranges).enumerate() {
+        let digit = if ds <= 3 {
+            (k / base.pow((ds - 1 - d) as u32)) % base
+        } else {
+            k
+        };
+        *o = T::from_f64(FACTORS[digit]) * r;
+    }
+    Ok(())
+}
+
+/// Words of `T` of scratch a choice over a learner of `capacity` samples needs: with
+/// m = min(capacity, [`MAX_SAMPLES`]), m(m + 1)/2 (the packed factor) + 4m (three vectors
+/// and the indices of the samples taking part). A `const fn` for a board's `static`.
+pub const fn scratch_len(capacity: usize) -> usize {
+    let m = if capacity < MAX_SAMPLES {
+        capacity
+    } else {
+        MAX_SAMPLES
+    };
+    m * (m + 1) / 2 + 4 * m
+}
+
+/// How the LOO residuals are weighted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Weights {
+    /// w_i = 1/c_i: the samples schedule (a sample's cost says how much it is to be trusted).
+    InverseCost,
+    /// w_i = 1: a test set of optima (the host's oracle `--bandwidths-from optimum`).
+    Uniform,
+}
+
+/// The samples a choice is made on: n states (row-major n × ds), their meta-parameters
+/// (n × dg) and costs (n, each finite and > 0).
+#[derive(Clone, Copy, Debug)]
+pub struct Samples<'a, T> {
+    states: &'a [T],
+    metas: &'a [T],
+    costs: &'a [T],
+    ds: usize,
+    dg: usize,
+}
+
+impl<'a, T: Real> Samples<'a, T> {
+    /// Checks the shapes (`DimensionMismatch`; `BadConfig` for ds or dg of 0 or above the
+    /// core's limits, or more than 2²⁴ samples), finiteness (`NotFinite`) and the costs
+    /// (`NonPositiveCost`).
+    pub fn new(
+        states: &'a [T],
+        metas: &'a [T],
+        costs: &'a [T],
+        state_dim: usize,
+        meta_dim: usize,
+    ) -> Result<Self, CrkrError> {
+        let n = costs.len();
+        if state_dim == 0
+            || state_dim > MAX_STATE_DIM
+            || meta_dim == 0
+            || meta_dim > super::MAX_META_DIM
+            || n > 1 << 24
+        {
+            return Err(CrkrError::BadConfig);
+        }
+        if Some(states.len()) != n.checked_mul(state_dim)
+            || Some(metas.len()) != n.checked_mul(meta_dim)
+        {
+            return Err(CrkrError::DimensionMismatch);
+        }
+        let fin = |v: &[T]| v.iter().all(|x| x.is_finite());
+        if !(fin(states) && fin(metas) && fin(costs)) {
+            return Err(CrkrError::NotFinite);
+        }
+        if !costs.iter().all(|&c| c > T::ZERO) {
+            return Err(CrkrError::NonPositiveCost);
+        }
+        Ok(Self::of_valid(states, metas, costs, state_dim, meta_dim))
+    }
+
+    /// Without the checks (the samples of a [`Crkr`], validated when they were stored).
+    pub(crate) fn of_valid(
+        states: &'a [T],
+        metas: &'a [T],
+        costs: &'a [T],
+        ds: usize,
+        dg: usize,
+    ) -> Self {
+        Self {
+            states,
+            metas,
+            costs,
+            ds,
+            dg,
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.costs.len()
+    }
+
+    /// No samples.
+    pub fn is_empty(&self) -> bool {
+        self.costs.is_empty()
+    }
+
+    fn state(&self, i: usize) -> &[T] {
+        &self.states[i * self.ds..(i + 1) * self.ds]
+    }
+}
+
+/// The winner of a choice.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Choice<T> {
+    /// The chosen widths (the first `state_dim` are used).
+    pub widths: [T; MAX_STATE_DIM],
+    /// Its weighted LOO error.
+    pub error: T,
+    /// Its candidate number ([`candidate`]).
+    pub candidate: usize,
+}
+
+fn positive<T: Real>(v: T) -> bool {
+    v.is_finite() && v > T::ZERO
+}
+
+/// Fills the index part of the scratch with the samples taking part (all of them in order, or
+/// the [`MAX_SAMPLES`] cheapest in order of cost, ties by index) and returns their number.
+fn select<T: Real>(data: &Samples<'_, T>, index: &mut [T]) -> usize {
+    let n = data.len();
+    if n <= MAX_SAMPLES {
+        for (i, w) in index.iter_mut().take(n).enumerate() {
+            *w = T::from_usize(i);
+        }
+        return n;
+    }
+    // Repeated minimum over (cost, index) above the last pick: O(n · MAX_SAMPLES), no sort
+    // buffer needed; the order a stable sort by cost would give.
+    let mut last: Option<(T, usize)> = None;
+    for w in index.iter_mut().take(MAX_SAMPLES) {
+        let mut best: Option<(T, usize)> = None;
+        for (j, &c) in data.costs.iter().enumerate() {
+            let after = last.is_none_or(|(lc, li)| c > lc || (c == lc && j > li));
+            if after && best.is_none_or(|(bc, _)| c < bc) {
+                best = Some((c, j));
+            }
+        }
+        let Some(b) = best else { break };
+        *w = T::from_usize(b.1);
+        last = Some(b);
+    }
+    MAX_SAMPLES
+}
+
+/// The weighted LOO error of widths `h` on the `m` selected samples (`index[..m]`, from
+/// [`select`]; `words` holds the factor and three vectors of m), or `None` when A is not numerically positive definite or the error
+/// is not finite.
+fn loo_at<T: Real>(
+    data: &Samples<'_, T>,
+    m: usize,
+    h: &[T],
+    lambda: T,
+    weights: Weights,
+    words: &mut [T],
+    index: &[T],
+) -> Option<T> {
+    let tri = cholesky::row_start(m);
+    let (l, rest) = words.split_at_mut(tri);
+    let (x, rest) = rest.split_at_mut(m);
+    let (y, rest) = rest.split_at_mut(m);
+    let dinv = &mut rest[..m];
+    let at = |r: usize| index[r].to_f64() as usize;
+    cholesky::factorize(
+        l,
+        &mut [],
+        0,
+        m,
+        |r, t| kernel::gaussian(data.state(at(r)), data.state(at(t)), h),
+        |r| kernel::self_similarity::<T>() + lambda * data.costs[at(r)],
+        |_, _| {},
+    )
+    .ok()?;
+    // diag(A⁻¹)_i = ‖L⁻¹e_i‖²: x = L⁻¹e_i is zero above row i.
+    for i in 0..m {
+        let v = T::ONE / l[tri_at(i, i)];
+        x[i] = v;
+        let mut acc = v * v;
+        for r in i + 1..m {
+            let s = cholesky::row_start(r);
+            let row = &l[s..s + r + 1];
+            let v = -cholesky::dot(&row[i..r], &x[i..r]) / row[r];
+            x[r] = v;
+            acc += v * v;
+        }
+        dinv[i] = acc;
+    }
+    let dg = data.dg;
+    let mut err = T::ZERO;
+    for g in 0..dg {
+        let mut sum = T::ZERO;
+        for j in 0..m {
+            sum += data.metas[at(j) * dg + g];
+        }
+        let mean = sum / T::from_usize(m);
+        for (j, yj) in y.iter_mut().enumerate() {
+            *yj = data.metas[at(j) * dg + g] - mean;
+        }
+        // A⁻¹Γ̃ = L⁻ᵀ(L⁻¹Γ̃).
+        cholesky::forward_solve(l, y, None);
+        for r in (0..m).rev() {
+            let s = cholesky::row_start(r);
+            let v = y[r] / l[s + r];
+            y[r] = v;
+            for (yk, &lk) in y[..r].iter_mut().zip(&l[s..s + r]) {
+                *yk -= lk * v;
+            }
+        }
+        for i in 0..m {
+            let r = y[i] / dinv[i];
+            let w = match weights {
+                Weights::InverseCost => T::ONE / data.costs[at(i)],
+                Weights::Uniform => T::ONE,
+            };
+            err += w * r * r;
+        }
+    }
+    err.is_finite().then_some(err)
+}
+
+/// Index of entry (r, c), c ≤ r, of the packed factor.
+fn tri_at(r: usize, c: usize) -> usize {
+    cholesky::row_start(r) + c
+}
+
+/// Checks what [`loo_error`] and [`choose`] share: λ finite and > 0 (`BadConfig`) and the
+/// scratch's length for `data` (`StorageTooSmall`).
+fn check<T: Real>(data: &Samples<'_, T>, lambda: T, scratch: usize) -> Result<(), CrkrError> {
+    if !positive(lambda) {
+        return Err(CrkrError::BadConfig);
+    }
+    if scratch < scratch_len(data.len()) {
+        return Err(CrkrError::StorageTooSmall);
+    }
+    Ok(())
+}
+
+/// The weighted LOO error of CrKR's mean with widths `widths` (one per state dimension, each
+/// finite and > 0) and ridge λ on `data` (see the module docs), using `scratch`
+/// (at least [`scratch_len`]`(data.len())` words). `Ok(None)`: A = K + λC is not numerically
+/// positive definite at `T`, or the error is not finite. Errors: `DimensionMismatch`,
+/// `BadConfig` (a width or λ not finite and > 0), `StorageTooSmall`.
+pub fn loo_error<T: Real>(
+    data: &Samples<'_, T>,
+    widths: &[T],
+    lambda: T,
+    weights: Weights,
+    scratch: &mut [T],
+) -> Result<Option<T>, CrkrError> {
+    if widths.len() != data.ds {
+        return Err(CrkrError::DimensionMismatch);
+    }
+    if !widths.iter().all(|&h| positive(h)) {
+        return Err(CrkrError::BadConfig);
+    }
+    check(data, lambda, scratch.len())?;
+    let (words, index) = split(data.len(), scratch);
+    let m = select(data, index);
+    Ok(loo_at(data, m, widths, lambda, weights, words, index))
+}
+
+/// The candidate over the state ranges `ranges` (one per state dimension, each finite and > 0)
+/// with the smallest weighted LOO error on `data` ([`loo_error`]; ties: the first), or
+/// `Ok(None)` when no candidate gives a finite error (or `data` is empty). Errors: as
+/// [`loo_error`], `DimensionMismatch` for ranges of another length than the states.
+pub fn choose<T: Real>(
+    data: &Samples<'_, T>,
+    ranges: &[T],
+    lambda: T,
+    weights: Weights,
+    scratch: &mut [T],
+) -> Result<Option<Choice<T>>, CrkrError> {
+    let ds = data.ds;
+    if ranges.len() != ds {
+        return Err(CrkrError::DimensionMismatch);
+    }
+    if !ranges.iter().all(|&r| positive(r)) {
+        return Err(CrkrError::BadConfig);
+    }
+    check(data, lambda, scratch.len())?;
+    let m = data.len().min(MAX_SAMPLES);
+    if m == 0 {
+        return Ok(None);
+    }
+    let (words, index) = split(data.len(), scratch);
+    let m = select(data, index);
+    let mut h = [T::ONE; MAX_STATE_DIM];
+    let mut best: Option<Choice<T>> = None;
+    for k in 0..candidate_count(ds) {
+        candidate(ranges, k, &mut h)?;
+        let Some(err) = loo_at(data, m, &h[..ds], lambda, weights, words, index) else {
+            continue;
+        };
+        if best.is_none_or(|b| err < b.error) {
+            best = Some(Choice {
+                widths: h,
+                error: err,
+                candidate: k,
+            });
+        }
+    }
+    Ok(best)
+}
+
+/// The scratch of a choice on `n` samples as (factor and vectors, indices): with
+/// m = min(n, [`MAX_SAMPLES`]), the first m(m + 1)/2 + 3m words and the m after them.
+fn split<T>(n: usize, scratch: &mut [T]) -> (&mut [T], &mut [T]) {
+    let m = n.min(MAX_SAMPLES);
+    let (words, rest) = scratch.split_at_mut(scratch_len(m) - m);
+    (words, &mut rest[..m])
+}
+
+/// When the widths are re-chosen, and what was chosen last (see the module docs): after
+/// `first` episodes, then at 2·`first`, 4·`first`, ... episodes. Episodes are counted by
+/// [`Schedule::observed`], which the caller calls after every observation of the learner
+/// ([`Crkr::observe`], also one not offered to the buffer); the first [`Schedule::skipping`]
+/// observations (a board's demonstrations, which arrive as reports) are not episodes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Schedule<T> {
+    first: u32,
+    ranges: [T; MAX_STATE_DIM],
+    ds: usize,
+    skip: u32,
+    seen: u64,
+    next: u64,
+    chosen: Option<[T; MAX_STATE_DIM]>,
+}
+
+/// Where a [`Schedule`] is (for snapshots): observations still to skip, episodes seen, the
+/// episode count of the next choice, and the widths chosen last (`None` before the first
+/// choice, or while every choice kept the widths).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Position<T> {
+    /// Observations still to skip.
+    pub skip: u32,
+    /// Episodes seen.
+    pub seen: u64,
+    /// Episode count at which the next choice is made.
+    pub next: u64,
+    /// The widths chosen last (the first `state_dim`).
+    pub chosen: Option<[T; MAX_STATE_DIM]>,
+}
+
+/// What one [`Schedule::observed`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Step<T> {
+    /// The observation was one to skip (not an episode).
+    Skipped,
+    /// An episode; no choice due.
+    Counted,
+    /// A choice was due, but fewer than [`MIN_SAMPLES`] samples are held or no candidate gave a
+    /// finite error: the widths stay.
+    Kept,
+    /// A choice was made; the learner now uses these widths.
+    Chose {
+        /// The widths (the first `state_dim`).
+        widths: [T; MAX_STATE_DIM],
+        /// Their weighted LOO error.
+        error: T,
+    },
+}
+
+impl<T: Real> Schedule<T> {
+    /// A schedule whose first choice comes after `first` episodes (1 to [`MAX_FIRST`]) over the
+    /// state ranges `ranges` (1 to [`MAX_STATE_DIM`], each finite and > 0: the candidates'
+    /// units). Errors: `BadConfig`.
+    pub fn new(first: u32, ranges: &[T]) -> Result<Self, CrkrError> {
+        if !(1..=MAX_FIRST).contains(&first)
+            || ranges.is_empty()
+            || ranges.len() > MAX_STATE_DIM
+            || !ranges.iter().all(|&r| positive(r))
+        {
+            return Err(CrkrError::BadConfig);
+        }
+        let mut r = [T::ONE; MAX_STATE_DIM];
+        r[..ranges.len()].copy_from_slice(ranges);
+        Ok(Self {
+            first,
+            ranges: r,
+            ds: ranges.len(),
+            skip: 0,
+            seen: 0,
+            next: u64::from(first),
+            chosen: None,
+        })
+    }
+
+    /// The same schedule, not counting its next `n` observations as episodes.
+    pub fn skipping(mut self, n: u32) -> Self {
+        self.skip = n;
+        self
+    }
+
+    /// Episodes before the first choice.
+    pub fn first(&self) -> u32 {
+        self.first
+    }
+
+    /// The state ranges the candidates are made of (`state_dim` long).
+    pub fn ranges(&self) -> &[T] {
+        &self.ranges[..self.ds]
+    }
+
+    /// Where the schedule is.
+    pub fn position(&self) -> Position<T> {
+        Position {
+            skip: self.skip,
+            seen: self.seen,
+            next: self.next,
+            chosen: self.chosen,
+        }
+    }
+
+    /// The widths chosen last (`state_dim` long), if any.
+    pub fn chosen(&self) -> Option<&[T]> {
+        self.chosen.as_ref().map(|c| &c[..self.ds])
+    }
+
+    /// The schedule at position `p` (from [`Schedule::position`]). Errors (`BadConfig`, the
+    /// schedule unchanged): `seen ≥ next`, a `next` that is not `first`·2^k (or saturated at
+    /// `u64::MAX`), chosen widths not finite and > 0.
+    pub fn resume(&mut self, p: Position<T>) -> Result<(), CrkrError> {
+        let first = u64::from(self.first);
+        let on_schedule = p.next == u64::MAX
+            || (p.next >= first && p.next % first == 0 && (p.next / first).is_power_of_two());
+        let chosen_ok = p
+            .chosen
+            .is_none_or(|c| c[..self.ds].iter().all(|&h| positive(h)));
+        if p.seen >= p.next || !on_schedule || !chosen_ok {
+            return Err(CrkrError::BadConfig);
+        }
+        self.skip = p.skip;
+        self.seen = p.seen;
+        self.next = p.next;
+        self.chosen = p.chosen;
+        Ok(())
+    }
+
+    /// Counts one observation of `crkr` (call it after each [`Crkr::observe`] that succeeded)
+    /// and, when a choice is due, chooses the widths on the samples `crkr` holds
+    /// ([`choose`] with [`Weights::InverseCost`] and the learner's λ) and refactorizes `crkr`
+    /// with them ([`Crkr::set_config`]). `scratch` holds at least
+    /// [`scratch_len`]`(crkr.capacity())` words.
+    ///
+    /// Errors, before anything changed: `StorageTooSmall`, `DimensionMismatch` (a learner of
+    /// another state dimension). After the choice: the errors of [`Crkr::set_config`] (the
+    /// learner then keeps its widths; the schedule has moved on to its next choice).
+    pub fn observed<S: AsRef<[T]> + AsMut<[T]>>(
+        &mut self,
+        crkr: &mut Crkr<T, S>,
+        scratch: &mut [T],
+    ) -> Result<Step<T>, CrkrError> {
+        if scratch.len() < scratch_len(crkr.capacity()) {
+            return Err(CrkrError::StorageTooSmall);
+        }
+        if crkr.state_dim() != self.ds {
+            return Err(CrkrError::DimensionMismatch);
+        }
+        if self.skip > 0 {
+            self.skip -= 1;
+            return Ok(Step::Skipped);
+        }
+        self.seen += 1;
+        if self.seen < self.next {
+            return Ok(Step::Counted);
+        }
+        self.next = self.next.saturating_mul(2);
+        if crkr.len() < MIN_SAMPLES {
+            return Ok(Step::Kept);
+        }
+        let lambda = crkr.config().lambda;
+        let Some(c) = choose(
+            &crkr.samples(),
+            &self.ranges[..self.ds],
+            lambda,
+            Weights::InverseCost,
+            scratch,
+        )?
+        else {
+            return Ok(Step::Kept);
+        };
+        let mut cfg = *crkr.config();
+        cfg.bandwidths[..self.ds].copy_from_slice(&c.widths[..self.ds]);
+        crkr.set_config(cfg)?;
+        self.chosen = Some(c.widths);
+        Ok(Step::Chose {
+            widths: c.widths,
+            error: c.error,
+        })
+    }
+}
