@@ -23,7 +23,12 @@ fn dense_loo(
 ) -> Option<f64> {
     let n = order.len();
     let k = |a: &[f64], b: &[f64]| {
-        let s: f64 = a.iter().zip(b).zip(h).map(|((x, y), w)| ((x - y) / w).powi(2)).sum();
+        let s: f64 = a
+            .iter()
+            .zip(b)
+            .zip(h)
+            .map(|((x, y), w)| ((x - y) / w).powi(2))
+            .sum();
         (-0.5 * s).exp()
     };
     let a = DMatrix::from_fn(n, n, |i, j| {
@@ -35,7 +40,9 @@ fn dense_loo(
     for d in 0..metas[0].len() {
         let mean = order.iter().map(|&p| metas[p][d]).sum::<f64>() / n as f64;
         for i in 0..n {
-            let ai: f64 = (0..n).map(|j| inv[(i, j)] * (metas[order[j]][d] - mean)).sum();
+            let ai: f64 = (0..n)
+                .map(|j| inv[(i, j)] * (metas[order[j]][d] - mean))
+                .sum();
             let r = ai / inv[(i, i)];
             let w = match weights {
                 Weights::InverseCost => 1.0 / costs[order[i]],
@@ -191,7 +198,15 @@ fn candidates_are_the_factor_grid() {
     assert_eq!(candidate_count(4), 8);
     let mut h4 = [0.0; 4];
     candidate(&[1.0, 2.0, 3.0, 4.0], 2, &mut h4).unwrap();
-    assert_eq!(h4, [FACTORS[2], FACTORS[2] * 2.0, FACTORS[2] * 3.0, FACTORS[2] * 4.0]);
+    assert_eq!(
+        h4,
+        [
+            FACTORS[2],
+            FACTORS[2] * 2.0,
+            FACTORS[2] * 3.0,
+            FACTORS[2] * 4.0
+        ]
+    );
     assert_eq!(candidate(&ranges, 64, &mut h), Err(CrkrError::BadConfig));
     assert_eq!(candidate(&[0.0, 1.0], 0, &mut h), Err(CrkrError::BadConfig));
     assert_eq!(

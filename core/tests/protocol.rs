@@ -29,6 +29,11 @@ pub fn all_requests() -> Vec<RequestBody> {
             exploration_scale: big.clone(),
             eviction: Eviction::Cell { width: 1.5 },
             max_age: Some(u32::MAX),
+            widths: Some(WidthSchedule {
+                first: 1000,
+                skip: u16::MAX,
+                ranges: v(&[2.0; MAX_DIM]),
+            }),
         }),
         RequestBody::Configure(LearnerConfig {
             capacity: 128,
@@ -39,6 +44,7 @@ pub fn all_requests() -> Vec<RequestBody> {
             exploration_scale: v(&[1.0, 1.0]),
             eviction: Eviction::LocalWorst { k: 8 },
             max_age: None,
+            widths: None,
         }),
         RequestBody::LoadLimits {
             lo: big.clone(),
@@ -103,6 +109,7 @@ pub fn all_results() -> Vec<Result<Response, WireError>> {
             dmp_dofs: 7,
             dmp_bases: 25,
             max_frame: MAX_FRAME as u16,
+            schedule_capacity: u16::MAX,
         })),
         Ok(Response::Ok),
         Ok(Response::Sampled {
@@ -340,9 +347,20 @@ fn snapshot_format_is_read_from_any_header() {
             exploration_scale: v(&[1.0]),
             eviction: Eviction::Oldest,
             max_age: Some(3),
+            widths: Some(WidthSchedule {
+                first: 200,
+                skip: 1,
+                ranges: v(&[2.0]),
+            }),
         },
         len: 2,
         rng: Rng::new(1),
+        widths: Some(WidthPosition {
+            skip: 0,
+            seen: 5,
+            next: 200,
+            chosen: None,
+        }),
     };
     let mut buf = [0u8; 256];
     let body = postcard::to_slice(&h, &mut buf).unwrap();

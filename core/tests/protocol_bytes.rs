@@ -20,9 +20,9 @@ fn hex(b: &[u8]) -> String {
 }
 
 /// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `03`
-/// (version 3) `00` (no token), then the CRC-32 LE `05 ba eb d5`; COBS turns the zeros into code
+/// (version 4) `00` (no token), then the CRC-32 LE `05 7d 7d 94`; COBS turns the zeros into code
 /// bytes; `00` ends the frame. (Protocol 2's frame was `0201060209d28d1000`: version byte `02`;
-/// protocol 3 before the token `020106039fe28a6700`.) The expected frames of this file were
+/// protocol 3 before the token `020106039fe28a6700`, with it `0201020305baebd5b200`.) The expected frames of this file were
 /// computed independently of the Rust code (a 30-line Python encoder: LEB128 varints, f32 LE,
 /// zlib's CRC-32, COBS).
 #[test]
@@ -34,7 +34,7 @@ fn hello_request_bytes() {
             token: None,
         },
     };
-    assert_eq!(hex(&frame(&req)), "0201020305baebd5b200");
+    assert_eq!(hex(&frame(&req)), "02010204057d7d94fd00");
 }
 
 /// A hello with a token (issue 16): `01` Some, `06` its length, then the bytes of `s3cret`.
@@ -47,7 +47,7 @@ fn hello_with_token_bytes() {
             token: Some(Token::from_slice(b"s3cret").unwrap()),
         },
     };
-    assert_eq!(hex(&frame(&req)), "02010e0301067333637265746014cd6600");
+    assert_eq!(hex(&frame(&req)), "02010e040106733363726574a979ac0200");
 }
 
 /// The server's refusals (issue 16): `Busy` is variant 16 and `Unauthorized` 17 of
@@ -105,12 +105,14 @@ fn error_reply_bytes() {
         seq: SEQ_NONE,
         result: Err(WireError::UnknownVersion { board: VERSION }),
     };
-    // Protocol 2: "0108010302c487a5e500" (the board's version byte was 02).
-    assert_eq!(hex(&frame(&reply)), "010801030352b7a29200");
+    // Protocol 2: "0108010302c487a5e500" (the board's version byte was 02); 3:
+    // "010801030352b7a29200".
+    assert_eq!(hex(&frame(&reply)), "0108010304f122c60c00");
 }
 
 /// New in protocol 3: the configuration has no `state_dim`/`meta_dim` (postcard: capacity
-/// `40`, then the bandwidths vector directly) and ends with `max_age` (`01 3c`: Some(60)).
+/// `40`, then the bandwidths vector directly) and ends with `max_age` (`01 3c`: Some(60));
+/// protocol 4 adds the samples schedule after it (`00`: None).
 #[test]
 fn configure_request_bytes() {
     let req = Request {
@@ -124,12 +126,42 @@ fn configure_request_bytes() {
             exploration_scale: Vector::from_slice(&[3.0, 3.0]).unwrap(),
             eviction: Eviction::Cell { width: 0.5 },
             max_age: Some(60),
+            widths: None,
         }),
     };
     assert_eq!(
         hex(&frame(&req)),
-        "050c0140020101023f0103a03f0101023f0301020103803f01042041020103404001044040030101083f\
-         013c181ea89800"
+        "050c0140020101023f0103a03f0101023f0301020103803f01042041020103404001044040030101043f\
+         013c05c5dff6c100"
+    );
+}
+
+/// New in protocol 4: the samples schedule at the end of the configuration (`01`: Some,
+/// first `c8 01` = 200 as a varint, skip `01`, then the ranges vector `02` + two f32).
+#[test]
+fn configure_with_a_schedule_bytes() {
+    let req = Request {
+        seq: 12,
+        body: RequestBody::Configure(LearnerConfig {
+            capacity: 100,
+            bandwidths: Vector::from_slice(&[0.3, 0.3]).unwrap(),
+            lambda: 0.5,
+            variance: Variance::Text,
+            prior_mean: None,
+            exploration_scale: Vector::from_slice(&[3.0, 3.0]).unwrap(),
+            eviction: Eviction::Cell { width: 0.5 },
+            max_age: None,
+            widths: Some(WidthSchedule {
+                first: 200,
+                skip: 1,
+                ranges: Vector::from_slice(&[2.0, 1.0]).unwrap(),
+            }),
+        }),
+    };
+    assert_eq!(
+        hex(&frame(&req)),
+        "0d0c0164029a99993e9a99993e0101023f0102020103404001044040030101023f0601c8010102010102400107\
+         803f286d5d0f00"
     );
 }
 

@@ -17,7 +17,7 @@
 pub mod handler;
 pub mod serve;
 
-pub use handler::{Handler, HandlerError};
+pub use handler::{Handler, HandlerError, SCHEDULE_CAPACITY};
 #[cfg(feature = "async")]
 pub use serve::serve_async;
 pub use serve::{serve, LinkStats};

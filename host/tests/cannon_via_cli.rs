@@ -1,8 +1,9 @@
 //! `metaprim cannon --via ...`: the CrKR policy on a board behind a link writes the same files as
-//! the in-process f32 learner with the same seed and the same widths (`--bandwidths-from
-//! optimum`, a board's default: it cannot change its widths during a run), over a clean and a
-//! faulty loopback, over TCP (a `metaprim link serve` board) and under QEMU; bad
-//! `--via`/`--link-faults` input exits 2.
+//! the in-process f32 learner with the same seed and the same options, the default ones
+//! included (the kernel widths re-chosen from the samples at shot 200, 400, ...: the board runs
+//! the core's schedule), over a clean and a faulty loopback, over TCP (a `metaprim link serve`
+//! board) and under QEMU; bad `--via`/`--link-faults` input, and a capacity above the board's
+//! schedule capacity, exit 2.
 
 mod common;
 
@@ -45,12 +46,7 @@ fn resends(stderr: &str) -> u64 {
 #[test]
 fn loopback_equals_in_process_f32_clean_and_faulty() {
     let (f32_dir, clean, faulty) = (tmp("via-f32"), tmp("via-loop"), tmp("via-faulty"));
-    cannon(
-        &f32_dir,
-        "2",
-        "400",
-        &["--scalar", "f32", "--bandwidths-from", "optimum"],
-    );
+    cannon(&f32_dir, "2", "400", &["--scalar", "f32"]);
     let e = cannon(&clean, "2", "400", &["--via", "loopback"]);
     assert_eq!(resends(&e), 0);
     assert!(e.contains(", 0 clamped"), "{e}");
@@ -77,12 +73,7 @@ fn tcp_board_equals_in_process_f32() {
     let board = serve();
     let via = format!("tcp:127.0.0.1:{}", board.port);
     let (f32_dir, tcp, faulty) = (tmp("tcp-f32"), tmp("tcp"), tmp("tcp-faulty"));
-    cannon(
-        &f32_dir,
-        "2",
-        "200",
-        &["--scalar", "f32", "--bandwidths-from", "optimum"],
-    );
+    cannon(&f32_dir, "2", "200", &["--scalar", "f32"]);
     // Two runs take the one board in turn.
     cannon(&tcp, "2", "200", &["--via", &via]);
     assert_same_files(&f32_dir, &tcp);
@@ -94,12 +85,7 @@ fn tcp_board_equals_in_process_f32() {
     );
     assert!(resends(&e) > 0, "{e}");
     let one = tmp("tcp-f32-one");
-    cannon(
-        &one,
-        "1",
-        "100",
-        &["--scalar", "f32", "--bandwidths-from", "optimum"],
-    );
+    cannon(&one, "1", "100", &["--scalar", "f32"]);
     assert_same_files(&one, &faulty);
     // `link check` over the same board.
     let o = metaprim(&["link", "check", "--via", &via, "--count", "50"]);
@@ -136,12 +122,7 @@ fn qemu_board_equals_in_process_f32() {
         return;
     }
     let (f32_dir, q) = (tmp("qemu-f32"), tmp("qemu"));
-    cannon(
-        &f32_dir,
-        "1",
-        "300",
-        &["--scalar", "f32", "--bandwidths-from", "optimum"],
-    );
+    cannon(&f32_dir, "1", "300", &["--scalar", "f32"]);
     let e = cannon(&q, "1", "300", &["--via", "qemu", "--link-faults", "0.05"]);
     assert!(resends(&e) > 0, "{e}");
     assert_same_files(&f32_dir, &q);
@@ -164,6 +145,7 @@ fn bad_link_input_exits_2_with_a_message() {
         vec!["cannon", "--via", "loopback", "--algo", "rwr"],
         vec!["cannon", "--via", "loopback", "--scalar", "f64"],
         vec!["cannon", "--via", "qemu", "--capacity", "1000"],
+        vec!["cannon", "--via", "loopback", "--capacity", "113"],
         vec![
             "cannon",
             "--via",

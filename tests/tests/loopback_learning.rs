@@ -157,6 +157,7 @@ fn a_board_with_a_forgetting_window_equals_the_in_process_learner() {
         &opts,
         core::slice::from_ref(&init),
         task.meta_limits(),
+        task.state_bounds(),
         seed,
     )
     .unwrap();

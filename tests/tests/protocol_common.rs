@@ -22,6 +22,7 @@ pub fn config(capacity: u16, eviction: Eviction) -> LearnerConfig {
         exploration_scale: v(&[1.0, 1.0]),
         eviction,
         max_age: None,
+        widths: None,
     }
 }
 

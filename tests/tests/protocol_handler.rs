@@ -448,7 +448,39 @@ fn handed_out_meta_parameters_are_clamped() {
 fn snapshot_restore_predicts_bit_identically() {
     let mut a = ready_client(24, Eviction::LocalWorst { k: 4 });
     let mut rng = Rng::new(11);
-    for _ in 0..60 {
+    run_episodes(&mut a, &mut rng, 60);
+    let snap = a.snapshot().unwrap();
+    let mut b = ready_client(8, Eviction::Oldest);
+    assert_eq!(b.restore(&snap).unwrap(), 24);
+    assert_eq!(
+        b.snapshot().unwrap(),
+        snap,
+        "restored board snapshots to the same bytes"
+    );
+    same_predictions(&mut a, &mut b, 200);
+    // A corrupted snapshot is refused (CRC), and the board stays usable.
+    let mut bad = snap.clone();
+    let mid = bad.len() / 2;
+    bad[mid] ^= 1;
+    let mut c = ready_client(8, Eviction::Oldest);
+    let r = c.restore(&bad);
+    assert!(
+        matches!(r, Err(ClientError::Board(WireError::CrcMismatch))),
+        "{r:?}"
+    );
+    assert!(c
+        .call(RequestBody::Configure(config(8, Eviction::Oldest)))
+        .is_ok());
+}
+
+/// `n` sample-and-report episodes on the toy task, the host's stream `rng` driving the states
+/// and the board's draws.
+fn run_episodes<T: metaprim_host::link::Transport>(
+    a: &mut metaprim_host::link::Client<T>,
+    rng: &mut Rng,
+    n: usize,
+) {
+    for _ in 0..n {
         let s = [rng.uniform(1.0f32, 3.0), rng.uniform(0.0f32, 1.0)];
         let meta = match a
             .call(RequestBody::Sample {
@@ -460,7 +492,7 @@ fn snapshot_restore_predicts_bit_identically() {
             Response::Sampled {
                 meta, rng: Some(r), ..
             } => {
-                rng = r;
+                *rng = r;
                 meta
             }
             other => panic!("{other:?}"),
@@ -474,16 +506,16 @@ fn snapshot_restore_predicts_bit_identically() {
             Err(e) => panic!("{e}"),
         }
     }
-    let snap = a.snapshot().unwrap();
-    let mut b = ready_client(8, Eviction::Oldest);
-    assert_eq!(b.restore(&snap).unwrap(), 24);
-    assert_eq!(
-        b.snapshot().unwrap(),
-        snap,
-        "restored board snapshots to the same bytes"
-    );
+}
+
+/// Two boards predict bit-identically at `n` probe states, and their own random streams agree.
+fn same_predictions<T: metaprim_host::link::Transport>(
+    a: &mut metaprim_host::link::Client<T>,
+    b: &mut metaprim_host::link::Client<T>,
+    n: usize,
+) {
     let mut probe = Rng::new(99);
-    for _ in 0..200 {
+    for _ in 0..n {
         let s = v(&[probe.uniform(0.5f32, 3.5), probe.uniform(-0.5f32, 1.5)]);
         let pa = a.call(RequestBody::Predict { state: s.clone() }).unwrap();
         let pb = b.call(RequestBody::Predict { state: s.clone() }).unwrap();
@@ -520,19 +552,58 @@ fn snapshot_restore_predicts_bit_identically() {
             .unwrap()
         );
     }
-    // A corrupted snapshot is refused (CRC), and the board stays usable.
-    let mut bad = snap.clone();
-    let mid = bad.len() / 2;
-    bad[mid] ^= 1;
-    let mut c = ready_client(8, Eviction::Oldest);
-    let r = c.restore(&bad);
-    assert!(
-        matches!(r, Err(ClientError::Board(WireError::CrcMismatch))),
-        "{r:?}"
+}
+
+/// The samples schedule on the board (protocol 4): refused above the board's schedule
+/// capacity; its position and chosen widths survive a snapshot and restore, so both boards
+/// then choose alike at the next due episode.
+#[test]
+fn the_samples_schedule_survives_a_snapshot() {
+    let mut a = ready_client(8, Eviction::Oldest);
+    let caps = a.hello().unwrap();
+    assert_eq!(
+        usize::from(caps.schedule_capacity),
+        metaprim_firmware::SCHEDULE_CAPACITY
     );
-    assert!(c
-        .call(RequestBody::Configure(config(8, Eviction::Oldest)))
-        .is_ok());
+    let scheduled = |capacity: u16| LearnerConfig {
+        widths: Some(WidthSchedule {
+            first: 20,
+            skip: 0,
+            ranges: v(&[2.0, 1.0]),
+        }),
+        ..config(capacity, Eviction::LocalWorst { k: 4 })
+    };
+    let over = caps.schedule_capacity + 1;
+    assert!(matches!(
+        a.call(RequestBody::Configure(scheduled(over))),
+        Err(ClientError::Board(WireError::BadConfig))
+    ));
+    let mut bad = scheduled(24);
+    bad.widths.as_mut().unwrap().ranges = v(&[2.0]);
+    assert!(matches!(
+        a.call(RequestBody::Configure(bad)),
+        Err(ClientError::Board(WireError::WrongDims))
+    ));
+    a.call(RequestBody::Configure(scheduled(24))).unwrap();
+    a.call(RequestBody::LoadLimits {
+        lo: v(&[-100.0, -100.0]),
+        hi: v(&[100.0, 100.0]),
+    })
+    .unwrap();
+    let mut rng = Rng::new(11);
+    // Choices at 20 and 40 episodes; the snapshot at 50.
+    run_episodes(&mut a, &mut rng, 50);
+    let snap = a.snapshot().unwrap();
+    let mut b = ready_client(8, Eviction::Oldest);
+    assert_eq!(b.restore(&snap).unwrap(), 24);
+    assert_eq!(b.snapshot().unwrap(), snap);
+    same_predictions(&mut a, &mut b, 20);
+    // Both take the choice at 80 episodes.
+    let mut rb = rng.clone();
+    run_episodes(&mut a, &mut rng, 35);
+    run_episodes(&mut b, &mut rb, 35);
+    same_predictions(&mut a, &mut b, 20);
+    assert_eq!(a.snapshot().unwrap(), b.snapshot().unwrap());
 }
 
 #[test]

@@ -13,7 +13,8 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use metaprim_core::protocol::{
-    endpoints, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WireError,
+    endpoints, Eviction, LearnerConfig, RequestBody, Response, Variance, Vector, WidthSchedule,
+    WireError,
 };
 use metaprim_core::Rng;
 use metaprim_host::link::qemu::{self, BuildOptions, Machine, QemuBoard, QemuOptions};
@@ -151,6 +152,7 @@ fn config() -> LearnerConfig {
         exploration_scale: v(&[1.0, 1.0]),
         eviction: Eviction::LocalWorst { k: 8 },
         max_age: None,
+        widths: None,
     }
 }
 
@@ -456,29 +458,7 @@ on_both_boards!(
 /// Drives `machine`'s `diag` image: configure with `eviction`, fill 128 samples, `episodes`
 /// sample-and-report episodes; with `extras` also predict, stats, snapshot and restore.
 fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: bool) {
-    assert!(qemu::qemu_available(), "qemu-system-arm is not installed");
-    let opts = BuildOptions {
-        features: vec!["diag".into()],
-        target_dir: Some(qemu::workspace_root().join("target").join("fw-diag")),
-        machine,
-    };
-    let diag_image = qemu::build_image(&opts).unwrap_or_else(|e| panic!("{e}"));
-    let mut q = QemuOptions::for_machine(machine, diag_image);
-    q.extra_args = vec!["-icount".into(), "shift=0".into()];
-    q.boot_timeout = Duration::from_secs(120);
-    let board = QemuBoard::boot(&q).unwrap_or_else(|e| panic!("boot: {e}"));
-    board
-        .set_read_timeout(Some(Duration::from_millis(20)))
-        .unwrap();
-    let mut c = Client::new(
-        board,
-        ClientConfig {
-            timeout: Duration::from_secs(10),
-            retries: 0,
-            min_timeout: Duration::from_secs(10),
-            ..ClientConfig::default()
-        },
-    );
+    let mut c = diag_client(machine, Duration::from_secs(10));
     let mut labels: Vec<&'static str> = Vec::new();
     let mut call = |c: &mut Client<QemuBoard>, label: &'static str, body: RequestBody| {
         labels.push(label);
@@ -505,6 +485,7 @@ fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: 
             exploration_scale: v(&[1.0; 15]),
             eviction,
             max_age: None,
+            widths: None,
         }),
     );
     call(
@@ -571,34 +552,9 @@ fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: 
         0,
         "no resends, so lines and requests pair up"
     );
-    // The board prints a request's line after sending its reply: give the last one time.
-    std::thread::sleep(Duration::from_millis(500));
-    let out = c.into_inner().shutdown();
     println!("board {machine}");
-    // The image's calibration: a loop of 2N + 1 instructions took T ticks.
-    let per_tick = out
-        .lines()
-        .find_map(|l| {
-            let rest = l.strip_prefix("diag calib iterations=")?;
-            let (n, t) = rest.split_once(" ticks=")?;
-            Some((2.0 * n.parse::<f64>().ok()? + 1.0) / t.trim().parse::<f64>().ok()?)
-        })
-        .expect("the diag image prints its calibration");
+    let (per_tick, reqs) = diag_requests(c);
     let instr = |ticks: u32| (f64::from(ticks) * per_tick).round() as u64;
-    let mut reqs: Vec<(u32, usize)> = Vec::new();
-    for line in out.lines() {
-        if line.starts_with("diag req=") {
-            let field = |k: &str| -> usize {
-                line.split_whitespace()
-                    .find_map(|f| f.strip_prefix(k))
-                    .and_then(|x| x.parse().ok())
-                    .unwrap()
-            };
-            reqs.push((field("ticks=") as u32, field("stack_peak=")));
-        } else {
-            println!("{line}");
-        }
-    }
     assert_eq!(reqs.len(), labels.len(), "one diag line per request");
     let mut kinds: Vec<&str> = Vec::new();
     for l in &labels {
@@ -643,6 +599,118 @@ fn measure_board(machine: Machine, eviction: Eviction, episodes: usize, extras: 
         "serving stack peak (after the boot benchmarks, incl. diag formatting) {} bytes",
         reqs.iter().map(|r| r.1).max().unwrap()
     );
+}
+
+/// A client over `machine`'s `diag` image booted with `-icount shift=0`, no resends, each
+/// request given `timeout`.
+fn diag_client(machine: Machine, timeout: Duration) -> Client<QemuBoard> {
+    assert!(qemu::qemu_available(), "qemu-system-arm is not installed");
+    let opts = BuildOptions {
+        features: vec!["diag".into()],
+        target_dir: Some(qemu::workspace_root().join("target").join("fw-diag")),
+        machine,
+    };
+    let diag_image = qemu::build_image(&opts).unwrap_or_else(|e| panic!("{e}"));
+    let mut q = QemuOptions::for_machine(machine, diag_image);
+    q.extra_args = vec!["-icount".into(), "shift=0".into()];
+    q.boot_timeout = Duration::from_secs(120);
+    let board = QemuBoard::boot(&q).unwrap_or_else(|e| panic!("boot: {e}"));
+    board
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    Client::new(
+        board,
+        ClientConfig {
+            timeout,
+            retries: 0,
+            min_timeout: timeout,
+            ..ClientConfig::default()
+        },
+    )
+}
+
+/// Shuts the `diag` board down and reads its printout: the instructions per SysTick tick (the
+/// image's calibration: a loop of 2N + 1 instructions took T ticks) and, per request, its ticks
+/// and the stack peak. Other lines are printed.
+fn diag_requests(c: Client<QemuBoard>) -> (f64, Vec<(u32, usize)>) {
+    // The board prints a request's line after sending its reply: give the last one time.
+    std::thread::sleep(Duration::from_millis(500));
+    let out = c.into_inner().shutdown();
+    let per_tick = out
+        .lines()
+        .find_map(|l| {
+            let rest = l.strip_prefix("diag calib iterations=")?;
+            let (n, t) = rest.split_once(" ticks=")?;
+            Some((2.0 * n.parse::<f64>().ok()? + 1.0) / t.trim().parse::<f64>().ok()?)
+        })
+        .expect("the diag image prints its calibration");
+    let mut reqs: Vec<(u32, usize)> = Vec::new();
+    for line in out.lines() {
+        if line.starts_with("diag req=") {
+            let field = |k: &str| -> usize {
+                line.split_whitespace()
+                    .find_map(|f| f.strip_prefix(k))
+                    .and_then(|x| x.parse().ok())
+                    .unwrap()
+            };
+            reqs.push((field("ticks=") as u32, field("stack_peak=")));
+        } else {
+            println!("{line}");
+        }
+    }
+    (per_tick, reqs)
+}
+
+/// The samples schedule's step on the board (protocol 4) at the largest capacity it allows
+/// (`SCHEDULE_CAPACITY`, 112), the cannon's dimensions (ds 2: 64 candidates) and ds 3 (512
+/// candidates, the most): 111 reports fill the buffer, the 112th takes the choice. Prints the
+/// instructions of that report (the LOO over every candidate and the refactorization) against
+/// an ordinary append. mps2-an386 only: its SysTick (25 MHz, 40 instructions a tick) wraps
+/// after 671 M instructions, the netduinoplus2's (168 MHz) after 100 M.
+#[test]
+#[ignore = "measurement: prints the instructions of a samples-schedule step on the board"]
+fn measure_board_schedule_step_under_icount() {
+    let cap = metaprim_firmware::SCHEDULE_CAPACITY;
+    for ds in [2usize, 3] {
+        let mut c = diag_client(Machine::Mps2An386, Duration::from_secs(600));
+        c.hello().unwrap();
+        c.call(RequestBody::Configure(LearnerConfig {
+            capacity: cap as u16,
+            bandwidths: v(&vec![0.3; ds]),
+            widths: Some(WidthSchedule {
+                first: cap as u32,
+                skip: 0,
+                ranges: v(&vec![2.0; ds]),
+            }),
+            ..config()
+        }))
+        .unwrap();
+        let mut rng = Rng::new(7);
+        let mut chose = None;
+        for _ in 0..cap {
+            let state: Vec<f32> = (0..ds).map(|_| rng.uniform(0.0f32, 2.0)).collect();
+            let meta = [state[0].sin() + 5.0, state[1] + 0.8];
+            let cost = rng.uniform(0.1f32, 1.1);
+            let r = c.call(RequestBody::Report {
+                state: v(&state),
+                meta: v(&meta),
+                cost,
+            });
+            assert!(r.is_ok(), "{r:?}");
+            chose = Some(r);
+        }
+        assert!(chose.is_some());
+        let (per_tick, reqs) = diag_requests(c);
+        assert_eq!(reqs.len(), cap + 2, "hello, configure, the reports");
+        let instr = |t: u32| (f64::from(t) * per_tick).round() as u64;
+        let append = reqs[cap].0;
+        let step = reqs[cap + 1].0;
+        println!(
+            "schedule step mps2-an386 cap {cap} ds {ds} dg 2: the choosing Report {} instructions ({step} ticks); the append before it {} ({append} ticks)",
+            instr(step),
+            instr(append)
+        );
+    }
 }
 
 /// Round-trip latency over the emulated UART (plain image, no icount): 1000 `Stats` requests

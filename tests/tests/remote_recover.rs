@@ -31,6 +31,7 @@ fn learner(seed: u64) -> RemoteCrkr {
         &opts(),
         core::slice::from_ref(&init),
         task.meta_limits(),
+        task.state_bounds(),
         seed,
     )
     .unwrap()

@@ -3,8 +3,9 @@
 //! host's remote learner and the host's in-process learner all go through these, so the two
 //! sides cannot map a policy differently.
 
-use super::{Eviction, LearnerConfig, Variance, WireError};
-use crate::crkr::{self, CrkrError};
+use super::{Eviction, LearnerConfig, Variance, Vector, WidthPosition, WireError};
+use crate::crkr::widths::{Position, Schedule};
+use crate::crkr::{self, CrkrError, MAX_STATE_DIM};
 use crate::Real;
 
 /// The wire form of a variance mode.
@@ -108,6 +109,55 @@ pub fn to_core_config(c: &LearnerConfig) -> Result<crkr::Config<f32>, WireError>
         .with_variance(variance_from_wire(c.variance))
         .with_eviction(eviction_from_wire(c.eviction))
         .with_max_age(c.max_age))
+}
+
+/// The core's samples schedule of a wire configuration (`None` without one), its ranges checked
+/// against the state dimension (`WrongDims`) and by [`Schedule::new`] (`BadConfig`).
+pub fn schedule_of(c: &LearnerConfig) -> Result<Option<Schedule<f32>>, WireError> {
+    let Some(w) = &c.widths else {
+        return Ok(None);
+    };
+    if w.ranges.len() != c.state_dim() {
+        return Err(WireError::WrongDims);
+    }
+    finite(&w.ranges)?;
+    let s = Schedule::new(w.first, &w.ranges).map_err(crkr_error_to_wire)?;
+    Ok(Some(s.skipping(u32::from(w.skip))))
+}
+
+/// The wire form of a schedule's position.
+pub fn position_to_wire(s: &Schedule<f32>) -> WidthPosition {
+    let p = s.position();
+    WidthPosition {
+        skip: p.skip,
+        seen: p.seen,
+        next: p.next,
+        chosen: s.chosen().and_then(|c| Vector::from_slice(c).ok()),
+    }
+}
+
+/// Puts `s` at the wire position `p` (checked by [`Schedule::resume`]: `BadConfig`; chosen
+/// widths of another length than the ranges: `WrongDims`, non-finite: `NotFinite`).
+pub fn resume_from_wire(s: &mut Schedule<f32>, p: &WidthPosition) -> Result<(), WireError> {
+    let chosen = match &p.chosen {
+        Some(c) => {
+            if c.len() != s.ranges().len() {
+                return Err(WireError::WrongDims);
+            }
+            finite(c)?;
+            let mut h = [1.0f32; MAX_STATE_DIM];
+            h[..c.len()].copy_from_slice(c);
+            Some(h)
+        }
+        None => None,
+    };
+    s.resume(Position {
+        skip: p.skip,
+        seen: p.seen,
+        next: p.next,
+        chosen,
+    })
+    .map_err(crkr_error_to_wire)
 }
 
 /// The learner's capacity and dimensions a wire configuration asks for (the dimensions are the

@@ -73,7 +73,8 @@ pub enum RequestBody {
     },
     /// Reports an episode's outcome offered to the buffer: one observation of the core's
     /// `Crkr::observe` (the forgetting window ages the samples, then the learner inserts
-    /// (s, γ, c), Algorithm 1's update). Answered with [`Response::Reported`], or
+    /// (s, γ, c), Algorithm 1's update), then one step of the samples schedule if configured
+    /// ([`LearnerConfig::widths`]; at a choice this request takes the LOO's time). Answered with [`Response::Reported`], or
     /// [`WireError::Refused`] when the buffer's eviction policy rejects the sample (the
     /// observation still counted).
     Report {
@@ -142,8 +143,9 @@ pub enum RequestBody {
     /// An observation the host's acceptance rule did not offer to the buffer (e.g. a shot out
     /// of range): it advances the learner's observation clock and applies the forgetting
     /// window ([`LearnerConfig::max_age`]) without a sample, as the in-process learner does.
-    /// Answered with [`Response::Ticked`]. A host without a window may skip it (it would change
-    /// nothing the host can see).
+    /// Answered with [`Response::Ticked`]. It is also a step of the samples schedule
+    /// ([`LearnerConfig::widths`]). A host with neither a window nor a schedule may skip it (it
+    /// would change nothing the host can see).
     Tick,
 }
 
@@ -360,6 +362,9 @@ pub struct Capabilities {
     pub dmp_bases: u8,
     /// Its [`MAX_FRAME`](super::MAX_FRAME).
     pub max_frame: u16,
+    /// Largest buffer capacity for which it runs the samples schedule
+    /// ([`LearnerConfig::widths`]; its scratch is sized for this many samples); 0: none.
+    pub schedule_capacity: u16,
 }
 
 /// Which predictive variance the learner uses (paper sec. 2.3; mirrors the core's CrKR enum).
@@ -414,6 +419,25 @@ pub struct LearnerConfig {
     /// than this many observations ([`RequestBody::Report`] or [`RequestBody::Tick`]) ago are
     /// removed before the next one, keeping at least one. `None`: no window.
     pub max_age: Option<u32>,
+    /// The samples schedule (the core's [`crate::crkr::widths::Schedule`]): the board
+    /// re-chooses `bandwidths` from its own samples during the run, exactly as the host's
+    /// in-process learner does. `None`: the bandwidths stay. Needs a capacity of at most the
+    /// board's [`Capabilities::schedule_capacity`] (else [`WireError::BadConfig`]).
+    pub widths: Option<WidthSchedule>,
+}
+
+/// The samples schedule's settings on the wire (see [`crate::crkr::widths`]): the candidates
+/// are the core's factors times `ranges`, so only the ranges travel.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WidthSchedule {
+    /// Episodes before the first choice (1 to [`crate::crkr::widths::MAX_FIRST`]); later
+    /// choices at twice, four times, ... that count.
+    pub first: u32,
+    /// Observations before the episodes start (the demonstrations, which arrive as
+    /// [`RequestBody::Report`]s but are not episodes of the schedule).
+    pub skip: u16,
+    /// State range (high − low) per state dimension, each finite and > 0, `state_dim` long.
+    pub ranges: Vector,
 }
 
 impl LearnerConfig {

@@ -50,7 +50,7 @@ pub mod snapshot;
 
 pub use frame::{decode, decode_with_crc, encode, FrameDecoder, FrameError};
 pub use messages::*;
-pub use snapshot::{snapshot_format, SnapshotHeader, SNAPSHOT_FORMAT};
+pub use snapshot::{snapshot_format, SnapshotHeader, WidthPosition, SNAPSHOT_FORMAT};
 
 /// Protocol version exchanged in the hello handshake. A board refuses every other version with
 /// [`WireError::UnknownVersion`].
@@ -61,8 +61,11 @@ pub use snapshot::{snapshot_format, SnapshotHeader, SNAPSHOT_FORMAT};
 /// `bandwidths`/`exploration_scale`), `Reported` gains `forgotten`, new `Tick`/`Ticked`, and
 /// snapshots start with a format number ([`SNAPSHOT_FORMAT`], refused otherwise with
 /// [`WireError::IncompatibleSnapshot`]). Still 3 (unreleased): `Hello` gains the session
-/// `token`, `WireError` gains `Busy` and `Unauthorized` (issue 16).
-pub const VERSION: u16 = 3;
+/// `token`, `WireError` gains `Busy` and `Unauthorized` (issue 16). 4 = the samples schedule on
+/// the board: `LearnerConfig` gains `widths` ([`WidthSchedule`]: the core's
+/// [`crate::crkr::widths`] re-chooses the kernel widths during a run), `Capabilities` gains
+/// `schedule_capacity`, and snapshots (format 4) carry the schedule's position and chosen widths.
+pub const VERSION: u16 = 4;
 
 /// Largest frame on the wire in bytes, delimiter included. Receivers discard longer frames
 /// (reported as [`FrameError::TooLong`]).

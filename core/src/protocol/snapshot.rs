@@ -10,14 +10,15 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::LearnerConfig;
+use super::{LearnerConfig, Vector};
 use crate::rng::Rng;
 
 /// Format number of the snapshots this code writes and reads. Formats 1 and 2 are the snapshots
 /// of protocol versions 1 and 2, whose header began with the protocol version and had no
 /// format field (so [`snapshot_format`] reads them as formats 1 and 2); format 3 added the field
-/// and the window's words in the storage (protocol 3).
-pub const SNAPSHOT_FORMAT: u16 = 3;
+/// and the window's words in the storage (protocol 3); format 4 added the samples schedule's
+/// position ([`SnapshotHeader::widths`], protocol 4).
+pub const SNAPSHOT_FORMAT: u16 = 4;
 
 /// The first part of a snapshot: everything besides the storage words needed to rebuild the
 /// learner.
@@ -33,6 +34,24 @@ pub struct SnapshotHeader {
     pub len: u16,
     /// The board's own random source.
     pub rng: Rng,
+    /// Where the samples schedule is, if the configuration has one
+    /// ([`LearnerConfig::widths`](super::LearnerConfig)).
+    pub widths: Option<WidthPosition>,
+}
+
+/// A samples schedule's position in a snapshot (the core's
+/// [`crate::crkr::widths::Position`]). The storage words were factorised with `chosen` when
+/// it is given, else with the configuration's bandwidths.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WidthPosition {
+    /// Observations still to skip.
+    pub skip: u32,
+    /// Episodes seen.
+    pub seen: u64,
+    /// Episode count of the next choice.
+    pub next: u64,
+    /// The widths chosen last (`state_dim` long), if any.
+    pub chosen: Option<Vector>,
 }
 
 /// The (format, protocol version) a snapshot says it has. `None` if the bytes are too short or

@@ -63,6 +63,7 @@ fuzz_target!(|data: &[u8]| {
             exploration_scale: v(&[1.0]),
             eviction: Eviction::LocalWorst { k: 2 },
             max_age: None,
+            widths: None,
         }),
         RequestBody::LoadLimits {
             lo: v(&[0.05]),

@@ -2,7 +2,9 @@
 //! report an observation and tick (the core's `Crkr::observe`, forgetting window included).
 
 use metaprim_core::crkr::{self, Crkr};
-use metaprim_core::protocol::convert::{crkr_error_to_wire as map_crkr, dims_of, to_core_config};
+use metaprim_core::protocol::convert::{
+    crkr_error_to_wire as map_crkr, dims_of, schedule_of, to_core_config,
+};
 use metaprim_core::protocol::{Insertion, LearnerConfig, Response, Vector, WireError, MAX_DIM};
 use metaprim_core::Rng;
 use metaprim_robots::Limits;
@@ -24,6 +26,7 @@ impl<'a> Handler<'a> {
     pub(super) fn configure(&mut self, c: LearnerConfig) -> Result<Response, WireError> {
         self.check_config_dims(&c)?;
         let cfg = to_core_config(&c)?;
+        let schedule = self.schedule_of(&c)?;
         let storage = self.take_storage();
         let dg = c.meta_dim();
         match Crkr::new(storage, dims_of(&c), cfg) {
@@ -32,6 +35,7 @@ impl<'a> Handler<'a> {
                     self.limits = None;
                 }
                 self.slot = Slot::Ready(l, c);
+                self.schedule = schedule;
                 Ok(Response::Ok)
             }
             Err((e, storage)) => {
@@ -39,6 +43,28 @@ impl<'a> Handler<'a> {
                 Err(map_crkr(e))
             }
         }
+    }
+
+    /// The samples schedule of a configuration, refused (`BadConfig`) above the board's
+    /// schedule capacity.
+    pub(super) fn schedule_of(
+        &self,
+        c: &LearnerConfig,
+    ) -> Result<Option<crkr::widths::Schedule<f32>>, WireError> {
+        let s = schedule_of(c)?;
+        if s.is_some() && usize::from(c.capacity) > Self::schedule_capacity(self.capacity) {
+            return Err(WireError::BadConfig);
+        }
+        Ok(s)
+    }
+
+    /// One step of the samples schedule after an observation, if one is configured (at a
+    /// choice: the leave-one-out over every candidate and a refactorization).
+    fn schedule_step(&mut self) -> Result<(), WireError> {
+        let (Slot::Ready(l, _), Some(s)) = (&mut self.slot, &mut self.schedule) else {
+            return Ok(());
+        };
+        s.observed(l, self.scratch).map(|_| ()).map_err(map_crkr)
     }
 
     pub(super) fn meta_dim(&self) -> Option<usize> {
@@ -157,11 +183,14 @@ impl<'a> Handler<'a> {
         if cost <= 0.0 {
             return Err(WireError::NonPositiveCost);
         }
-        let l = self.learner()?;
         // The core's observation step, as the host's in-process learner takes it (forgetting
-        // window, then the insertion).
-        let obs = l.observe(Some((state, meta, cost))).map_err(map_crkr)?;
-        let len = l.len() as u16;
+        // window, then the insertion), then the samples schedule's.
+        let obs = self
+            .learner()?
+            .observe(Some((state, meta, cost)))
+            .map_err(map_crkr)?;
+        self.schedule_step()?;
+        let len = self.learner()?.len() as u16;
         let forgotten = obs.forgotten as u16;
         self.reports = self.reports.wrapping_add(1);
         match obs.insertion.unwrap_or(crkr::Insertion::Rejected) {
@@ -183,11 +212,11 @@ impl<'a> Handler<'a> {
 
     /// An observation not offered to the buffer: the core's `observe(None)`.
     pub(super) fn tick(&mut self) -> Result<Response, WireError> {
-        let l = self.learner()?;
-        let obs = l.observe(None).map_err(map_crkr)?;
+        let obs = self.learner()?.observe(None).map_err(map_crkr)?;
+        self.schedule_step()?;
         Ok(Response::Ticked {
             forgotten: obs.forgotten as u16,
-            len: l.len() as u16,
+            len: self.learner()?.len() as u16,
         })
     }
 }

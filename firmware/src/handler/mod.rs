@@ -17,6 +17,14 @@
 //!   or runs is clamped to the loaded limits ([`metaprim_robots::Limits::clamp`]), and the reply
 //!   says whether it clamped. Without limits those requests answer [`WireError::NotConfigured`].
 //!
+//! The samples schedule ([`LearnerConfig::widths`], the core's [`crkr::widths`]): after each
+//! observation (`Report`, `Tick`) the handler takes one step of it, so the board re-chooses its
+//! kernel widths with the code and at the episodes of the host's in-process learner. Its
+//! scratch is part of the caller's storage ([`Handler::storage_len`]), sized for at most
+//! [`SCHEDULE_CAPACITY`] samples; a configuration with a schedule and a larger capacity is
+//! refused ([`WireError::BadConfig`]; the board says its limit in
+//! [`Capabilities::schedule_capacity`]).
+//!
 //! Snapshot format ([`metaprim_core::protocol::snapshot`]): `u16` header length, the
 //! postcard-encoded [`SnapshotHeader`] (starting with
 //! [`SNAPSHOT_FORMAT`](metaprim_core::protocol::SNAPSHOT_FORMAT) and [`VERSION`]),
@@ -36,6 +44,7 @@ mod snapshot;
 pub use dmp::{DMP_BASES, DMP_DOFS, DMP_MAX_STEPS};
 pub use metaprim_core::protocol::SnapshotHeader;
 
+use metaprim_core::crkr::widths::{self, Schedule};
 use metaprim_core::crkr::{self, Crkr};
 use metaprim_core::protocol::{
     decode_with_crc, encode, Capabilities, ErrorCounts, FrameDecoder, FrameError, LearnerConfig,
@@ -47,6 +56,12 @@ use metaprim_robots::Limits;
 
 use dmp::{DmpShapes, Rollout};
 use snapshot::Restore;
+
+/// Largest buffer capacity for which a handler runs the samples schedule: its scratch
+/// ([`widths::scratch_len`], 2m² + 18m bytes at f32: 27 104 B at 112) must fit the netduinoplus2's
+/// 96 KiB RAM budget beside the learner's storage at the board's capacity 128 (BENCHMARKS.md,
+/// "Firmware"). The cannon's default capacity is 100.
+pub const SCHEDULE_CAPACITY: usize = 112;
 
 /// Why a handler could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -79,6 +94,10 @@ enum Slot<'a> {
 /// The board's request handler (see the module docs). `'a` is the lifetime of the storage.
 pub struct Handler<'a> {
     slot: Slot<'a>,
+    /// The samples schedule's scratch (after the learner's part of the storage).
+    scratch: &'a mut [f32],
+    /// The configured learner's samples schedule, if any.
+    schedule: Option<Schedule<f32>>,
     capacity: usize,
     max_state_dim: usize,
     max_meta_dim: usize,
@@ -112,14 +131,31 @@ pub(super) fn padded(v: &[f32], fill: f32) -> [f32; MAX_DIM] {
 }
 
 impl<'a> Handler<'a> {
-    /// Words of f32 storage the handler needs for a board configuration (the learner's buffer,
-    /// factor and scratch: [`crkr::storage_len`] at the largest dimensions).
+    /// Words of f32 storage the handler needs for a board configuration: the learner's buffer,
+    /// factor and scratch ([`crkr::storage_len`] at the largest dimensions), then the samples
+    /// schedule's scratch ([`widths::scratch_len`] at [`Handler::schedule_capacity`]).
     pub const fn storage_len(capacity: usize, max_state_dim: usize, max_meta_dim: usize) -> usize {
+        Self::learner_len(capacity, max_state_dim, max_meta_dim)
+            .saturating_add(widths::scratch_len(Self::schedule_capacity(capacity)))
+    }
+
+    /// The learner's part of [`Handler::storage_len`].
+    const fn learner_len(capacity: usize, max_state_dim: usize, max_meta_dim: usize) -> usize {
         crkr::storage_len(crkr::Dims {
             capacity,
             state_dim: max_state_dim,
             meta_dim: max_meta_dim,
         })
+    }
+
+    /// Largest capacity for which a board of `capacity` samples runs the samples schedule:
+    /// the smaller of `capacity` and [`SCHEDULE_CAPACITY`].
+    pub const fn schedule_capacity(capacity: usize) -> usize {
+        if capacity < SCHEDULE_CAPACITY {
+            capacity
+        } else {
+            SCHEDULE_CAPACITY
+        }
     }
 
     /// Built in place over caller-provided storage (a `static mut` array on the board), so no
@@ -143,8 +179,12 @@ impl<'a> Handler<'a> {
         if storage.len() < Self::storage_len(capacity, max_state_dim, max_meta_dim) {
             return Err(HandlerError::StorageTooSmall);
         }
+        let (storage, scratch) =
+            storage.split_at_mut(Self::learner_len(capacity, max_state_dim, max_meta_dim));
         Ok(Self {
             slot: Slot::Empty(storage),
+            scratch,
+            schedule: None,
             capacity,
             max_state_dim,
             max_meta_dim,
@@ -175,6 +215,7 @@ impl<'a> Handler<'a> {
             dmp_dofs: DMP_DOFS as u8,
             dmp_bases: DMP_BASES as u8,
             max_frame: MAX_FRAME as u16,
+            schedule_capacity: Self::schedule_capacity(self.capacity) as u16,
         }
     }
 
@@ -390,6 +431,7 @@ impl<'a> Handler<'a> {
 
     /// Drops the learner, keeping its storage.
     fn discard_learner(&mut self) {
+        self.schedule = None;
         let slot = core::mem::replace(&mut self.slot, Slot::Empty(&mut []));
         self.slot = match slot {
             Slot::Ready(l, _) => Slot::Empty(l.into_storage()),

@@ -3,7 +3,9 @@
 //! with its CRC-32, after which the format, the header and the learner's words are checked.
 
 use metaprim_core::crkr::{storage_len, Crkr};
-use metaprim_core::protocol::convert::{crkr_error_to_wire as map_crkr, dims_of, to_core_config};
+use metaprim_core::protocol::convert::{
+    crkr_error_to_wire as map_crkr, dims_of, position_to_wire, resume_from_wire, to_core_config,
+};
 use metaprim_core::protocol::frame::CRC32;
 use metaprim_core::protocol::{
     snapshot_format, Chunk, Response, SnapshotHeader, WireError, CHUNK_BYTES, SNAPSHOT_FORMAT,
@@ -12,8 +14,9 @@ use metaprim_core::protocol::{
 
 use super::{Handler, Slot};
 
-/// Largest encoded [`SnapshotHeader`].
-const HEADER_MAX: usize = 320;
+/// Largest encoded [`SnapshotHeader`] (at 16 state and meta dimensions with a schedule: about
+/// 370 bytes).
+const HEADER_MAX: usize = 400;
 
 /// A restore in progress.
 pub(super) struct Restore {
@@ -35,6 +38,7 @@ impl<'a> Handler<'a> {
             config: c.clone(),
             len: l.len() as u16,
             rng: self.rng.clone(),
+            widths: self.schedule.as_ref().map(position_to_wire),
         };
         let n = postcard::to_slice(&h, &mut buf[..])
             .map_err(|_| WireError::Internal)?
@@ -99,7 +103,11 @@ impl<'a> Handler<'a> {
     }
 
     pub(super) fn restore_begin(&mut self, total: u32) -> Result<Response, WireError> {
-        let max_words = Self::storage_len(self.capacity, self.max_state_dim, self.max_meta_dim);
+        let max_words = storage_len(metaprim_core::crkr::Dims {
+            capacity: self.capacity,
+            state_dim: self.max_state_dim,
+            meta_dim: self.max_meta_dim,
+        });
         if (total as usize) < 2 || total as usize > 2 + HEADER_MAX + 4 * max_words {
             return Err(WireError::BadRequest);
         }
@@ -182,7 +190,17 @@ impl<'a> Handler<'a> {
         let header: SnapshotHeader =
             postcard::from_bytes(&r.header[..r.header_len]).map_err(|_| WireError::Undecodable)?;
         self.check_config_dims(&header.config)?;
-        let cfg = to_core_config(&header.config)?;
+        let mut cfg = to_core_config(&header.config)?;
+        let mut schedule = self.schedule_of(&header.config)?;
+        match (&mut schedule, &header.widths) {
+            (Some(s), Some(p)) => resume_from_wire(s, p)?,
+            (None, None) => {}
+            _ => return Err(WireError::BadRequest),
+        }
+        // The words were factorised with the widths the schedule chose last.
+        if let Some(h) = schedule.as_ref().and_then(|s| s.chosen()) {
+            cfg.bandwidths[..h.len()].copy_from_slice(h);
+        }
         let dims = dims_of(&header.config);
         let dg = dims.meta_dim;
         if body != 4 * storage_len(dims) {
@@ -197,6 +215,7 @@ impl<'a> Handler<'a> {
                 }
                 self.rng = header.rng;
                 self.slot = Slot::Ready(l, header.config);
+                self.schedule = schedule;
                 Ok(Response::Restored { len })
             }
             Err((e, storage)) => {

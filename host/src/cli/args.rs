@@ -607,32 +607,29 @@ impl LearnerArgs {
         Ok(spec)
     }
 
-    /// Settles where CrKR's widths come from once the task and the link are known: `optimum`
-    /// needs a task with a per-state optimum (`has_optimum`); `samples` changes the widths
-    /// during a run, which a board (`on_board`) cannot (its configuration is fixed when it is
-    /// set up). Where the task's *default* is `samples` but cannot apply (a GPR learner, a
-    /// board), the default falls back to the oracle, as before `--bandwidths-from` existed, so
-    /// those commands keep their results.
+    /// Settles where CrKR's widths come from once the task is known: `optimum` needs a task
+    /// with a per-state optimum (`has_optimum`). `samples` runs in process and on a board alike
+    /// (the core's schedule, [`metaprim_core::crkr::widths`]): `--via` changes nothing here
+    /// (a board too small for it is refused by [`BoardArgs::check`]). Where the task's
+    /// *default* is `samples` but the learner is not CrKR (the GPR learners, whose CrKR
+    /// teacher keeps fixed widths), the default falls back to the oracle, as before
+    /// `--bandwidths-from` existed, so those commands keep their results.
     pub fn settle_bandwidths(
         &self,
         spec: &mut LearnerSpec,
-        on_board: bool,
         has_optimum: bool,
     ) -> Result<(), String> {
         match self.bandwidths_from {
             Some(BandwidthsFrom::Optimum) if !has_optimum => {
                 return Err("--bandwidths-from optimum needs the task's per-state optimum, which this task does not know: use --bandwidths-from samples or --bandwidths".into());
             }
-            Some(BandwidthsFrom::Samples) if on_board => {
-                return Err("--bandwidths-from samples changes the kernel widths during a run, and a board's are fixed when it is configured: use --bandwidths-from optimum or --bandwidths with --via".into());
-            }
             Some(_) => return Ok(()),
             None => {}
         }
         let c = &mut spec.crkr;
-        if c.bandwidth_pilot.is_some() && (spec.algo != Algo::Crkr || on_board) {
+        if c.bandwidth_pilot.is_some() && spec.algo != Algo::Crkr {
             if self.bandwidth_pilot.is_some() {
-                return Err("--bandwidth-pilot needs --algo crkr in process (no --via)".into());
+                return Err("--bandwidth-pilot needs --algo crkr".into());
             }
             c.bandwidth_pilot = None;
             spec.cv = has_optimum;
@@ -728,6 +725,15 @@ impl BoardArgs {
                 learner.crkr.capacity,
                 crate::link::BOARD_CAPACITY,
                 crate::link::BOARD_CAPACITY,
+                via_name(via)
+            ));
+        }
+        let schedule_capacity =
+            metaprim_firmware::Handler::schedule_capacity(crate::link::BOARD_CAPACITY);
+        if learner.crkr.bandwidth_pilot.is_some() && learner.crkr.capacity > schedule_capacity {
+            return Err(format!(
+                "--capacity {}: a board chooses its kernel widths from its samples (--bandwidths-from samples) for at most {schedule_capacity} samples (its scratch for the leave-one-out must fit its RAM): pass --capacity {schedule_capacity} or less, or --bandwidths / --bandwidths-from optimum, with --via {}",
+                learner.crkr.capacity,
                 via_name(via)
             ));
         }

@@ -87,6 +87,7 @@ pub(crate) fn cannon_config() -> LearnerConfig {
         exploration_scale: v(&[1.0, 1.0]),
         eviction: Eviction::LocalWorst { k: 8 },
         max_age: None,
+        widths: None,
     }
 }
 

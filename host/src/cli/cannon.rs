@@ -27,13 +27,15 @@
 //! - `--runs 10 --shots 20000`: the paper's study size and its CrKR horizon.
 //! - CrKR: `--lambda 0.5` (the paper's); bandwidths from the learner's own samples
 //!   (`--bandwidths-from samples`, issue 13): each run starts at 0.3, 0.3 and after a pilot of
-//!   200 shots (counted in its budget) picks its widths by leave-one-out on the accepted pilot
-//!   samples ([`crate::learn::crkr::CrkrLearner::with_pilot`]). `--bandwidths-from optimum` is
+//!   200 shots (counted in its budget), and again at 400, 800, ..., picks its widths by
+//!   leave-one-out on the samples its buffer holds
+//!   ([`crate::learn::crkr::CrkrLearner::with_pilot`]). `--bandwidths-from optimum` is
 //!   the earlier default, kept for comparison: cross-validation before the runs against the
 //!   per-state physical optimum, an oracle (it picks (0.5, 1.2), where a hand choice of 0.3,
-//!   0.3 needed over 10 000 shots to 5 % and CV took 3548, 2 runs). With `--via` and for the
-//!   GPR learners the default stays the oracle (a board cannot change its widths during a run);
-//!   `--bandwidths` fixes them;
+//!   0.3 needed over 10 000 shots to 5 % and CV took 3548, 2 runs). With `--via` the board
+//!   runs the same schedule (the core's `crkr::widths`, protocol 4), at most at its schedule
+//!   capacity (112); for the GPR learners the default stays the oracle; `--bandwidths` fixes
+//!   them;
 //!   `--capacity 100 --eviction cell:0.5 --exploration-scale 3,3`
 //!   (a small buffer turns over fast, cells keep every region covered, a wide search finds
 //!   better shots sooner; see [`crate::learn::crkr`]); `--prior initial` (the initial example is
@@ -147,8 +149,7 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<StudySpec, String> {
         ));
     }
     let mut learner = a.learner.resolve(learner_defaults(), 2, 2)?;
-    a.learner
-        .settle_bandwidths(&mut learner, a.board.via.is_some(), true)?;
+    a.learner.settle_bandwidths(&mut learner, true)?;
     let paper_buffer = a.learner.apply_buffer(&mut learner, a.shots, 1)?;
     a.board.check(&mut learner, a.learner.scalar.is_some())?;
     if matches!(learner.algo, Algo::GprPrior | Algo::GprFinal) && a.shots > 4000 {

@@ -92,8 +92,7 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<StudySpec, String> {
         return Err("--eval-every must be at least 1".into());
     }
     let mut learner = a.learner.resolve(learner_defaults(a.robot), 2, 3)?;
-    a.learner
-        .settle_bandwidths(&mut learner, a.board.via.is_some(), false)?;
+    a.learner.settle_bandwidths(&mut learner, false)?;
     // The dart task holds one demonstration, the initial example.
     let paper_buffer = a.learner.apply_buffer(&mut learner, a.rollouts, 1)?;
     a.board.check(&mut learner, a.learner.scalar.is_some())?;

@@ -81,8 +81,7 @@ pub fn spec_from_args(a: &TableTennisArgs) -> Result<StudySpec, String> {
             learner.algo.as_str()
         ));
     }
-    a.learner
-        .settle_bandwidths(&mut learner, a.board.via.is_some(), false)?;
+    a.learner.settle_bandwidths(&mut learner, false)?;
     let paper_buffer = a.learner.apply_buffer(
         &mut learner,
         a.episodes,

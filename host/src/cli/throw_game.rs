@@ -237,6 +237,7 @@ fn learner_for(
                 &opts.crkr_options(),
                 &demo,
                 &sim.learner_limits(),
+                &[],
                 lseed,
             )
             .map_err(|x| e(&x))?;

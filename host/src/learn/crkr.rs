@@ -35,8 +35,9 @@
 use super::gp::kernel;
 use super::{ConfigError, LearnError, Learner};
 use crate::sim::Outcome;
-use metaprim_core::crkr::MAX_META_DIM;
+use metaprim_core::crkr::widths::{self, Position, Schedule};
 use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction, VarianceMode};
+use metaprim_core::crkr::{MAX_META_DIM, MAX_STATE_DIM};
 use metaprim_core::protocol::convert;
 use metaprim_core::{Real, Rng};
 use metaprim_robots::Limits;
@@ -136,63 +137,21 @@ pub struct CrkrLearner<T: Real> {
     g: Vec<T>,
     label: String,
     active: Option<u32>,
-    pilot: Option<Pilot>,
+    /// The samples schedule (the core's, as on a board) and its scratch.
+    schedule: Option<(Schedule<T>, Vec<T>)>,
     chosen: Option<Vec<f64>>,
     limits: Option<Limits<T, MAX_META_DIM>>,
 }
 
-/// The bandwidth schedule of [`CrkrLearner::with_pilot`]: where it is.
-#[derive(Clone, Debug)]
-struct Pilot {
-    /// Episode count at which the next choice is made (doubles after each choice).
-    next: u64,
-    /// Episodes observed so far.
-    seen: u64,
-    /// Candidate bandwidths.
-    candidates: Vec<Vec<f64>>,
-}
+/// Largest first phase of the samples schedule (episodes before the first choice), the core's
+/// [`widths::MAX_FIRST`].
+pub const MAX_PILOT: u64 = widths::MAX_FIRST as u64;
 
-/// Fewest pilot samples from which [`CrkrLearner::with_pilot`] chooses bandwidths; with fewer,
-/// the given bandwidths stay.
-pub const MIN_PILOT_SAMPLES: usize = 10;
-
-/// Largest first pilot phase (episodes before the first choice).
-pub const MAX_PILOT: u64 = 1000;
-
-/// Most samples a choice of bandwidths looks at (the lowest-cost ones of the buffer when it
-/// holds more, as `--buffer paper` does): the leave-one-out costs O(n³) per candidate.
-pub const MAX_CV_SAMPLES: usize = 300;
-
-/// Bandwidth factors of the pilot's candidates, in units of each state dimension's range: for
-/// the cannon's distances (range 2 m) 0.1 m to 2 m, for its wind (range 1 m/s) 0.05 to 1 m/s,
-/// which spans the hand choice 0.3 and the oracle's (0.5, 1.2).
-pub const PILOT_FACTORS: [f64; 8] = [0.05, 0.075, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0];
-
-/// The pilot's candidate bandwidths over the state box `bounds`: every combination of
-/// [`PILOT_FACTORS`] times each dimension's range for up to 3 dimensions (512 candidates at
-/// most), one factor for all dimensions beyond.
-pub fn pilot_candidates(bounds: &[(f64, f64)]) -> Vec<Vec<f64>> {
-    let range: Vec<f64> = bounds.iter().map(|(lo, hi)| hi - lo).collect();
-    if range.len() > 3 {
-        return PILOT_FACTORS
-            .iter()
-            .map(|f| range.iter().map(|r| f * r).collect())
-            .collect();
-    }
-    let mut out: Vec<Vec<f64>> = vec![Vec::new()];
-    for r in &range {
-        out = out
-            .into_iter()
-            .flat_map(|p| {
-                PILOT_FACTORS.iter().map(move |f| {
-                    let mut q = p.clone();
-                    q.push(f * r);
-                    q
-                })
-            })
-            .collect();
-    }
-    out
+/// The state ranges (high − low per dimension, at `T`) the samples schedule's candidates are
+/// made of, for the state box `bounds`: the in-process learner and the board's configuration
+/// ([`super::remote::RemoteCrkr`]) both take them from here.
+pub fn schedule_ranges<T: Real>(bounds: &[(f64, f64)]) -> Vec<T> {
+    bounds.iter().map(|(lo, hi)| T::from_f64(hi - lo)).collect()
 }
 
 fn to_t<T: Real>(src: &[f64], dst: &mut Vec<T>) {
@@ -289,7 +248,7 @@ impl<T: Real> CrkrLearner<T> {
             g,
             label: label.into(),
             active: opts.active,
-            pilot: None,
+            schedule: None,
             chosen: None,
             limits: None,
         })
@@ -338,29 +297,27 @@ impl<T: Real> CrkrLearner<T> {
 
     /// Chooses the kernel bandwidths from the learner's own samples (`--bandwidths-from
     /// samples`) over the state box `bounds`: the learner starts at its given bandwidths; after
-    /// `episodes` episodes, and again after 2·`episodes`, 4·`episodes`, ... (a doubling
-    /// schedule, so the choice follows the buffer as it fills with better samples, at a cost that
-    /// stays logarithmic in the run), it chooses new ones from the samples its buffer holds
-    /// and refactorises the buffer with them. With fewer than [`MIN_PILOT_SAMPLES`] held, the
-    /// bandwidths stay.
-    ///
-    /// The choice: leave-one-out over [`pilot_candidates`] of CrKR's own mean on the held
-    /// samples (paper sec. 2.4: hyper-parameters "can also be obtained by approximating the
-    /// unweighted meta-parameter function"): each held γᵢ is predicted from the others with
-    /// CrKR's noise λ·cᵢ, and its squared residual counts with weight 1/cᵢ, so the samples
-    /// that are close to the optimum (low cost) say what the meta-parameter function is and
-    /// exploration noise on costly ones says little. Leave-one-out rather than the GP marginal
-    /// likelihood: its closed form is the one the oracle `--bandwidths-from optimum` uses
-    /// ([`cross_validate_bandwidths`]), so the two settings differ only in their data. Only data
-    /// a learner has: no optimum, no test set; no extra shots (the choice runs on the shots the
-    /// run takes anyway).
-    pub fn with_pilot(mut self, episodes: u64, bounds: &[(f64, f64)]) -> Self {
-        self.pilot = (episodes > 0).then(|| Pilot {
-            next: episodes,
-            seen: 0,
-            candidates: pilot_candidates(bounds),
-        });
-        self
+    /// `episodes` episodes (1 to [`MAX_PILOT`]), and again after 2·`episodes`, 4·`episodes`,
+    /// ..., it chooses new ones from the samples its buffer holds and refactorises the buffer
+    /// with them. This is the core's samples schedule ([`metaprim_core::crkr::widths`]: the
+    /// cost-weighted leave-one-out of CrKR's mean, paper sec. 2.4's "approximating the
+    /// unweighted meta-parameter function", in place of sec. 3.1's cross-validation on a test
+    /// set a learner does not have), at the learner's scalar `T`: a board runs the same code
+    /// at the same episodes. Only data a learner has; no extra shots. Errors: `episodes` out of
+    /// range, `bounds` of another dimension than the states or not of positive width.
+    pub fn with_pilot(mut self, episodes: u64, bounds: &[(f64, f64)]) -> Result<Self, LearnError> {
+        let bad = ConfigError::OutOfRange {
+            learner: "crkr",
+            option: "bandwidth pilot: 1 to 1000 episodes over a state box of positive widths",
+        };
+        let first = u32::try_from(episodes).map_err(|_| bad.clone())?;
+        if bounds.len() != self.crkr.state_dim() {
+            return Err(bad.into());
+        }
+        let schedule = Schedule::new(first, &schedule_ranges::<T>(bounds)).map_err(|_| bad)?;
+        let scratch = vec![T::from_f64(0.0); widths::scratch_len(self.crkr.capacity())];
+        self.schedule = Some((schedule, scratch));
+        Ok(self)
     }
 
     /// The bandwidths the last choice took (`None` before the first, or without a schedule, or
@@ -369,57 +326,16 @@ impl<T: Real> CrkrLearner<T> {
         self.chosen.as_deref()
     }
 
-    fn choose_bandwidths(&mut self, candidates: &[Vec<f64>]) -> Result<(), LearnError> {
-        let c = &self.crkr;
-        let mut held: Vec<(Vec<f64>, Vec<f64>, f64)> = (0..c.len())
-            .filter_map(|i| {
-                let (s, g, cost) = (c.state(i)?, c.meta(i)?, c.cost(i)?);
-                Some((
-                    s.iter().map(|v| v.to_f64()).collect(),
-                    g.iter().map(|v| v.to_f64()).collect(),
-                    cost.to_f64(),
-                ))
-            })
-            .collect();
-        if held.len() < MIN_PILOT_SAMPLES {
-            return Ok(());
-        }
-        if held.len() > MAX_CV_SAMPLES {
-            held.sort_by(|a, b| a.2.total_cmp(&b.2));
-            held.truncate(MAX_CV_SAMPLES);
-        }
-        let states: Vec<Vec<f64>> = held.iter().map(|h| h.0.clone()).collect();
-        let metas: Vec<Vec<f64>> = held.iter().map(|h| h.1.clone()).collect();
-        let costs: Vec<f64> = held.iter().map(|h| h.2).collect();
-        let weights: Vec<f64> = costs.iter().map(|c| 1.0 / c).collect();
-        let lambda = self.crkr.config().lambda.to_f64();
-        let Ok((h, _)) =
-            cross_validate_bandwidths(&states, &metas, &costs, &weights, lambda, candidates)
-        else {
-            return Ok(());
-        };
-        let mut cfg = *self.crkr.config();
-        for (d, &v) in h.iter().enumerate() {
-            cfg.bandwidths[d] = T::from_f64(v);
-        }
-        self.crkr.set_config(cfg)?;
-        self.chosen = Some(h);
-        Ok(())
-    }
-
+    /// One episode for the samples schedule, if there is one.
     fn pilot_observe(&mut self) -> Result<(), LearnError> {
-        let Some(mut p) = self.pilot.take() else {
+        let Some((schedule, scratch)) = &mut self.schedule else {
             return Ok(());
         };
-        p.seen += 1;
-        let r = if p.seen >= p.next {
-            p.next = p.next.saturating_mul(2);
-            self.choose_bandwidths(&p.candidates)
-        } else {
-            Ok(())
-        };
-        self.pilot = Some(p);
-        r
+        if let widths::Step::Chose { widths, .. } = schedule.observed(&mut self.crkr, scratch)? {
+            let ds = self.crkr.state_dim();
+            self.chosen = Some(widths[..ds].iter().map(|v| v.to_f64()).collect());
+        }
+        Ok(())
     }
 
     /// The core learner (samples held, evictions, ...).
@@ -490,7 +406,10 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
             len: u32::try_from(self.crkr.len()).ok()?,
             words: self.crkr.raw_storage().iter().map(|w| w.to_f64()).collect(),
             rng: self.rng.clone(),
-            pilot: self.pilot.as_ref().map(|p| (p.seen, p.next)),
+            pilot: self.schedule.as_ref().map(|(p, _)| {
+                let at = p.position();
+                (at.seen, at.next)
+            }),
             chosen: self.chosen.clone(),
         };
         postcard::to_stdvec(&snap).ok()
@@ -509,24 +428,34 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
             *d = T::from_f64(*w);
         }
         let len = usize::try_from(snap.len).map_err(|_| bad("too many samples"))?;
-        if snap.pilot.is_some() != self.pilot.is_some() {
+        if snap.pilot.is_some() != self.schedule.is_some() {
             return Err(bad("its bandwidth schedule does not match the learner's"));
         }
         let mut cfg = *self.crkr.config();
+        let mut chosen = None;
         if let Some(h) = &snap.chosen {
             if h.len() != dims.state_dim || h.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(bad(
                     "its chosen bandwidths are not one positive width per state",
                 ));
             }
+            let mut c = [T::from_f64(1.0); MAX_STATE_DIM];
             for (d, &v) in h.iter().enumerate() {
                 cfg.bandwidths[d] = T::from_f64(v);
+                c[d] = T::from_f64(v);
             }
+            chosen = Some(c);
+        }
+        if let (Some((p, _)), Some((seen, next))) = (&mut self.schedule, snap.pilot) {
+            p.resume(Position {
+                skip: 0,
+                seen,
+                next,
+                chosen,
+            })
+            .map_err(|_| bad("its bandwidth schedule's position is not one of the schedule"))?;
         }
         self.crkr = Crkr::from_raw(storage, dims, len, cfg).map_err(|(e, _)| e)?;
-        if let (Some(p), Some((seen, next))) = (&mut self.pilot, snap.pilot) {
-            (p.seen, p.next) = (seen, next);
-        }
         self.chosen = snap.chosen;
         self.rng = snap.rng;
         Ok(())

@@ -208,7 +208,7 @@ fn make_crkr(
         let l = crkr::CrkrLearner::<T>::new(opts, &task.demonstrations, seed)?
             .with_limits(&task.meta_limits)?;
         Ok(Box::new(match opts.bandwidth_pilot {
-            Some(n) => l.with_pilot(n, &task.state_bounds),
+            Some(n) => l.with_pilot(n, &task.state_bounds)?,
             None => l,
         }))
     }

@@ -12,9 +12,14 @@
 //!   reset needs nothing from the board's memory);
 //! - the acceptance rule (in range or all) is applied here: a shot it takes is a `Report`; a
 //!   shot it does not take is a `Tick` when the configuration has a forgetting window
-//!   (`max_age`), so the board's window counts every observation as the in-process one does
-//!   (without a window a `Tick` would change nothing, and none is sent); a sample the buffer's
-//!   policy refuses (`WireError::Refused`) counts as observed, as in-process;
+//!   (`max_age`) or the samples schedule, so the board's window and schedule count every
+//!   observation as the in-process ones do (without either a `Tick` would change nothing, and
+//!   none is sent); a sample the buffer's policy refuses (`WireError::Refused`) counts as
+//!   observed, as in-process;
+//! - the samples schedule (`--bandwidths-from samples`, the default cannon's) runs on the
+//!   board: the configuration carries its first choice, the state ranges of its candidates
+//!   (as f32, as the in-process f32 learner makes them) and the demonstrations to skip, and the
+//!   board takes the core's step after each observation ([`width_schedule`]);
 //! - the board clamps samples and means to the limits the caller gives [`RemoteCrkr::new`]: the
 //!   task's ([`crate::sim::Task::meta_limits`], the robot's own where there is a robot; the
 //!   learner counts clamps: [`RemoteCrkr::clamps`]); [`factory`] passes them.
@@ -32,7 +37,9 @@ use std::time::Duration;
 
 use metaprim_core::crkr::CrkrError;
 use metaprim_core::protocol::endpoints::{self, Endpoint};
-use metaprim_core::protocol::{convert, Capabilities, LearnerConfig, Vector, WireError};
+use metaprim_core::protocol::{
+    convert, Capabilities, LearnerConfig, Vector, WidthSchedule, WireError,
+};
 use metaprim_core::Rng;
 
 use super::crkr::{Acceptance, CrkrOptions, InitialExample, Prior};
@@ -259,7 +266,33 @@ pub fn learner_config(
         exploration_scale: vector(&opts.exploration_scale)?,
         eviction: convert::eviction_to_wire(opts.eviction),
         max_age,
+        widths: None,
     })
+}
+
+/// The samples schedule of the wire configuration, if `opts` has one (`bandwidth_pilot`): the
+/// first choice, the candidates' state ranges over the state box `bounds` (the in-process
+/// learner's, [`super::crkr::schedule_ranges`] at f32) and the `demos` demonstrations, which
+/// the board sees as reports but the in-process learner does not count as episodes.
+pub fn width_schedule(
+    opts: &CrkrOptions,
+    bounds: &[(f64, f64)],
+    demos: usize,
+) -> Result<Option<WidthSchedule>, LearnError> {
+    let Some(first) = opts.bandwidth_pilot else {
+        return Ok(None);
+    };
+    let bad = ConfigError::OutOfRange {
+        learner: "crkr",
+        option: "bandwidth pilot: 1 to 1000 episodes, at most 65535 demonstrations",
+    };
+    let ranges = super::crkr::schedule_ranges::<f32>(bounds);
+    Ok(Some(WidthSchedule {
+        first: u32::try_from(first).map_err(|_| bad.clone())?,
+        skip: u16::try_from(demos).map_err(|_| bad)?,
+        ranges: Vector::from_slice(&ranges)
+            .map_err(|_| LearnError::Crkr(CrkrError::DimensionMismatch))?,
+    }))
 }
 
 /// An observation the board applied since the last checkpoint.
@@ -289,17 +322,22 @@ impl RemoteCrkr {
     /// with `seed`: handshake, reset, configuration, limits, and the demonstrations `demos`
     /// (one report each, in order; the first gives the prior mean γ⁰).
     /// `limits` are the robot's `(lo, hi)` per meta-parameter (finite, lo ≤ hi, one per
-    /// meta dimension): the board clamps every sample and mean to them.
+    /// meta dimension): the board clamps every sample and mean to them. `state_bounds` is the
+    /// task's state box, for the samples schedule's candidates when `opts` has one
+    /// ([`width_schedule`]; the board must run the schedule at `opts.capacity`, else
+    /// [`ConfigError::BoardTooSmall`]).
     pub fn new(
         boards: &Arc<Boards>,
         run: u64,
         opts: &CrkrOptions,
         demos: &[InitialExample],
         limits: &[(f64, f64)],
+        state_bounds: &[(f64, f64)],
         seed: u64,
     ) -> Result<Self, LearnError> {
         let init = super::crkr::first_demonstration(demos)?;
-        let config = learner_config(opts, init)?;
+        let mut config = learner_config(opts, init)?;
+        config.widths = width_schedule(opts, state_bounds, demos.len())?;
         if limits.len() != init.meta.len()
             || !limits
                 .iter()
@@ -335,6 +373,14 @@ impl RemoteCrkr {
             if asked > board {
                 return Err(ConfigError::BoardTooSmall { what, asked, board }.into());
             }
+        }
+        if config.widths.is_some() && opts.capacity > caps.schedule_capacity.into() {
+            return Err(ConfigError::BoardTooSmall {
+                what: "capacity for choosing the kernel widths from the samples",
+                asked: opts.capacity,
+                board: caps.schedule_capacity.into(),
+            }
+            .into());
         }
         let mut me = Self {
             lease,
@@ -399,7 +445,8 @@ impl RemoteCrkr {
         }
     }
 
-    /// An observation not offered to the buffer (only sent with a forgetting window).
+    /// An observation not offered to the buffer (only sent with a forgetting window or a
+    /// samples schedule).
     fn tick(&mut self) -> Result<(), LearnError> {
         self.request(endpoints::Tick)?;
         self.journal.push(Observation::Tick);
@@ -504,9 +551,10 @@ impl Learner for RemoteCrkr {
         outcome: &Outcome,
     ) -> Result<(), LearnError> {
         if self.acceptance == Acceptance::InRange && !outcome.accepted {
-            return match self.config.max_age {
-                Some(_) => self.tick(),
-                None => Ok(()),
+            return if self.config.max_age.is_some() || self.config.widths.is_some() {
+                self.tick()
+            } else {
+                Ok(())
             };
         }
         self.report(vector(state)?, vector(meta)?, outcome.cost as f32)
@@ -555,6 +603,7 @@ pub fn factory(
             &spec.crkr,
             &info.demonstrations,
             &info.meta_limits,
+            &info.state_bounds,
             seed,
         )?;
         Ok(Box::new(l) as Box<dyn Learner>)
