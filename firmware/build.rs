@@ -5,8 +5,8 @@
 use std::{env, fs, path::PathBuf};
 
 /// (binary, its memory map in this directory, the map of its `diag` measurement image). The
-/// netduino image's map is the project's budget; its `diag` image (a second learner storage for
-/// the boot benchmarks, semihosting formatting) gets the chip's whole memory instead.
+/// netduino image's map is the project's budget; its `diag` image (semihosting formatting and
+/// the boot benchmarks' code) gets the chip's whole memory instead.
 const IMAGES: [(&str, &str, &str); 2] = [
     ("metaprim-firmware", "memory.x", "memory.x"),
     (

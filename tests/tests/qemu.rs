@@ -706,9 +706,10 @@ fn measure_board_schedule_step_under_icount() {
         let append = reqs[cap].0;
         let step = reqs[cap + 1].0;
         println!(
-            "schedule step mps2-an386 cap {cap} ds {ds} dg 2: the choosing Report {} instructions ({step} ticks); the append before it {} ({append} ticks)",
+            "schedule step mps2-an386 cap {cap} ds {ds} dg 2: the choosing Report {} instructions ({step} ticks); the append before it {} ({append} ticks); serving stack peak {} bytes",
             instr(step),
-            instr(append)
+            instr(append),
+            reqs.iter().map(|r| r.1).max().unwrap_or(0)
         );
     }
 }

@@ -29,7 +29,7 @@ impl metaprim_firmware::serve::Observer for Diag {
 impl Diag {
     /// Starts SysTick and prints the tick calibration: `diag calib iterations=N ticks=T`
     /// for a loop of `2N + 1` instructions.
-    pub fn new() -> Self {
+    pub fn new(storage: &mut [f32]) -> Self {
         let mut p = cortex_m::Peripherals::take().unwrap_or_else(|| unreachable());
         cycles::start(&mut p.SYST);
         const N: u32 = 1_000_000;
@@ -37,7 +37,7 @@ impl Diag {
         hprintln!("diag calib iterations={} ticks={}", N, ticks);
         sqrt_check();
         gaussian_check();
-        crkr_episode();
+        crkr_episode(storage);
         dmp_steps();
         strategy_cost();
         hprintln!(
@@ -134,19 +134,19 @@ const DIMS: Dims = Dims {
     state_dim: DS,
     meta_dim: DG,
 };
-const WORDS: usize = storage_len(DIMS);
-
-/// The learner's storage for the benchmark (a `static`, never on the stack).
-static mut BENCH_STORAGE: [f32; WORDS] = [0.0; WORDS];
 
 /// One sample-and-report episode of the CrKR learner at a full buffer (CAP samples, DS-dim
 /// states, DG-dim meta-parameters), timed in SysTick ticks, for each eviction policy:
 /// `diag episode policy=P cap=C ds=S dg=G sample_ticks=A insert_ticks=B`. The learner is the
-/// core's `Crkr<f32>` itself; the request handler adds decoding and encoding on top.
-fn crkr_episode() {
+/// core's `Crkr<f32>` itself; the request handler adds decoding and encoding on top. It runs
+/// over `storage`, the image's own learner storage lent before the handler takes it (no second
+/// storage: the netduinoplus2's RAM holds one beside the samples schedule's scratch).
+fn crkr_episode(storage: &mut [f32]) {
     use metaprim_core::rng::Rng;
-    // SAFETY: the only reference to BENCH_STORAGE, taken once at boot before anything else runs.
-    let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(BENCH_STORAGE) };
+    if storage.len() < storage_len(DIMS) {
+        hprintln!("diag episode error=storage");
+        return;
+    }
     let policies: [(&str, Eviction<f32>); 4] = [
         ("oldest", Eviction::Oldest),
         ("worst_cost", Eviction::WorstCost),

@@ -26,7 +26,9 @@ const MAX_META_DIM: usize = 15;
 /// The board's own random seed (the host usually passes its random source per request).
 const SEED: u64 = 0x6d65_7461_7072_696d;
 
-/// The learner's storage: 4·(cap(cap+1)/2 + cap·(ds + 2·dg + 6) + 2) bytes = 54 536 bytes here.
+/// The learner's storage, 4·(cap(cap+1)/2 + cap·(ds + 2·dg + 6) + 2) bytes = 54 536 bytes here,
+/// then the samples schedule's scratch for at most `SCHEDULE_CAPACITY` (112) samples,
+/// 4·(m(m+1)/2 + 4m) bytes = 27 104 bytes: 81 640 bytes.
 const WORDS: usize = Handler::storage_len(CAPACITY, MAX_STATE_DIM, MAX_META_DIM);
 static mut STORAGE: [f32; WORDS] = [0.0; WORDS];
 
@@ -34,10 +36,11 @@ static mut STORAGE: [f32; WORDS] = [0.0; WORDS];
 /// [`metaprim_firmware::serve`]: announces the board (frames sent before the host listens are
 /// lost, so the host waits for this one), then answers requests forever. Call once, from `main`.
 pub fn run<L: Read + Write>(link: L) -> ! {
-    #[cfg(feature = "diag")]
-    let mut diag = diag::Diag::new();
     // SAFETY: `run` is called once, from `main`, and is the only code that names STORAGE.
     let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
+    // The boot benchmarks borrow the storage before the handler owns it.
+    #[cfg(feature = "diag")]
+    let mut diag = diag::Diag::new(storage);
     // The handler (a few KB: frame buffers, reply cache) lives in a static too.
     let Some(handler) = cortex_m::singleton!(: Option<Handler<'static>> =
         Handler::new(storage, CAPACITY, MAX_STATE_DIM, MAX_META_DIM, SEED).ok())
