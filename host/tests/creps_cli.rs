@@ -53,12 +53,15 @@ fn bad_settings_exit_2_naming_the_option() {
             "--bandwidths-from optimum",
         ),
         (
+            // The board runs the schedule (protocol 4), but only up to its schedule capacity.
             vec![
                 "cannon",
                 "--via",
                 "loopback",
                 "--bandwidths-from",
                 "samples",
+                "--capacity",
+                "120",
             ],
             "--bandwidths-from samples",
         ),
