@@ -83,6 +83,7 @@ fn config(eviction: Eviction, max_age: Option<u32>) -> LearnerConfig {
         exploration_scale: v(&[1.0; DG]),
         eviction,
         max_age,
+        widths: None,
     }
 }
 

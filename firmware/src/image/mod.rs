@@ -26,7 +26,9 @@ const MAX_META_DIM: usize = 15;
 /// The board's own random seed (the host usually passes its random source per request).
 const SEED: u64 = 0x6d65_7461_7072_696d;
 
-/// The learner's storage: 4·(cap(cap+1)/2 + cap·(ds + 2·dg + 6) + 2) bytes = 54 536 bytes here.
+/// The learner's storage, 4·(cap(cap+1)/2 + cap·(ds + 2·dg + 6) + 2) bytes = 54 536 bytes here,
+/// then the samples schedule's scratch for at most `SCHEDULE_CAPACITY` (112) samples,
+/// 4·(m(m+1)/2 + 4m) bytes = 27 104 bytes: 81 640 bytes.
 const WORDS: usize = Handler::storage_len(CAPACITY, MAX_STATE_DIM, MAX_META_DIM);
 static mut STORAGE: [f32; WORDS] = [0.0; WORDS];
 
@@ -34,9 +36,11 @@ static mut STORAGE: [f32; WORDS] = [0.0; WORDS];
 /// [`metaprim_firmware::serve`]: announces the board (frames sent before the host listens are
 /// lost, so the host waits for this one), then answers requests forever. Call once, from `main`.
 pub fn run<L: Read + Write>(link: L) -> ! {
+    let storage = storage();
+    // The boot benchmarks borrow the storage before the handler owns it.
     #[cfg(feature = "diag")]
-    let mut diag = diag::Diag::new();
-    let handler = handler();
+    let mut diag = diag::Diag::new(storage);
+    let handler = handler_over(storage);
     #[cfg(feature = "diag")]
     let _ = metaprim_firmware::serve::serve_observed(link, handler, &mut diag);
     #[cfg(not(feature = "diag"))]
@@ -45,13 +49,28 @@ pub fn run<L: Read + Write>(link: L) -> ! {
     halt()
 }
 
-/// The board's handler over the static storage (the board configuration above). Call once:
-/// a second call finds the singleton taken and halts.
+/// The board's handler over the static storage (the board configuration above), for an image
+/// that serves it itself (the real-time image). An image calls [`run`] or this, once: a second
+/// call halts.
+#[allow(dead_code)] // the module is included by every image; only the real-time one calls it
 pub fn handler() -> &'static mut Handler<'static> {
-    // SAFETY: `handler` is called once (the singleton below halts on a second call before this
-    // reference could be used twice), and it is the only code that names STORAGE.
-    let storage: &'static mut [f32] = unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) };
-    // The handler (a few KB: frame buffers, reply cache) lives in a static too.
+    handler_over(storage())
+}
+
+/// Whether [`storage`] has handed out the static storage.
+static TAKEN: core::sync::atomic::AtomicBool = core::sync::atomic::AtomicBool::new(false);
+
+/// The static storage, once: a second call halts before a second reference exists.
+fn storage() -> &'static mut [f32] {
+    if TAKEN.swap(true, core::sync::atomic::Ordering::AcqRel) {
+        halt()
+    }
+    // SAFETY: `TAKEN` lets this line run once, and it is the only code that names STORAGE.
+    unsafe { &mut *core::ptr::addr_of_mut!(STORAGE) }
+}
+
+/// The handler over `storage`, in a static (a few KB: frame buffers, reply cache).
+fn handler_over(storage: &'static mut [f32]) -> &'static mut Handler<'static> {
     let Some(handler) = cortex_m::singleton!(: Option<Handler<'static>> =
         Handler::new(storage, CAPACITY, MAX_STATE_DIM, MAX_META_DIM, SEED).ok())
     else {

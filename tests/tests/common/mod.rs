@@ -26,6 +26,16 @@ pub fn diag_image(machine: Machine) -> PathBuf {
 /// Boots `image` on `machine` with `-icount ICOUNT` (e.g. `shift=0`) and returns a client with
 /// a 10 s timeout and no retries (a resend would print a second measurement line).
 pub fn boot_counted(machine: Machine, image: PathBuf, icount: &str) -> Client<QemuBoard> {
+    boot_counted_with(machine, image, icount, Duration::from_secs(10))
+}
+
+/// [`boot_counted`] with a request timeout of `timeout`.
+pub fn boot_counted_with(
+    machine: Machine,
+    image: PathBuf,
+    icount: &str,
+    timeout: Duration,
+) -> Client<QemuBoard> {
     let mut q = QemuOptions::for_machine(machine, image);
     q.extra_args = vec!["-icount".into(), icount.into()];
     q.boot_timeout = Duration::from_secs(120);
@@ -36,9 +46,9 @@ pub fn boot_counted(machine: Machine, image: PathBuf, icount: &str) -> Client<Qe
     Client::new(
         board,
         ClientConfig {
-            timeout: Duration::from_secs(10),
+            timeout,
             retries: 0,
-            min_timeout: Duration::from_secs(10),
+            min_timeout: timeout,
             ..ClientConfig::default()
         },
     )
