@@ -43,6 +43,7 @@ fn control_steps_meet_every_deadline_while_crkr_updates_the_largest_buffer() {
         exploration_scale: v(&[1.0; 15]),
         eviction: Eviction::LocalWorst { k: 8 },
         max_age: None,
+        widths: None,
     }))
     .expect("configure");
     // Goals in [-1, 1] rad, goal velocities in [-0.5, 0.5] rad/s, durations 50-150 ms (short
