@@ -52,6 +52,7 @@ fn config(idle_ms: u64, io_ms: u64, token: Option<&[u8]>) -> ServeConfig {
         io_timeout: Duration::from_millis(io_ms),
         poll: Duration::from_millis(5),
         token: token.map(|t| Token::from_slice(t).unwrap()),
+        auth: Duration::from_millis(500),
     }
 }
 
@@ -139,14 +140,116 @@ fn second_client_gets_busy_at_once_then_the_board_when_free() {
 #[test]
 fn idle_client_is_dropped() {
     let addr = start(config(200, 60_000, None));
-    let idle = TcpStream::connect(addr).unwrap();
-    // Wait until the idle client holds the session (it received the announce).
-    let mut probe = idle.try_clone().unwrap();
-    probe.set_read_timeout(Some(BOUND)).unwrap();
-    let mut b = [0u8; 1];
-    probe.read_exact(&mut b).unwrap();
+    // The idle client holds the session: it said Hello, then nothing.
+    let idle = served(addr, b"");
     let _ = served(addr, b"");
-    closed_by_server(idle);
+    drop(idle);
+}
+
+/// Issue 24: a connection that sends nothing never holds the board. Before, one such client
+/// (reconnecting when dropped) kept every `link check` out.
+#[test]
+fn silent_connections_do_not_hold_the_board() {
+    let addr = start(config(60_000, 60_000, None));
+    let silent: Vec<TcpStream> = (0..3).map(|_| TcpStream::connect(addr).unwrap()).collect();
+    // Each silent connection got the announce: they are all in.
+    for s in &silent {
+        let mut s = s.try_clone().unwrap();
+        s.set_read_timeout(Some(BOUND)).unwrap();
+        let mut b = [0u8; 1];
+        s.read_exact(&mut b).unwrap();
+    }
+    // Served at the first Hello (no "busy"), while the three are connected.
+    let mut c = hello(addr, b"").expect("served beside silent connections");
+    c.request(metaprim_core::protocol::endpoints::Stats)
+        .unwrap();
+    drop(c);
+    // And each silent connection is closed once its time to say Hello has passed.
+    for s in silent {
+        closed_by_server(s);
+    }
+}
+
+/// Issue 24: wrong tokens from one address are checked ever more slowly (10 ms, doubling);
+/// the right token is still served afterwards.
+#[test]
+fn wrong_tokens_are_delayed() {
+    let addr = start(config(60_000, 60_000, Some(b"s3cret")));
+    let t0 = Instant::now();
+    let tries = 6;
+    for _ in 0..tries {
+        match hello(addr, b"wrong") {
+            Err(ClientError::Board(WireError::Unauthorized)) => {}
+            other => panic!("wrong token: {:?}", other.err()),
+        }
+    }
+    // The checks after the first waited token_delay(1) + ... + token_delay(5) at least: a
+    // lower bound the server's sleeps guarantee, not a speed target.
+    let waited: Duration = (1..tries).map(link::serve::token_delay).sum();
+    assert!(t0.elapsed() >= waited, "{:?} < {waited:?}", t0.elapsed());
+    assert_eq!(link::serve::token_delay(30), link::serve::MAX_TOKEN_DELAY);
+    let mut c = served(addr, b"s3cret");
+    c.request(metaprim_core::protocol::endpoints::Stats)
+        .unwrap();
+}
+
+/// Issue 24: while a session holds the board, a crowd of clients is refused concurrently,
+/// each with a `Busy` reply (or, past the connection limit, at once).
+#[test]
+fn a_crowd_is_refused_while_the_board_is_held() {
+    let addr = start(config(60_000, 60_000, None));
+    let _held = served(addr, b"");
+    let mut crowd = Vec::new();
+    for _ in 0..150 {
+        let mut s = TcpStream::connect(addr).unwrap();
+        s.write_all(&hello_frame(b"")).unwrap();
+        crowd.push(s);
+    }
+    for s in crowd {
+        closed_by_server(s);
+    }
+    // The session still holds the board.
+    let second = hello(addr, b"");
+    assert!(
+        matches!(second, Err(ClientError::Board(WireError::Busy))),
+        "{:?}",
+        second.err()
+    );
+}
+
+/// Issue 24: a board that never answers, or sends only garbage, fails the handshake within
+/// its bound (`ClientConfig::handshake`), not after every retry of a session.
+#[test]
+fn handshake_gives_up_on_a_dead_or_garbage_board() {
+    for garbage in [false, true] {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        std::thread::spawn(move || {
+            let (mut s, _) = listener.accept().unwrap();
+            let t0 = Instant::now();
+            while t0.elapsed() < BOUND {
+                if garbage && s.write_all(&[0x5a; 64]).is_err() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
+        let t = TcpLink::connect(addr, Duration::from_millis(1)).unwrap();
+        let mut c = Client::new(
+            t,
+            ClientConfig {
+                handshake: Duration::from_millis(300),
+                ..ClientConfig::default()
+            },
+        );
+        c.set_token(Some(Token::from_slice(b"").unwrap()));
+        match c.hello() {
+            Err(ClientError::HandshakeTimeout { limit, .. }) => {
+                assert_eq!(limit, Duration::from_millis(300))
+            }
+            other => panic!("garbage {garbage}: {:?}", other.err()),
+        }
+    }
 }
 
 #[test]

@@ -44,11 +44,12 @@ pub enum LinkCommand {
         /// `loopback`, `serial:PATH[@BAUD]`, `tcp:HOST:PORT`, `qemu` or `qemu:mps2-an386` / `qemu:netduinoplus2`
         #[arg(long)]
         via: Via,
-        /// Round trips to time (Stats requests), at least 1.
+        /// Round trips to time (Stats requests), 1 to 1 000 000.
         #[arg(long, default_value_t = 1000)]
         count: u32,
-        /// Reply timeout in milliseconds (serial and TCP): the first wait, before round trips
-        /// are measured and the timeout adapts.
+        /// Reply timeout in milliseconds (serial and TCP), 1 to 60 000: the first wait, before
+        /// round trips are measured and the timeout adapts. The handshake gives up after 5 of
+        /// them, at most 3 s.
         #[arg(long, default_value_t = 500)]
         timeout_ms: u64,
         /// The board's session token (default: the METAPRIM_TOKEN environment variable, which
@@ -112,16 +113,31 @@ pub fn run(args: LinkArgs) -> Result<(), String> {
     }
 }
 
+/// Most round trips `link check --count` times.
+pub const MAX_CHECK_COUNT: u32 = 1_000_000;
+
+/// Longest `link check --timeout-ms` (a minute).
+pub const MAX_CHECK_TIMEOUT_MS: u64 = 60_000;
+
 fn check(via: &Via, count: u32, timeout_ms: u64, token: Option<&str>) -> Result<(), String> {
-    if count == 0 {
-        return Err("link check: --count must be at least 1".into());
+    if !(1..=MAX_CHECK_COUNT).contains(&count) {
+        return Err(format!(
+            "link check: --count must be in 1..={MAX_CHECK_COUNT}, got {count}"
+        ));
     }
-    if timeout_ms == 0 {
-        return Err("link check: --timeout-ms must be at least 1".into());
+    if !(1..=MAX_CHECK_TIMEOUT_MS).contains(&timeout_ms) {
+        return Err(format!(
+            "link check: --timeout-ms must be in 1..={MAX_CHECK_TIMEOUT_MS}, got {timeout_ms}"
+        ));
     }
     let transport = link::open(via, link::BOARD_CAPACITY, 0)?;
     let timeout = Duration::from_millis(timeout_ms);
-    let mut client = Client::new(transport, link::client_config(via, timeout));
+    let mut config = link::client_config(via, timeout);
+    // The handshake gives up after 5 reply timeouts, at most the default 3 s.
+    config.handshake = timeout
+        .saturating_mul(5)
+        .min(link::client::DEFAULT_HANDSHAKE);
+    let mut client = Client::new(transport, config);
     client.set_token(token_arg(token)?);
     let caps = client
         .hello()

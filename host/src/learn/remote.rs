@@ -78,7 +78,8 @@ pub struct Totals {
 
 impl Boards {
     /// Boards for `via`, with `fault_rate` of frames damaged in both directions (seeded from
-    /// `seed`). `capacity` sizes loopback boards. Opens the shared link now (for QEMU: boots it).
+    /// `seed`). `capacity` sizes loopback boards. Opens the shared link now (for QEMU: boots it)
+    /// and shakes hands, so a board that does not answer is an error here, within seconds.
     pub fn new(
         via: Via,
         fault_rate: f64,
@@ -101,7 +102,10 @@ impl Boards {
             totals: Mutex::new(Totals::default()),
         };
         if b.via != Via::Loopback {
-            let c = b.open(0)?;
+            let mut c = b.open(0)?;
+            // The handshake now, within its bound (`ClientConfig::handshake`): a dead or
+            // foreign board fails the command before any run starts or checkpoint is written.
+            c.hello().map_err(|e| format!("handshake failed: {e}"))?;
             *b.shared.lock().map_err(|_| "board link poisoned")? = Some(c);
         }
         Ok(Arc::new(b))

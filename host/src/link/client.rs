@@ -52,6 +52,9 @@ pub fn env_token() -> Result<Option<Token>, ClientError> {
     }
 }
 
+/// The default of [`ClientConfig::handshake`].
+pub const DEFAULT_HANDSHAKE: Duration = Duration::from_secs(3);
+
 /// Client settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ClientConfig {
@@ -66,6 +69,10 @@ pub struct ClientConfig {
     pub min_timeout: Duration,
     /// The adapted timeout's ceiling, after backoff too (at least `timeout`).
     pub max_timeout: Duration,
+    /// How long [`Client::hello`] may take in all, resends included, before it gives up with
+    /// [`ClientError::HandshakeTimeout`] (default 3 s): a dead or garbage-sending board is
+    /// known dead in seconds, whatever `retries` allows later in a session.
+    pub handshake: Duration,
 }
 
 impl Default for ClientConfig {
@@ -75,6 +82,7 @@ impl Default for ClientConfig {
             retries: 50,
             min_timeout: Duration::from_millis(1),
             max_timeout: Duration::from_secs(1),
+            handshake: DEFAULT_HANDSHAKE,
         }
     }
 }
@@ -149,6 +157,13 @@ pub enum ClientError {
         /// Attempts made.
         attempts: u32,
     },
+    /// No valid reply to the handshake within [`ClientConfig::handshake`].
+    HandshakeTimeout {
+        /// The time allowed.
+        limit: Duration,
+        /// Attempts made.
+        attempts: u32,
+    },
     /// The board answered with an error.
     Board(WireError),
     /// The board answered with a response of another kind than the request's
@@ -180,6 +195,12 @@ impl std::fmt::Display for ClientError {
             ClientError::Timeout { attempts } => {
                 write!(f, "no valid reply from the board after {attempts} attempts")
             }
+            ClientError::HandshakeTimeout { limit, attempts } => write!(
+                f,
+                "no valid reply to the handshake within {:.1} s ({attempts} attempts): is a \
+                 board running metaprim's firmware there?",
+                limit.as_secs_f64()
+            ),
             ClientError::Board(e) => write!(f, "board error: {e}"),
             ClientError::UnexpectedReply(r) => write!(f, "unexpected reply from the board: {r:?}"),
             ClientError::Encode(e) => write!(f, "cannot encode request: {e}"),
@@ -300,10 +321,19 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
             Some(t) => Some(t.clone()),
             None => env_token()?,
         };
-        self.request(endpoints::Hello {
+        let limit = self.config.handshake;
+        let body = endpoints::Hello {
             version: VERSION,
             token,
-        })
+        }
+        .into_body();
+        match self.call_until(body, Some(Instant::now() + limit)) {
+            Err(ClientError::Timeout { attempts }) => {
+                Err(ClientError::HandshakeTimeout { limit, attempts })
+            }
+            r => <endpoints::Hello as Endpoint>::reply(r?)
+                .map_err(|r| ClientError::UnexpectedReply(Box::new(r))),
+        }
     }
 
     /// Sends a typed request and returns its typed reply (see
@@ -316,6 +346,15 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
 
     /// Sends a request and returns the board's response, resending on timeouts and link errors.
     pub fn call(&mut self, body: RequestBody) -> Result<Response, ClientError> {
+        self.call_until(body, None)
+    }
+
+    /// [`Client::call`], giving up at `deadline` if one is given (each wait ends there too).
+    fn call_until(
+        &mut self,
+        body: RequestBody,
+        deadline: Option<Instant>,
+    ) -> Result<Response, ClientError> {
         self.seq = match self.seq.wrapping_add(1) {
             SEQ_NONE => 1,
             s => s,
@@ -329,7 +368,13 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
         let attempts = self.config.retries.saturating_add(1);
         let adaptive = !self.config.timeout.is_zero();
         let mut timed_out = false;
+        let mut made = 0;
         for attempt in 0..attempts {
+            let left = deadline.map(|d| d.saturating_duration_since(Instant::now()));
+            if left.is_some_and(|l| l.is_zero()) {
+                break;
+            }
+            made += 1;
             if attempt > 0 {
                 self.stats.resends += 1;
             }
@@ -349,8 +394,9 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
             } else {
                 Duration::ZERO
             };
-            let deadline = sent + wait;
-            while let Some(reply) = self.next_reply(deadline)? {
+            let wait = left.map_or(wait, |l| wait.min(l));
+            let until = sent + wait;
+            while let Some(reply) = self.next_reply(until)? {
                 if reply.seq == self.seq {
                     self.stats.requests += 1;
                     if adaptive && attempt == 0 {
@@ -372,7 +418,7 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
                 self.stats.ignored += 1;
             }
         }
-        Err(ClientError::Timeout { attempts })
+        Err(ClientError::Timeout { attempts: made })
     }
 
     /// Downloads a snapshot of the board's learner (in `CHUNK_BYTES` chunks) and checks its
@@ -454,6 +500,11 @@ impl<T: Read<Error = std::io::Error> + Write<Error = std::io::Error>> Client<T> 
                                 Err(_) => self.stats.bad_frames += 1,
                             },
                         }
+                    }
+                    // A link that never stops sending (garbage, or another client's replies)
+                    // must not hold the wait past its deadline.
+                    if self.pending.is_empty() && Instant::now() >= deadline {
+                        return Ok(None);
                     }
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
