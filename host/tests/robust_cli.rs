@@ -2,25 +2,8 @@
 //! every user-given size is bounded before anything is allocated (exit 2, the limit named).
 
 mod common;
-use common::{assert_bad_input, metaprim, tmp};
-use std::path::Path;
+use common::{assert_bad_input, cannon_to, metaprim, tmp};
 
-const QUICK: [&str; 7] = [
-    "cannon",
-    "--runs",
-    "1",
-    "--shots",
-    "50",
-    "--bandwidths",
-    "0.5,1.2",
-];
-
-fn cannon_to(out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args: Vec<&str> = QUICK.to_vec();
-    args.extend(["--out", out.to_str().unwrap()]);
-    args.extend_from_slice(extra);
-    metaprim(&args)
-}
 
 /// A second run into the same `--out` refuses (exit 2, names the path and `--force`) and leaves
 /// the first run's files untouched; with `--force` it replaces them. Before: replaced silently.

@@ -43,13 +43,17 @@ pub struct StudyArgs {
 /// Largest `--checkpoint-secs` (a day).
 pub const MAX_CHECKPOINT_SECS: f64 = 86_400.0;
 
+/// Smallest `--checkpoint-secs` but 0: a checkpoint rewrites every run's state, and one
+/// every nanosecond made 20 000 shots take 17 s instead of 0.4 s.
+pub const MIN_CHECKPOINT_SECS: f64 = 1.0;
+
 /// Checkpoints of a long study ([`crate::study::checkpoint`]): `--checkpoint-secs`, `--resume`.
 #[derive(Args, Debug, Clone)]
 pub struct CheckpointArgs {
     /// Seconds between two checkpoints of every run's state (learner, generators, curve so
-    /// far) in --out; one is also written when a run is done and on SIGINT or SIGTERM (then the
-    /// command exits with 128 + the signal: 130, 143). 0: only then. The checkpoint is removed
-    /// when the study is complete.
+    /// far) in --out, 0 or 1 to 86400; one is also written when a run is done and on SIGINT or
+    /// SIGTERM (then the command exits with 128 + the signal: 130, 143). 0: only then. The
+    /// checkpoint is removed when the study is complete.
     #[arg(long, default_value_t = 60.0, value_name = "SECS")]
     pub checkpoint_secs: f64,
     /// Finish the interrupted study whose checkpoint is in DIR (its --out), with the same
@@ -57,15 +61,19 @@ pub struct CheckpointArgs {
     /// to DIR and are byte-identical to an uninterrupted run's.
     #[arg(long, value_name = "DIR", conflicts_with = "out")]
     pub resume: Option<std::path::PathBuf>,
+    /// Write no checkpoint at all (a signal then ends the study at once, and it cannot be
+    /// resumed).
+    #[arg(long, conflicts_with_all = ["resume", "checkpoint_secs"])]
+    pub no_checkpoint: bool,
 }
 
 impl CheckpointArgs {
     /// Checks `--checkpoint-secs` and returns the interval (`None` for 0).
     pub fn interval(&self) -> Result<Option<std::time::Duration>, String> {
         let s = self.checkpoint_secs;
-        if !(0.0..=MAX_CHECKPOINT_SECS).contains(&s) {
+        if !(s == 0.0 || (MIN_CHECKPOINT_SECS..=MAX_CHECKPOINT_SECS).contains(&s)) {
             return Err(format!(
-                "--checkpoint-secs must be between 0 and {MAX_CHECKPOINT_SECS}, got {s}"
+                "--checkpoint-secs must be 0 (only when a run is done and on a signal) or between {MIN_CHECKPOINT_SECS} and {MAX_CHECKPOINT_SECS}, got {s}"
             ));
         }
         Ok((s > 0.0).then(|| std::time::Duration::from_secs_f64(s)))
@@ -93,6 +101,7 @@ pub fn study_key<A: Clone + std::fmt::Debug>(
     *checkpoint = CheckpointArgs {
         checkpoint_secs: 0.0,
         resume: None,
+        no_checkpoint: false,
     };
     checkpoint_key(command, &k)
 }
@@ -178,6 +187,10 @@ pub enum BufferArg {
     /// most 4096; no eviction, no forgetting window).
     Paper,
 }
+
+/// Most shots of gpr-final's CrKR teacher run (`--teacher-shots`): the cannon's own
+/// `--shots` bound.
+pub const MAX_TEACHER_SHOTS: u64 = 100_000_000;
 
 /// Most candidate states `--active` takes per episode.
 pub const MAX_ACTIVE: u32 = 1024;
@@ -284,7 +297,7 @@ pub struct LearnerArgs {
     /// GPR noise variance σ_n².
     #[arg(long)]
     pub gp_noise: Option<f64>,
-    /// Shots of the CrKR teacher run of gpr-final.
+    /// Shots of the CrKR teacher run of gpr-final, 1 to 100 000 000.
     #[arg(long)]
     pub teacher_shots: Option<u64>,
     /// C-REPS KL bound ε (> 0) [default: 2].
@@ -575,8 +588,10 @@ impl LearnerArgs {
             spec.gpr.noise = positive("--gp-noise", v)?;
         }
         if let Some(v) = self.teacher_shots {
-            if v == 0 {
-                return Err("--teacher-shots must be at least 1".into());
+            if !(1..=MAX_TEACHER_SHOTS).contains(&v) {
+                return Err(format!(
+                    "--teacher-shots must be between 1 and {MAX_TEACHER_SHOTS}, got {v}"
+                ));
             }
             spec.gpr.teacher_shots = v;
         }

@@ -43,6 +43,10 @@ pub enum Precision {
     F64,
 }
 
+/// Most episodes `bench crkr` times per mode (`--episodes`, `--refactor-episodes`): about a
+/// minute at capacity 1024.
+pub const MAX_BENCH_EPISODES: usize = 1_000_000;
+
 /// `metaprim bench crkr` arguments.
 #[derive(Args, Debug)]
 pub struct BenchCrkrArgs {
@@ -56,10 +60,10 @@ pub struct BenchCrkrArgs {
     /// Meta-parameter dimension (1..=16).
     #[arg(long, default_value_t = 2)]
     pub meta_dim: usize,
-    /// Episodes timed with the incremental update.
+    /// Episodes timed with the incremental update, 1 to 1 000 000.
     #[arg(long, default_value_t = 200)]
     pub episodes: usize,
-    /// Episodes timed with full refactorization, at least 1 (default: same as --episodes).
+    /// Episodes timed with full refactorization, 1 to 1 000 000 (default: same as --episodes).
     #[arg(long)]
     pub refactor_episodes: Option<usize>,
     /// Seed of the states, samples and costs.
@@ -189,14 +193,18 @@ fn bench_crkr<T: Real>(a: &BenchCrkrArgs) -> Result<(), String> {
             "bench crkr: --capacity must be between 2 and {MAX_CAPACITY}, got {n}"
         ));
     }
-    if a.refactor_episodes == Some(0) {
-        return Err("bench crkr: --refactor-episodes must be at least 1".into());
+    for (flag, v) in [
+        ("--episodes", a.episodes),
+        ("--refactor-episodes", a.refactor_episodes.unwrap_or(1)),
+    ] {
+        if !(1..=MAX_BENCH_EPISODES).contains(&v) {
+            return Err(format!(
+                "bench crkr: {flag} must be between 1 and {MAX_BENCH_EPISODES}, got {v}"
+            ));
+        }
     }
     if ds == 0 || ds > 16 || dg == 0 || dg > 16 {
         return Err("bench crkr: --state-dim and --meta-dim must be 1..=16".into());
-    }
-    if a.episodes == 0 {
-        return Err("bench crkr: --episodes must be ≥ 1".into());
     }
     let h = vec![T::from_f64(0.2); ds];
     let cfg = Config::new(&h, T::from_f64(0.5)).map_err(|e| e.to_string())?;

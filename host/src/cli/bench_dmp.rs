@@ -33,10 +33,13 @@ pub struct BenchDmpArgs {
     /// Integrator.
     #[arg(long, value_enum, default_value_t = BenchIntegrator::Rk4)]
     pub integrator: BenchIntegrator,
-    /// Number of timed steps per run (5 runs; the fastest is reported).
+    /// Number of timed steps per run, 1 to 10 000 000 (5 runs; the fastest is reported).
     #[arg(long, default_value_t = 100_000)]
     pub steps: usize,
 }
+
+/// Most `--steps` (5 runs of them: about a minute at 7 DoF x 25 bases).
+pub const MAX_STEPS: usize = 10_000_000;
 
 const DT_S: f64 = 1e-3;
 const STEPS_PER_MOVEMENT: usize = 1000;
@@ -46,8 +49,11 @@ const REPEATS: usize = 5;
 
 /// Runs the benchmark and prints one JSON line. Errors: unsupported dof/bases, zero steps.
 pub fn run(args: &BenchDmpArgs) -> Result<(), String> {
-    if args.steps == 0 {
-        return Err("--steps must be at least 1".into());
+    if !(1..=MAX_STEPS).contains(&args.steps) {
+        return Err(format!(
+            "--steps must be between 1 and {MAX_STEPS}, got {}",
+            args.steps
+        ));
     }
     let integ = match args.integrator {
         BenchIntegrator::Euler => Integrator::Euler,

@@ -213,7 +213,8 @@ pub fn run(a: &CannonArgs) -> Result<(), String> {
 /// Fig. 6: CrKR at λ ∈ {0.25, 0.5, 1, 2} into `DIR/lambda-<λ>/`, and the combined curve and
 /// summary (all runs, `median` keyed by `crkr-lambda-<λ>`) into `DIR`.
 ///
-/// The sweep is built under a temporary name and renamed whole ([`report::StagedDir`]), so its
+/// `DIR` is locked for the whole sweep ([`report::prepare_out`]); the sweep is built in
+/// `DIR/.staging` and moved into `DIR` file by file at the end ([`report::StagedDir`]), so its
 /// checkpoint (the four studies' runs) and partial `summary.json` live beside `DIR`, in
 /// `.NAME.checkpoint/` ([`sweep_checkpoint_dir`]), removed when the sweep is complete.
 fn lambda_sweep(
@@ -222,12 +223,16 @@ fn lambda_sweep(
     make_task: &(dyn Fn(u64) -> Result<Cannon, LearnError> + Sync),
     ck: &Checkpointing,
 ) -> Result<(), String> {
+    if ck.disabled {
+        return Err("--no-checkpoint does not apply to --lambda-sweep (the sweep is always checkpointed beside --out)".into());
+    }
     let out = ck.out(&a.out);
     let ck_dir = sweep_checkpoint_dir(out)?;
-    // Checked before anything runs; built under a temporary name and renamed as a whole, so
-    // an interrupted sweep never leaves a mix of λ directories from two runs at --out.
+    // Checked and locked before anything runs; built in a staging directory and moved into
+    // place at the end, so an interrupted sweep never leaves a mix of λ directories from two
+    // runs at --out.
+    let _lock = report::prepare_out(out, a.study.force, ck.resume.is_some())?;
     if ck.resume.is_none() {
-        report::check_out(&a.out, a.study.force, false)?;
         if !a.study.force && ck_dir.join(checkpoint::FILE).exists() {
             return Err(format!(
                 "--out {}: an interrupted sweep's checkpoint is in {}: pass --resume {} to finish it, or --force to start over",
@@ -239,10 +244,10 @@ fn lambda_sweep(
         std::fs::create_dir_all(&ck_dir).map_err(|e| format!("{}: {e}", ck_dir.display()))?;
     }
     let lambdas = [0.25, 0.5, 1.0, 2.0];
+    let learners = Learners::new(spec, &a.board, make_task)?;
     let ckp = ck.open::<CannonEval>(&ck_dir, out, &[spec.runs; 4])?;
     let staged = report::StagedDir::new(out)?;
     let dir = staged.path().to_path_buf();
-    let learners = Learners::new(spec, &a.board, make_task)?;
     let task = make_task(0).map_err(|e| e.to_string())?;
     let studies = super::args::with_threads(learners.threads(a.study.threads), || {
         let mut studies = Vec::new();

@@ -7,10 +7,13 @@ use crate::sim::cannon::{Cannon, TEST_STATES};
 use crate::study::{self, StudySpec};
 use clap::Args;
 
+/// Most `--shots` of the demo (the cannon study's own bound is 10^8; the demo is a short run).
+pub const MAX_DEMO_SHOTS: u64 = 1_000_000;
+
 /// Options of `metaprim demo`.
 #[derive(Args, Debug, Clone)]
 pub struct DemoArgs {
-    /// Shots of the learning run.
+    /// Shots of the learning run, 1 to 1 000 000.
     #[arg(long, default_value_t = 8000)]
     pub shots: u64,
     /// Seed.
@@ -20,8 +23,11 @@ pub struct DemoArgs {
 
 /// Runs `metaprim demo`.
 pub fn run(a: &DemoArgs) -> Result<(), String> {
-    if a.shots == 0 {
-        return Err("--shots must be at least 1".into());
+    if !(1..=MAX_DEMO_SHOTS).contains(&a.shots) {
+        return Err(format!(
+            "--shots must be between 1 and {MAX_DEMO_SHOTS}, got {}",
+            a.shots
+        ));
     }
     let spec = StudySpec {
         runs: 1,

@@ -73,6 +73,8 @@ pub fn run(args: QemuArgs) -> Result<(), String> {
     if args.rtt > MAX_RTT {
         return Err(format!("--rtt must be at most {MAX_RTT}, got {}", args.rtt));
     }
+    // Checked before a firmware build starts (a build takes minutes).
+    boot_options(args.machine, PathBuf::new(), args.boot_timeout_s)?;
     let image = if args.diag && args.image.is_none() {
         eprintln!("building the diag firmware image (thumbv7em-none-eabihf, --features diag) ...");
         let opts = BuildOptions {

@@ -156,6 +156,8 @@ pub struct Checkpointing {
     pub resume: Option<PathBuf>,
     /// What the checkpoint must have been made by ([`super::args::checkpoint_key`]).
     pub key: String,
+    /// `--no-checkpoint`: none is written ([`run_and_write`] runs without one).
+    pub disabled: bool,
 }
 
 impl Checkpointing {
@@ -165,6 +167,7 @@ impl Checkpointing {
             interval: a.interval()?,
             resume: a.resume.clone(),
             key,
+            disabled: a.no_checkpoint,
         })
     }
 
@@ -222,9 +225,11 @@ impl From<Option<usize>> for RunOpts {
 /// Runs one study of `spec` and writes its files into `out`; returns it, its task's summary
 /// and the wall time in seconds. The whole command for tasks with one study per invocation.
 ///
-/// Before anything runs (no board is contacted), `out` is checked and created
-/// ([`report::check_out`]): a file, a path that cannot be created, or results already there
-/// without `--force` are an error naming the path. Pass `&args.study` as `opts`, or
+/// Before anything runs (no board is contacted), `out` is checked, created and locked
+/// ([`report::prepare_out`]): a file, a path that cannot be created, files there that this
+/// program did not write (even with `--force`), results already there without `--force`, or
+/// another study writing there are an error naming the path. A board's handshake comes next,
+/// before the checkpoint is written, so a dead board leaves none. Pass `&args.study` as `opts`, or
 /// `(&args.study, checkpointing)` for a checkpointed study: its checkpoint and partial
 /// `summary.json` live in `out` (with `--resume DIR`, in DIR, which replaces `out`) and the
 /// checkpoint is removed once the results are written.
@@ -244,16 +249,17 @@ where
         force,
         checkpoint,
     } = opts.into();
+    let checkpoint = checkpoint.filter(|c| !c.disabled);
     let out = checkpoint.as_ref().map_or(out, |c| c.out(out));
     let resuming = checkpoint.as_ref().is_some_and(|c| c.resume.is_some());
-    if !resuming {
-        report::check_out(out, force, true)?;
-    }
+    // Held until the results are written: a second writer into `out` is refused at once.
+    let _lock = report::prepare_out(out, force, resuming)?;
+    // The board first (its handshake): a dead board fails here, before a checkpoint exists.
+    let learners = Learners::new(spec, board, make_task)?;
     let ck = match &checkpoint {
         Some(c) => Some(c.open::<T::Eval>(out, out, &[spec.runs])?),
         None => None,
     };
-    let learners = Learners::new(spec, board, make_task)?;
     let (st, secs) = with_threads(learners.threads(threads), || match &ck {
         Some(ck) => learners.run_checkpointed(spec, make_task, unit, ck, 0),
         None => learners.run(spec, make_task, unit),

@@ -425,7 +425,7 @@ pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
     let cfg = check(a)?;
     let opts = behaviour_options(a)?;
     let scalar = scalar(a, &opts)?;
-    report::check_out(&a.out, a.study.force, true)?;
+    let _lock = report::prepare_out(&a.out, a.study.force, false)?;
     let (runs, seed, games, robot) = (a.study.runs, a.study.seed, a.games, a.robot);
     let at = match &a.board.via {
         None => LearnerAt::InProcess(scalar),
@@ -506,7 +506,7 @@ fn write_all(
     }
     let s = summary(a, cfg, opts, scalar, runs);
     let p = dir.join("summary.json");
-    report::write_json(&p, &s).map_err(|e| at(&p, e))?;
+    report::write_json(&p, &report::complete(s.clone())).map_err(|e| at(&p, e))?;
     let m = &s["mean"];
     let fmt = |v: &Value| {
         v.as_array()

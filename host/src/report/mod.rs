@@ -25,27 +25,44 @@ pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
     write_atomic_bytes(path, text.as_bytes())
 }
 
-/// The temporary file beside `path` that [`write_atomic_bytes`] writes first: `.NAME.tmp`.
-pub fn tmp_path(path: &Path) -> std::io::Result<std::path::PathBuf> {
+/// A fresh temporary file beside `path`, `.NAME.PID-N.tmp` (`N` counts this process's
+/// temporaries; `suffix` goes after `.tmp`), created exclusively (`O_EXCL`) and never through
+/// a symlink (`O_NOFOLLOW`): a file or link planted under that name is an error, never written
+/// through.
+pub fn create_tmp(
+    path: &Path,
+    suffix: &str,
+) -> std::io::Result<(std::path::PathBuf, std::fs::File)> {
+    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let name = path
         .file_name()
         .ok_or_else(|| std::io::Error::other("not a file path"))?;
+    let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
-    tmp_name.push(".tmp");
-    Ok(match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+    tmp_name.push(format!(".{}-{n}.tmp{suffix}", std::process::id()));
+    let tmp = match path.parent().filter(|d| !d.as_os_str().is_empty()) {
         Some(d) => d.join(&tmp_name),
         None => Path::new(&tmp_name).to_path_buf(),
-    })
+    };
+    let mut o = std::fs::OpenOptions::new();
+    o.write(true).create_new(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        o.custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC);
+    }
+    let f = o.open(&tmp)?;
+    Ok((tmp, f))
 }
 
 /// [`write_atomic`] for bytes (a study's checkpoint).
 pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = tmp_path(path)?;
+    let (tmp, mut f) = create_tmp(path, "")?;
     let r = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        drop(f);
         std::fs::rename(&tmp, path)
     })();
     if r.is_err() {
@@ -54,15 +71,35 @@ pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     r
 }
 
-/// Draws a picture through `draw` into a temporary file beside `out` (`.NAME.tmp.png`: the
-/// plotting backend picks the format by the extension), then renames it over `out`, so a reader
-/// never sees half a picture and a failed drawing leaves `out` as it was.
+/// Checks that `path` (given as `flag`) ends in one of `allowed` (lower case, without the dot;
+/// the comparison ignores case): a PNG is never written to `x.txt` or over a `curve.csv`.
+pub fn check_extension(flag: &str, path: &Path, allowed: &[&str]) -> Result<(), String> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext {
+        Some(e) if allowed.contains(&e.as_str()) => Ok(()),
+        _ => Err(format!(
+            "{flag} {}: the file name must end in .{} (what is written there)",
+            path.display(),
+            allowed.join(" or .")
+        )),
+    }
+}
+
+/// Draws a picture through `draw` into a temporary file beside `out` (`.NAME.PID-N.tmp.png`,
+/// created exclusively first: the plotting backend picks the format by the extension), then
+/// renames it over `out`, so a reader never sees half a picture and a failed drawing leaves
+/// `out` as it was. `out` must end in `.png` ([`check_extension`]).
 pub fn write_png_atomic<T>(
     out: &Path,
     draw: impl FnOnce(&Path) -> Result<T, String>,
 ) -> Result<T, String> {
+    check_extension("--out", out, &["png"])?;
     let at = |e: std::io::Error| format!("{}: {e}", out.display());
-    let tmp = tmp_path(out).map_err(at)?.with_extension("tmp.png");
+    let (tmp, f) = create_tmp(out, ".png").map_err(at)?;
+    drop(f);
     let r = draw(&tmp).and_then(|v| std::fs::rename(&tmp, out).map(|()| v).map_err(at));
     if r.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -79,10 +116,242 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
 /// The files of a study's results: a directory holding one of them holds results.
 pub const RESULT_FILES: [&str; 2] = ["curve.csv", "summary.json"];
 
+/// The advisory lock file in a results directory ([`lock_dir`]).
+pub const LOCK_FILE: &str = ".metaprim.lock";
+
+/// The staging directory of a λ sweep inside its `--out` ([`StagedDir`]).
+pub const STAGING_DIR: &str = ".staging";
+
+/// Every file name a command of this program writes into a results directory: the study's
+/// files, each task's extra tables, the checkpoint and the lock. Anything else there was put
+/// there by someone else, and is never replaced or removed.
+pub const OWN_FILES: [&str; 9] = [
+    "curve.csv",
+    "summary.json",
+    "impact.csv",
+    "games.csv",
+    "probs.csv",
+    "fig12.csv",
+    "fig14.csv",
+    crate::study::checkpoint::FILE,
+    LOCK_FILE,
+];
+
+/// Whether `name` is one of [`OWN_FILES`] or a temporary file of one ([`create_tmp`]).
+fn own_file_name(name: &str) -> bool {
+    OWN_FILES.contains(&name)
+        || OWN_FILES.iter().any(|f| {
+            name.strip_prefix('.')
+                .and_then(|n| n.strip_prefix(f))
+                .is_some_and(|rest| rest.starts_with('.') && rest.contains(".tmp"))
+        })
+}
+
+/// Whether `name` is a directory this program writes into a results directory: a λ sweep's
+/// `lambda-X` and its staging directory.
+fn own_dir_name(name: &str) -> bool {
+    name == STAGING_DIR
+        || name
+            .strip_prefix("lambda-")
+            .is_some_and(|l| l.parse::<f64>().is_ok())
+}
+
+/// The entries of `dir` this program did not write: any name but [`OWN_FILES`] (and their
+/// temporaries), any symlink, any directory but a sweep's (whose own entries are checked the
+/// same way). At most `limit` are listed.
+fn foreign_entries(
+    dir: &Path,
+    depth: u32,
+    limit: usize,
+) -> std::io::Result<Vec<std::path::PathBuf>> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        let name = e.file_name();
+        let t = e.file_type()?;
+        let ours = match name.to_str() {
+            Some(n) if t.is_file() => own_file_name(n),
+            // `DIR/lambda-X/`, `DIR/.staging/` and `DIR/.staging/lambda-X/`.
+            Some(n) if t.is_dir() && depth < 2 && own_dir_name(n) => {
+                let inner = foreign_entries(&e.path(), depth + 1, limit)?;
+                let clean = inner.is_empty();
+                out.extend(inner);
+                clean
+            }
+            _ => false,
+        };
+        if !ours {
+            out.push(e.path());
+        }
+        if out.len() >= limit {
+            out.truncate(limit);
+            break;
+        }
+    }
+    Ok(out)
+}
+
+/// Whether `dir/summary.json` is a results manifest this program wrote: a regular file (not a
+/// symlink) of at most 64 MiB holding a JSON object with a boolean `"complete"` (true for
+/// finished results, false beside a checkpoint).
+fn holds_manifest(dir: &Path) -> bool {
+    let p = dir.join("summary.json");
+    let Ok(m) = std::fs::symlink_metadata(&p) else {
+        return false;
+    };
+    if !m.is_file() || m.len() > 64 << 20 {
+        return false;
+    }
+    std::fs::read(&p)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .is_some_and(|v| v.get("complete").is_some_and(|c| c.is_boolean()))
+}
+
+/// Checks that `dir`, an existing directory, is one this program may write results into: every
+/// entry is ours ([`OWN_FILES`]), and if it holds results or a checkpoint, its `summary.json`
+/// is our manifest. Refused even with `--force`: `--force` replaces our results, never
+/// someone else's files.
+pub fn check_ours(dir: &Path, flag: &str) -> Result<(), String> {
+    let at = |e: std::io::Error| format!("{flag} {}: {e}", dir.display());
+    let foreign = foreign_entries(dir, 0, 5).map_err(at)?;
+    if !foreign.is_empty() {
+        let names: Vec<String> = foreign.iter().map(|p| p.display().to_string()).collect();
+        return Err(format!(
+            "{flag} {}: holds files this program did not write ({}); they are never replaced or removed, even with --force: choose another {flag}, or move them away",
+            dir.display(),
+            names.join(", ")
+        ));
+    }
+    // A sweep's λ directories are data; its staging directory and temporaries are not (an
+    // interrupted sweep or write leaves them, and the next writer removes them).
+    let holds_data = OWN_FILES
+        .iter()
+        .filter(|f| **f != LOCK_FILE)
+        .any(|f| dir.join(f).exists())
+        || std::fs::read_dir(dir)
+            .map_err(at)?
+            .filter_map(Result::ok)
+            .any(|e| e.file_type().is_ok_and(|t| t.is_dir()) && e.file_name() != STAGING_DIR);
+    if holds_data && !holds_manifest(dir) {
+        return Err(format!(
+            "{flag} {}: holds result files but no summary.json written by this program (an interrupted write, or not our results): refused even with --force; remove the directory yourself if it is yours",
+            dir.display()
+        ));
+    }
+    Ok(())
+}
+
+/// Removes the temporary files ([`create_tmp`]) of our own files that a killed write left in
+/// `dir` (called with `dir`'s lock held: no writer is using them).
+pub fn remove_stale_tmps(dir: &Path) -> std::io::Result<()> {
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        let name = e.file_name();
+        let Some(n) = name.to_str() else { continue };
+        if n.starts_with('.')
+            && !OWN_FILES.contains(&n)
+            && own_file_name(n)
+            && e.file_type()?.is_file()
+        {
+            std::fs::remove_file(e.path())?;
+        }
+    }
+    Ok(())
+}
+
+/// The advisory lock on a results directory ([`lock_dir`]), held until dropped.
+#[derive(Debug)]
+pub struct DirLock {
+    _file: std::fs::File,
+}
+
+/// Takes the advisory lock (`flock`) on `dir/.metaprim.lock` for one writer of the results in
+/// `dir` (a study, its resume, a sweep), without waiting: a second writer is refused at once
+/// with the holder's pid. The lock file is left in place (removing it would let a third writer
+/// lock a new file while the second still holds the old one) and opened without following a
+/// symlink. The lock ends with the returned guard, or the process.
+pub fn lock_dir(dir: &Path, flag: &str) -> Result<DirLock, String> {
+    use std::io::Read as _;
+    let p = dir.join(LOCK_FILE);
+    let at =
+        |e: std::io::Error| format!("{flag} {}: cannot lock {}: {e}", dir.display(), p.display());
+    let mut o = std::fs::OpenOptions::new();
+    o.read(true).write(true).create(true).truncate(false);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        o.custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC);
+    }
+    let mut f = o.open(&p).map_err(at)?;
+    if !f.metadata().map_err(at)?.is_file() {
+        return Err(format!(
+            "{flag} {}: {} is not a regular file",
+            dir.display(),
+            p.display()
+        ));
+    }
+    match fs4::FileExt::try_lock(&f) {
+        Ok(()) => {}
+        Err(fs4::TryLockError::WouldBlock) => {
+            let mut text = String::new();
+            let _ = (&f).take(32).read_to_string(&mut text);
+            let pid = text.trim();
+            return Err(format!(
+                "{flag} {}: another metaprim ({}) is writing results there; wait for it to finish, or choose another {flag}",
+                dir.display(),
+                if pid.is_empty() { "pid unknown".to_string() } else { format!("pid {pid}") }
+            ));
+        }
+        Err(fs4::TryLockError::Error(e)) => return Err(at(e)),
+    }
+    f.set_len(0).map_err(at)?;
+    f.write_all(format!("{}\n", std::process::id()).as_bytes())
+        .map_err(at)?;
+    Ok(DirLock { _file: f })
+}
+
+/// Prepares `dir` for a study's results and locks it ([`lock_dir`]), before anything runs (no
+/// board is contacted): it must not be a file; it is created (with its parents) unless
+/// `resume`, where it must exist; it must be ours ([`check_ours`]); and, unless `force` or
+/// `resume`, it must not hold results or a checkpoint already. Every message names the path.
+pub fn prepare_out(dir: &Path, force: bool, resume: bool) -> Result<DirLock, String> {
+    let flag = if resume { "--resume" } else { "--out" };
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => {
+            return Err(format!(
+                "{flag} {}: exists and is not a directory",
+                dir.display()
+            ))
+        }
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && !resume => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                format!("--out {}: cannot create the directory: {e}", dir.display())
+            })?;
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(format!(
+                "--resume {}: no such directory: nothing to resume",
+                dir.display()
+            ))
+        }
+        Err(e) => return Err(format!("{flag} {}: {e}", dir.display())),
+    }
+    let lock = lock_dir(dir, flag)?;
+    check_ours(dir, flag)?;
+    remove_stale_tmps(dir).map_err(|e| format!("{flag} {}: {e}", dir.display()))?;
+    if !resume && !force {
+        check_out(dir, false, false)?;
+    }
+    Ok(lock)
+}
+
 /// Checks, before a study runs, that its results may go to `dir`: it must not be a file, and
-/// unless `force` it must not hold results already ([`RESULT_FILES`]). With `create`, the
-/// directory (and its parents) is created now, so a path that cannot be created fails before
-/// the study rather than after it. Every message names the path.
+/// unless `force` it must not hold results already ([`RESULT_FILES`]) or a checkpoint. With
+/// `create`, the directory (and its parents) is created now, so a path that cannot be created
+/// fails before the study rather than after it. Every message names the path. A study uses
+/// [`prepare_out`], which also locks the directory and refuses files that are not ours.
 pub fn check_out(dir: &Path, force: bool, create: bool) -> Result<(), String> {
     match std::fs::metadata(dir) {
         Ok(m) if !m.is_dir() => {
@@ -122,9 +391,12 @@ pub fn check_out(dir: &Path, force: bool, create: bool) -> Result<(), String> {
     Ok(())
 }
 
-/// A directory of results built under a temporary name beside its final path and renamed as a
-/// whole by [`StagedDir::commit`], so an interrupted build never leaves a mix of old and new
-/// files at the final path. Dropped without a commit, it removes the temporary directory.
+/// A λ sweep's results built in `DEST/.staging` and moved into `DEST` file by file by
+/// [`StagedDir::commit`] (each a rename over our own file of that name, the `summary.json` last,
+/// after the old one is removed), so an interrupted build never leaves a mix of old and new
+/// results, nothing but our own files is ever replaced, and nothing is left beside `DEST`.
+/// Dropped without a commit, it removes the staging directory (which holds only our files).
+/// The caller holds `DEST`'s lock ([`prepare_out`]).
 pub struct StagedDir {
     tmp: std::path::PathBuf,
     dest: std::path::PathBuf,
@@ -132,29 +404,15 @@ pub struct StagedDir {
 }
 
 impl StagedDir {
-    /// Creates the temporary directory `.NAME.partial-PID` beside `dest` (and `dest`'s parents).
+    /// Creates `dest/.staging` (`dest` exists: [`prepare_out`]); a staging directory an
+    /// interrupted sweep left is removed first, once [`check_ours`] found only our files in it.
     pub fn new(dest: &Path) -> Result<Self, String> {
-        let name = dest
-            .file_name()
-            .ok_or_else(|| format!("--out {}: not a directory name", dest.display()))?;
-        let parent = dest
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|e| {
-            format!(
-                "--out {}: cannot create the directory: {e}",
-                parent.display()
-            )
-        })?;
-        let mut t = std::ffi::OsString::from(".");
-        t.push(name);
-        t.push(format!(".partial-{}", std::process::id()));
-        let tmp = parent.join(t);
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        let tmp = dest.join(STAGING_DIR);
+        let at = |e: std::io::Error| format!("{}: {e}", tmp.display());
+        if std::fs::symlink_metadata(&tmp).is_ok() {
+            remove_own_tree(&tmp).map_err(at)?;
         }
-        std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        std::fs::create_dir(&tmp).map_err(at)?;
         Ok(Self {
             tmp,
             dest: dest.to_path_buf(),
@@ -167,31 +425,69 @@ impl StagedDir {
         &self.tmp
     }
 
-    /// Renames the temporary directory to the final path; results already there (allowed by
-    /// `--force`, [`check_out`]) are moved aside first and removed after the rename.
+    /// Moves the staged files into the final directory: first the old `summary.json` is
+    /// removed (so an interruption leaves no manifest over a mix), then every staged file is
+    /// renamed over its namesake, the new `summary.json` last.
     pub fn commit(mut self) -> Result<(), String> {
         let at = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
-        let mut old = None;
-        if self.dest.exists() {
-            let mut o = self.tmp.clone().into_os_string();
-            o.push(".old");
-            let o = std::path::PathBuf::from(o);
-            std::fs::rename(&self.dest, &o).map_err(|e| at(&self.dest, e))?;
-            old = Some(o);
+        let manifest = self.dest.join("summary.json");
+        match std::fs::remove_file(&manifest) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(at(&manifest, e)),
+            _ => {}
         }
-        std::fs::rename(&self.tmp, &self.dest).map_err(|e| at(&self.dest, e))?;
+        let mut moves = Vec::new();
+        for e in std::fs::read_dir(&self.tmp).map_err(|e| at(&self.tmp, e))? {
+            let e = e.map_err(|e| at(&self.tmp, e))?;
+            let (from, to) = (e.path(), self.dest.join(e.file_name()));
+            if e.file_type().map_err(|x| at(&from, x))?.is_dir() {
+                std::fs::create_dir_all(&to).map_err(|x| at(&to, x))?;
+                for f in std::fs::read_dir(&from).map_err(|x| at(&from, x))? {
+                    let f = f.map_err(|x| at(&from, x))?;
+                    moves.push((f.path(), to.join(f.file_name())));
+                }
+            } else if e.file_name() != "summary.json" {
+                moves.push((from, to));
+            }
+        }
+        moves.push((self.tmp.join("summary.json"), manifest));
+        for (from, to) in moves {
+            std::fs::rename(&from, &to).map_err(|e| at(&to, e))?;
+        }
+        remove_own_tree(&self.tmp).map_err(|e| at(&self.tmp, e))?;
         self.done = true;
-        if let Some(o) = old {
-            std::fs::remove_dir_all(&o).map_err(|e| at(&o, e))?;
-        }
         Ok(())
     }
+}
+
+/// Removes a directory this program made (a staging directory: only [`OWN_FILES`] and sweep
+/// directories, checked first), one entry at a time; anything else in it is an error and is
+/// left alone.
+fn remove_own_tree(dir: &Path) -> std::io::Result<()> {
+    let foreign = foreign_entries(dir, 0, 1)?;
+    if let Some(f) = foreign.first() {
+        return Err(std::io::Error::other(format!(
+            "holds {}, which this program did not write: left alone",
+            f.display()
+        )));
+    }
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        if e.file_type()?.is_dir() {
+            for f in std::fs::read_dir(e.path())? {
+                std::fs::remove_file(f?.path())?;
+            }
+            std::fs::remove_dir(e.path())?;
+        } else {
+            std::fs::remove_file(e.path())?;
+        }
+    }
+    std::fs::remove_dir(dir)
 }
 
 impl Drop for StagedDir {
     fn drop(&mut self) {
         if !self.done {
-            let _ = std::fs::remove_dir_all(&self.tmp);
+            let _ = remove_own_tree(&self.tmp);
         }
     }
 }

@@ -16,9 +16,15 @@
 //! resumed study writes byte-identical files to an uninterrupted one, whatever the moment of
 //! the interruption (the test `host/tests/resume_cli.rs` kills runs at random points).
 //!
-//! The file ([`FILE`]) is postcard: a format number ([`FORMAT`]) and a key naming the command,
-//! its options, its seed and the program version (a resume with anything different is
-//! refused), then the slots. Beside it a partial `summary.json` says `"complete": false` and
+//! The file ([`FILE`]): a 24-byte header, then a postcard body. The header is the magic
+//! [`MAGIC`], the format number ([`FORMAT`], u32 LE), the body's length (u64 LE) and the body's
+//! CRC-32 (ISO-HDLC, u32 LE). The body is a key naming the command, its options, its seed and
+//! the program version (a resume with anything different is refused), then the slots. A
+//! resume reads only a regular file (never a FIFO or device: checked before opening, and
+//! opened non-blocking and without following a symlink), of at most [`MAX_BYTES`] (checked
+//! before reading), whose length is exactly the header's plus the body's, whose CRC matches,
+//! and whose body decodes with no byte left over: anything else is refused as damaged (exit
+//! 2), so a resume writes the uninterrupted run's results or none. Beside it a partial `summary.json` says `"complete": false` and
 //! what each run has done; the study's own `summary.json` replaces it at the end, with
 //! `"complete": true`, and the checkpoint is then removed.
 
@@ -36,8 +42,19 @@ use std::time::Duration;
 /// The checkpoint's file name in its directory.
 pub const FILE: &str = "checkpoint.bin";
 
-/// Format number of the checkpoint files this code writes and reads.
-pub const FORMAT: u32 = 1;
+/// Format number of the checkpoint files this code writes and reads (2: the header with
+/// length and CRC-32; format 1 had neither).
+pub const FORMAT: u32 = 2;
+
+/// The first 8 bytes of a checkpoint file.
+pub const MAGIC: [u8; 8] = *b"MPRIMCK\0";
+
+/// Bytes of the header: magic, format, body length, body CRC-32.
+pub const HEADER_BYTES: usize = 24;
+
+/// Largest checkpoint file a resume reads (2 GiB: runs of the largest CrKR buffer, 4096
+/// samples, hold about 70 MB each).
+pub const MAX_BYTES: u64 = 2 << 30;
 
 /// Exit code of a study stopped by a signal after its checkpoint was written: 128 + the
 /// signal's number, as a shell reports it (130 for SIGINT, 143 for SIGTERM).
@@ -90,6 +107,103 @@ pub struct PartialRun<E> {
     pub learner: Vec<u8>,
     /// The task's saved state.
     pub task: Vec<u8>,
+}
+
+/// A checkpoint file's bytes: the header ([`HEADER_BYTES`]) over `body`.
+pub fn framed(body: &[u8]) -> Vec<u8> {
+    let crc = metaprim_core::protocol::frame::CRC32.checksum(body);
+    let mut out = Vec::with_capacity(HEADER_BYTES + body.len());
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&FORMAT.to_le_bytes());
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(&crc.to_le_bytes());
+    out.extend_from_slice(body);
+    out
+}
+
+/// Why a checkpoint file could not be read ([`read_checked`]).
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum ReadError {
+    /// There is no file.
+    Missing,
+    /// It could not be opened or read.
+    Io(std::io::Error),
+    /// It is not a whole, undamaged checkpoint of this format: why.
+    Damaged(String),
+}
+
+/// Reads the checkpoint file at `path` and returns its body, checked (see the module docs):
+/// a regular file, at most [`MAX_BYTES`], our magic and format, exactly the stated length, and
+/// the body's CRC-32.
+pub fn read_checked(path: &Path) -> Result<Vec<u8>, ReadError> {
+    use std::io::Read as _;
+    let meta = std::fs::symlink_metadata(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => ReadError::Missing,
+        _ => ReadError::Io(e),
+    })?;
+    let regular = |m: &std::fs::Metadata| {
+        if m.is_file() {
+            Ok(())
+        } else {
+            Err(ReadError::Damaged(
+                "not a regular file (a link, FIFO, device or directory)".into(),
+            ))
+        }
+    };
+    regular(&meta)?;
+    let mut o = std::fs::OpenOptions::new();
+    o.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        o.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK | libc::O_CLOEXEC);
+    }
+    let f = o.open(path).map_err(ReadError::Io)?;
+    let meta = f.metadata().map_err(ReadError::Io)?;
+    regular(&meta)?;
+    let len = meta.len();
+    if len > MAX_BYTES {
+        return Err(ReadError::Damaged(format!(
+            "{len} bytes, more than the {MAX_BYTES} a checkpoint may have"
+        )));
+    }
+    let mut bytes = Vec::with_capacity(len as usize);
+    f.take(MAX_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(ReadError::Io)?;
+    let damaged = |why: String| Err(ReadError::Damaged(why));
+    if bytes.len() < HEADER_BYTES || bytes[..8] != MAGIC {
+        return damaged("not a metaprim checkpoint: no header".into());
+    }
+    let word =
+        |at: usize| u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+    let format = word(8);
+    if format != FORMAT {
+        return damaged(format!(
+            "checkpoint format {format}; this program reads {FORMAT}"
+        ));
+    }
+    let mut n = [0u8; 8];
+    n.copy_from_slice(&bytes[12..20]);
+    let body_len = u64::from_le_bytes(n);
+    let have = (bytes.len() - HEADER_BYTES) as u64;
+    if body_len != have {
+        return damaged(format!(
+            "its header says {body_len} bytes follow it, and {have} do{}",
+            if have > body_len {
+                ": bytes were added"
+            } else {
+                ": it was cut short"
+            }
+        ));
+    }
+    let crc = word(20);
+    let body = bytes.split_off(HEADER_BYTES);
+    if metaprim_core::protocol::frame::CRC32.checksum(&body) != crc {
+        return damaged("its CRC-32 does not match its bytes".into());
+    }
+    Ok(body)
 }
 
 #[derive(Serialize, Deserialize)]
@@ -165,20 +279,21 @@ impl<E: Serialize + DeserializeOwned + Clone> Checkpointer<E> {
         interval: Option<Duration>,
     ) -> Result<Self, String> {
         let p = dir.join(FILE);
-        let bytes = std::fs::read(&p).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::NotFound {
-                format!(
-                    "--resume {}: no checkpoint there ({} is missing): nothing to resume",
-                    results.display(),
-                    p.display()
-                )
-            } else {
-                format!("--resume {}: {e}", p.display())
-            }
+        let bytes = read_checked(&p).map_err(|e| match e {
+            ReadError::Missing => format!(
+                "--resume {}: no checkpoint there ({} is missing): nothing to resume",
+                results.display(),
+                p.display()
+            ),
+            ReadError::Io(e) => format!("--resume {}: {e}", p.display()),
+            ReadError::Damaged(why) => format!(
+                "--resume {}: the checkpoint is damaged ({why}); nothing was resumed. Start the study again with --force",
+                p.display()
+            ),
         })?;
         let bad = |why: &str| format!("--resume {}: {why}", p.display());
         let (head, rest) = postcard::take_from_bytes::<Head>(&bytes)
-            .map_err(|_| bad("not a metaprim checkpoint"))?;
+            .map_err(|_| bad("the checkpoint is damaged (its key does not decode)"))?;
         if head.format != FORMAT {
             return Err(bad(&format!(
                 "checkpoint format {} (this program reads {FORMAT})",
@@ -191,8 +306,14 @@ impl<E: Serialize + DeserializeOwned + Clone> Checkpointer<E> {
                 head.key
             )));
         }
-        let body: Body<E> =
-            postcard::from_bytes(rest).map_err(|e| bad(&format!("cannot read it: {e}")))?;
+        let (body, left): (Body<E>, _) = postcard::take_from_bytes(rest)
+            .map_err(|e| bad(&format!("the checkpoint is damaged (cannot read it: {e})")))?;
+        if !left.is_empty() {
+            return Err(bad(&format!(
+                "the checkpoint is damaged ({} bytes after its end)",
+                left.len()
+            )));
+        }
         if body.studies.len() != runs.len()
             || body.studies.iter().zip(runs).any(|(s, &n)| s.len() != n)
         {
@@ -270,7 +391,7 @@ impl<E: Serialize + DeserializeOwned + Clone> Checkpointer<E> {
         let err = |p: &Path, e: &dyn std::fmt::Display| {
             LearnError::Checkpoint(format!("{}: {e}", p.display()))
         };
-        let mut bytes = postcard::to_stdvec(&Head {
+        let mut body = postcard::to_stdvec(&Head {
             format: FORMAT,
             key: self.key.clone(),
         })
@@ -281,8 +402,8 @@ impl<E: Serialize + DeserializeOwned + Clone> Checkpointer<E> {
         struct BodyRef<'a, E> {
             studies: &'a [Vec<RunSlot<E>>],
         }
-        bytes.extend(postcard::to_stdvec(&BodyRef { studies }).map_err(|e| err(&p, &e))?);
-        report::write_atomic_bytes(&p, &bytes).map_err(|e| err(&p, &e))?;
+        body.extend(postcard::to_stdvec(&BodyRef { studies }).map_err(|e| err(&p, &e))?);
+        report::write_atomic_bytes(&p, &framed(&body)).map_err(|e| err(&p, &e))?;
         let s = self.dir.join("summary.json");
         report::write_json(&s, &self.partial_summary(studies)).map_err(|e| err(&s, &e))
     }
@@ -340,9 +461,7 @@ impl<E: Serialize + DeserializeOwned + Clone> Checkpointer<E> {
     /// file a killed write left).
     pub fn finish(self) -> Result<(), String> {
         let p = self.dir.join(FILE);
-        if let Ok(t) = report::tmp_path(&p) {
-            let _ = std::fs::remove_file(t);
-        }
+        let _ = report::remove_stale_tmps(&self.dir);
         match std::fs::remove_file(&p) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 Err(format!("{}: {e}", p.display()))

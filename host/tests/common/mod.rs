@@ -8,6 +8,25 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+/// A one-run, 50-shot cannon study with fixed kernel widths (a second or so).
+pub const QUICK: [&str; 7] = [
+    "cannon",
+    "--runs",
+    "1",
+    "--shots",
+    "50",
+    "--bandwidths",
+    "0.5,1.2",
+];
+
+/// [`QUICK`] into `out`, with `extra` arguments.
+pub fn cannon_to(out: &std::path::Path, extra: &[&str]) -> Output {
+    let mut args: Vec<&str> = QUICK.to_vec();
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    metaprim(&args)
+}
+
 /// Runs the `metaprim` binary built for these tests with `args`.
 pub fn metaprim(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_metaprim"))
