@@ -51,6 +51,27 @@ pub struct BenchLinkArgs {
     /// Soak: the server's process id, to report its resident memory (Linux /proc).
     #[arg(long)]
     pub server_pid: Option<u32>,
+    /// Soak: attacker threads beside the clients (issue 24), each repeating `--attack` against
+    /// a `link serve` from `--attack-from`; at most 8.
+    #[arg(long, default_value_t = 0)]
+    pub attackers: u32,
+    /// Soak: the attack the attackers repeat.
+    #[arg(long, value_enum, default_value = "mix")]
+    pub attack: super::bench_soak::Attack,
+    /// Soak: the loopback address the attackers connect from (the server's token delay is per
+    /// peer address: from another address it falls on them, not on the clients).
+    #[arg(long, default_value = "127.0.0.2")]
+    pub attack_from: std::net::IpAddr,
+    /// Soak: seconds between two samples of the server's resident memory (with --server-pid),
+    /// 1 to 3600.
+    #[arg(long, default_value_t = 1)]
+    pub rss_every_s: u64,
+    /// Soak: write the server's memory samples (`t_s,rss_kib`) to this CSV file.
+    #[arg(long, value_name = "FILE.csv")]
+    pub rss_csv: Option<std::path::PathBuf>,
+    /// Soak: plot the server's memory samples and their fitted slope into this PNG file.
+    #[arg(long, value_name = "FILE.png")]
+    pub rss_png: Option<std::path::PathBuf>,
 }
 
 type BoardClient = Client<Box<dyn Transport>>;
@@ -95,8 +116,17 @@ pub fn run(a: &BenchLinkArgs) -> Result<(), String> {
     if let Some(seconds) = a.seconds {
         return super::bench_soak::run(a, seconds);
     }
-    if a.count == 0 || a.episodes == 0 {
-        return Err("--count and --episodes must be at least 1".into());
+    use super::bench_soak::MAX_SOAK_EPISODES;
+    for (flag, v, max) in [
+        ("--count", a.count, super::link::MAX_CHECK_COUNT),
+        ("--episodes", a.episodes, MAX_SOAK_EPISODES),
+    ] {
+        if !(1..=max).contains(&v) {
+            return Err(format!(
+                "--{} must be between 1 and {max}, got {v}",
+                &flag[2..]
+            ));
+        }
     }
     let t = link::open(&a.via, link::BOARD_CAPACITY, 0)?;
     let mut c = Client::new(t, link::client_config(&a.via, Duration::from_millis(500)));
