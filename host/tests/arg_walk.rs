@@ -199,7 +199,7 @@ fn every_numeric_flag_of_every_command_takes_hostile_values() {
                 let dir = root.join(format!("case-{k}"));
                 std::fs::create_dir_all(&dir).unwrap();
                 let args = case(&base(path, &dir), flag, value);
-                let server = path == &["link", "serve"];
+                let server = *path == ["link", "serve"];
                 match run(&args, &dir, server) {
                     Ok(t) => {
                         let mut sl = slowest.lock().unwrap();

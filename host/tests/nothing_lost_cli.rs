@@ -7,7 +7,6 @@ use common::{cannon_to, metaprim, tmp};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-
 fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

@@ -4,7 +4,6 @@
 mod common;
 use common::{assert_bad_input, cannon_to, metaprim, tmp};
 
-
 /// A second run into the same `--out` refuses (exit 2, names the path and `--force`) and leaves
 /// the first run's files untouched; with `--force` it replaces them. Before: replaced silently.
 #[test]
@@ -97,11 +96,11 @@ fn sizes_are_bounded() {
         (vec!["bench", "crkr", "--capacity", "100000"], "4096"),
         (
             vec!["bench", "crkr", "--refactor-episodes", "0"],
-            "at least 1",
+            "between 1 and 1000000",
         ),
         (
             vec!["link", "check", "--via", "loopback", "--count", "0"],
-            "at least 1",
+            "--count must be in 1..=1000000",
         ),
         (
             vec!["cannon", "--threads", "1000000", "--out", "/nonexistent/x"],
@@ -167,7 +166,7 @@ fn sizes_are_bounded() {
                 "--out",
                 "/nonexistent/x",
             ],
-            "between 0 and 86400",
+            "or between 0.05 and 86400",
         ),
         // A board the QEMU link does not know.
         (

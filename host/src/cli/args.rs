@@ -43,15 +43,16 @@ pub struct StudyArgs {
 /// Largest `--checkpoint-secs` (a day).
 pub const MAX_CHECKPOINT_SECS: f64 = 86_400.0;
 
-/// Smallest `--checkpoint-secs` but 0: a checkpoint rewrites every run's state, and one
-/// every nanosecond made 20 000 shots take 17 s instead of 0.4 s.
-pub const MIN_CHECKPOINT_SECS: f64 = 1.0;
+/// Smallest `--checkpoint-secs` but 0 (50 ms: the kill-and-resume test's interval): a
+/// checkpoint rewrites every run's state, and one every nanosecond made 20 000 shots take 17 s
+/// instead of 0.4 s.
+pub const MIN_CHECKPOINT_SECS: f64 = 0.05;
 
 /// Checkpoints of a long study ([`crate::study::checkpoint`]): `--checkpoint-secs`, `--resume`.
 #[derive(Args, Debug, Clone)]
 pub struct CheckpointArgs {
     /// Seconds between two checkpoints of every run's state (learner, generators, curve so
-    /// far) in --out, 0 or 1 to 86400; one is also written when a run is done and on SIGINT or
+    /// far) in --out, 0 or 0.05 to 86400; one is also written when a run is done and on SIGINT or
     /// SIGTERM (then the command exits with 128 + the signal: 130, 143). 0: only then. The
     /// checkpoint is removed when the study is complete.
     #[arg(long, default_value_t = 60.0, value_name = "SECS")]
