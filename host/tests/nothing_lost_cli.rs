@@ -167,6 +167,9 @@ fn interrupted(dir: &Path) {
     );
 }
 
+/// One way of damaging the checkpoint file at the path given.
+type Damage = Box<dyn Fn(&Path)>;
+
 fn resume(dir: &Path) -> std::process::Output {
     let mut args: Vec<&str> = CK.to_vec();
     args.extend(["--resume", dir.to_str().unwrap()]);
@@ -191,7 +194,7 @@ fn damaged_checkpoints_are_refused() {
     interrupted(&good);
     let bytes = std::fs::read(good.join("checkpoint.bin")).unwrap();
     let n = bytes.len();
-    let mut cases: Vec<(String, Box<dyn Fn(&Path)>)> = Vec::new();
+    let mut cases: Vec<(String, Damage)> = Vec::new();
     let places: Vec<usize> = (0..24)
         .map(|k| match k {
             0..=7 => k * 3,                  // the header
