@@ -2,25 +2,7 @@
 //! every user-given size is bounded before anything is allocated (exit 2, the limit named).
 
 mod common;
-use common::{assert_bad_input, metaprim, tmp};
-use std::path::Path;
-
-const QUICK: [&str; 7] = [
-    "cannon",
-    "--runs",
-    "1",
-    "--shots",
-    "50",
-    "--bandwidths",
-    "0.5,1.2",
-];
-
-fn cannon_to(out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args: Vec<&str> = QUICK.to_vec();
-    args.extend(["--out", out.to_str().unwrap()]);
-    args.extend_from_slice(extra);
-    metaprim(&args)
-}
+use common::{assert_bad_input, cannon_to, metaprim, tmp};
 
 /// A second run into the same `--out` refuses (exit 2, names the path and `--force`) and leaves
 /// the first run's files untouched; with `--force` it replaces them. Before: replaced silently.
@@ -114,11 +96,11 @@ fn sizes_are_bounded() {
         (vec!["bench", "crkr", "--capacity", "100000"], "4096"),
         (
             vec!["bench", "crkr", "--refactor-episodes", "0"],
-            "at least 1",
+            "between 1 and 1000000",
         ),
         (
             vec!["link", "check", "--via", "loopback", "--count", "0"],
-            "at least 1",
+            "--count must be in 1..=1000000",
         ),
         (
             vec!["cannon", "--threads", "1000000", "--out", "/nonexistent/x"],
@@ -184,7 +166,7 @@ fn sizes_are_bounded() {
                 "--out",
                 "/nonexistent/x",
             ],
-            "between 0 and 86400",
+            "or between 0.05 and 86400",
         ),
         // A board the QEMU link does not know.
         (
