@@ -186,7 +186,11 @@ fn cannon_killed_and_resumed_gives_the_same_files() {
             &out,
             &["curve.csv", "impact.csv", "summary.json"],
         );
-        assert_eq!(names(&out), vec!["curve.csv", "impact.csv", "summary.json"]);
+        // The results and the advisory lock of the one writer (kept: removing a lock file races).
+        assert_eq!(
+            names(&out),
+            vec![".metaprim.lock", "curve.csv", "impact.csv", "summary.json"]
+        );
     }
     assert!(stopped > 0, "no kill landed before the study finished");
 }

@@ -31,7 +31,7 @@ ARGS = ["--runs", str(RUNS), "--shots", str(SHOTS), "--seed", str(SEED), "--band
 
 
 def log_points(episodes: int) -> Any:
-    # host/src/study/mod.rs `log_points`: 0, then ~20 per decade, rounded, and `episodes`.
+    # host/study/src/lib.rs `log_points`: 0, then ~20 per decade, rounded, and `episodes`.
     v, i = [0], 0
     while True:
         n = int(round(10 ** (i / 20.0)))

@@ -149,10 +149,12 @@ pub fn qemu_available() -> bool {
         .unwrap_or(false)
 }
 
-/// The workspace this host binary was built from (the image is built there).
+/// The workspace this host binary was built from (the image is built there): two levels above
+/// this crate's manifest (`host/link/`).
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
+        .ancestors()
+        .nth(2)
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."))
 }

@@ -497,7 +497,7 @@ mod tests {
     fn reference_vectors() {
         let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../tests/data/cannon_vectors.json"
+            "/../../tests/data/cannon_vectors.json"
         ))
         .unwrap();
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();
