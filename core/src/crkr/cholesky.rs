@@ -298,45 +298,55 @@ pub(crate) fn remove<T: Real>(
 ///
 /// Row-oriented (Cholesky–Banachiewicz): row r needs only rows < r, each entry one contiguous dot
 /// product. Returns `NotPositiveDefinite` if a pivot is not > 0 (the factor is then garbage).
+/// Every access is checked (no panic path): `StorageTooSmall` if `l` or `b` is shorter than n
+/// rows need or dg exceeds [`MAX_META_DIM`](super::MAX_META_DIM), and the closures' own errors
+/// are passed on (the callers' layouts rule them out).
 pub(crate) fn factorize<T: Real>(
     l: &mut [T],
     b: &mut [T],
     dg: usize,
     n: usize,
-    mut kernel: impl FnMut(usize, usize) -> T,
-    mut diag: impl FnMut(usize) -> T,
-    mut rhs: impl FnMut(usize, &mut [T]),
+    mut kernel: impl FnMut(usize, usize) -> Result<T, CrkrError>,
+    mut diag: impl FnMut(usize) -> Result<T, CrkrError>,
+    mut rhs: impl FnMut(usize, &mut [T]) -> Result<(), CrkrError>,
 ) -> Result<(), CrkrError> {
+    const E: CrkrError = CrkrError::StorageTooSmall;
     for r in 0..n {
         let sr = row_start(r);
+        let (head, tail) = l.split_at_mut_checked(sr).ok_or(E)?;
+        // Row r: its r entries left of the diagonal, and the diagonal.
+        let (l_rr, row_r) = tail.get_mut(..=r).ok_or(E)?.split_last_mut().ok_or(E)?;
         for t in 0..r {
             let st = row_start(t);
-            let a = kernel(r, t);
-            let (head, row_r) = l.split_at_mut(sr);
-            let v = (a - dot(&head[st..st + t], &row_r[..t])) / head[st + t];
-            row_r[t] = v;
+            let a = kernel(r, t)?;
+            let (&l_tt, row_t) = head.get(st..=st + t).ok_or(E)?.split_last().ok_or(E)?;
+            let (done, rest) = row_r.split_at_mut_checked(t).ok_or(E)?;
+            let v = (a - dot(row_t, done)) / l_tt;
+            *rest.first_mut().ok_or(E)? = v;
         }
-        let d2 = diag(r) - dot(&l[sr..sr + r], &l[sr..sr + r]);
+        let d2 = diag(r)? - dot(row_r, row_r);
         if d2.partial_cmp(&T::ZERO) != Some(core::cmp::Ordering::Greater) || !d2.is_finite() {
             return Err(CrkrError::NotPositiveDefinite);
         }
         let d = d2.sqrt();
-        l[sr + r] = d;
+        *l_rr = d;
         // B row r = (G_r − Σ_t L_rt B_t) / L_rr.
         let mut g = [T::ZERO; super::MAX_META_DIM];
-        rhs(r, &mut g[..dg]);
-        for t in 0..r {
-            let lrt = l[sr + t];
-            for c in 0..dg {
-                g[c] -= lrt * b[t * dg + c];
+        let g = g.get_mut(..dg).ok_or(E)?;
+        rhs(r, g)?;
+        for (t, &lrt) in row_r.iter().enumerate() {
+            let b_t = b.get(t * dg..t * dg + dg).ok_or(E)?;
+            for (gc, &btc) in g.iter_mut().zip(b_t) {
+                *gc -= lrt * btc;
             }
         }
-        for c in 0..dg {
-            let v = g[c] / d;
+        let b_r = b.get_mut(r * dg..r * dg + dg).ok_or(E)?;
+        for (o, &gc) in b_r.iter_mut().zip(g.iter()) {
+            let v = gc / d;
             if !v.is_finite() {
                 return Err(CrkrError::NotFinite);
             }
-            b[r * dg + c] = v;
+            *o = v;
         }
     }
     Ok(())

@@ -258,7 +258,7 @@ impl<T: Real> Config<T> {
             return Err(CrkrError::DimensionMismatch);
         }
         let pos = |v: T| v.is_finite() && v > T::ZERO;
-        if !self.bandwidths[..ds].iter().all(|&h| pos(h)) || !pos(self.lambda) {
+        if !self.bandwidths.iter().take(ds).all(|&h| pos(h)) || !pos(self.lambda) {
             return Err(CrkrError::BadConfig);
         }
         if let Some(p) = &self.prior_mean {
@@ -711,15 +711,18 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
             .flatten()
     }
     /// The samples held, as a choice of widths reads them ([`widths::Schedule::observed`]).
-    pub(crate) fn samples(&self) -> widths::Samples<'_, T> {
+    /// `StorageTooSmall` if the storage is shorter than the layout (`new`/`from_raw` checked
+    /// it; checked again so that no panic path exists).
+    pub(crate) fn samples(&self) -> Result<widths::Samples<'_, T>, CrkrError> {
         let (n, st) = (self.len, self.storage.as_ref());
-        widths::Samples::of_valid(
-            &st[self.lay.states..self.lay.states + n * self.ds],
-            &st[self.lay.metas..self.lay.metas + n * self.dg],
-            &st[self.lay.costs..self.lay.costs + n],
+        let part = |at: usize, len: usize| st.get(at..at + len).ok_or(CrkrError::StorageTooSmall);
+        Ok(widths::Samples::of_valid(
+            part(self.lay.states, n * self.ds)?,
+            part(self.lay.metas, n * self.dg)?,
+            part(self.lay.costs, n)?,
             self.ds,
             self.dg,
-        )
+        ))
     }
 
     /// Cost of sample `i`; `None` if `i >= len()`.
@@ -966,28 +969,30 @@ impl<T: Real, S: AsRef<[T]> + AsMut<[T]>> Crkr<T, S> {
     pub fn refactorize(&mut self) -> Result<(), CrkrError> {
         self.memo = None;
         let (n, ds, dg) = (self.len, self.ds, self.dg);
-        let h = &self.config.bandwidths[..ds];
+        const E: CrkrError = CrkrError::StorageTooSmall;
+        let h = self.config.bandwidths.get(..ds).ok_or(E)?;
         let lambda = self.config.lambda;
         let prior = self.config.prior_mean;
         let p = split(self.storage.as_mut(), &self.lay)?;
         let (states, metas, costs) = (&*p.states, &*p.metas, &*p.costs);
+        let state = |r: usize| states.get(r * ds..(r + 1) * ds).ok_or(E);
         let r = cholesky::factorize(
             p.l,
             p.b,
             dg,
             n,
-            |r, t| {
-                kernel::gaussian(
-                    &states[r * ds..(r + 1) * ds],
-                    &states[t * ds..(t + 1) * ds],
-                    h,
-                )
-            },
-            |r| kernel::self_similarity::<T>() + lambda * costs[r],
+            |r, t| Ok(kernel::gaussian(state(r)?, state(t)?, h)),
+            |r| Ok(kernel::self_similarity::<T>() + lambda * *costs.get(r).ok_or(E)?),
             |r, g| {
-                for t in 0..dg {
-                    g[t] = metas[r * dg + t] - prior.map_or(T::ZERO, |pm| pm[t]);
+                let m = metas.get(r * dg..r * dg + dg).ok_or(E)?;
+                for (t, (o, &v)) in g.iter_mut().zip(m).enumerate() {
+                    let pm = match &prior {
+                        Some(pm) => *pm.get(t).ok_or(E)?,
+                        None => T::ZERO,
+                    };
+                    *o = v - pm;
                 }
+                Ok(())
             },
         );
         self.factor_ok = r.is_ok();

@@ -98,11 +98,13 @@ pub fn candidate<T: Real>(ranges: &[T], k: usize, out: &mut [T]) -> Result<(), C
     let base = FACTORS.len();
     for (d, (o, &r)) in out.iter_mut().zip(ranges).enumerate() {
         let digit = if ds <= 3 {
-            (k / base.pow((ds - 1 - d) as u32)) % base
+            k.checked_div(base.pow((ds - 1 - d) as u32))
+                .ok_or(CrkrError::BadConfig)?
+                % base
         } else {
             k
         };
-        *o = T::from_f64(FACTORS[digit]) * r;
+        *o = T::from_f64(*FACTORS.get(digit).ok_or(CrkrError::BadConfig)?) * r;
     }
     Ok(())
 }
@@ -201,8 +203,25 @@ impl<'a, T: Real> Samples<'a, T> {
         self.costs.is_empty()
     }
 
-    fn state(&self, i: usize) -> &[T] {
-        &self.states[i * self.ds..(i + 1) * self.ds]
+    /// State of sample `i`; `StorageTooSmall` for `i ≥ len()` (the selection rules it out; no
+    /// panic path).
+    fn state(&self, i: usize) -> Result<&[T], CrkrError> {
+        self.states
+            .get(i * self.ds..(i + 1) * self.ds)
+            .ok_or(CrkrError::StorageTooSmall)
+    }
+
+    /// Meta-parameter `g` of sample `i`; `StorageTooSmall` as [`Samples::state`].
+    fn meta(&self, i: usize, g: usize) -> Result<T, CrkrError> {
+        self.metas
+            .get(i * self.dg + g)
+            .copied()
+            .ok_or(CrkrError::StorageTooSmall)
+    }
+
+    /// Cost of sample `i`; `StorageTooSmall` as [`Samples::state`].
+    fn cost(&self, i: usize) -> Result<T, CrkrError> {
+        self.costs.get(i).copied().ok_or(CrkrError::StorageTooSmall)
     }
 }
 
@@ -250,8 +269,10 @@ fn select<T: Real>(data: &Samples<'_, T>, index: &mut [T]) -> usize {
 }
 
 /// The weighted LOO error of widths `h` on the `m` selected samples (`index[..m]`, from
-/// [`select`]; `words` holds the factor and three vectors of m), or `None` when A is not numerically positive definite or the error
-/// is not finite.
+/// [`select`]; `words` holds the factor and three vectors of m), or `Ok(None)` when A is not
+/// numerically positive definite or the error is not finite. Every access is checked (no panic
+/// path): `StorageTooSmall` for `words` or `index` shorter than m needs or an index beyond the
+/// samples ([`split`] and [`select`] rule both out).
 fn loo_at<T: Real>(
     data: &Samples<'_, T>,
     m: usize,
@@ -260,68 +281,83 @@ fn loo_at<T: Real>(
     weights: Weights,
     words: &mut [T],
     index: &[T],
-) -> Option<T> {
+) -> Result<Option<T>, CrkrError> {
+    const E: CrkrError = CrkrError::StorageTooSmall;
     let tri = cholesky::row_start(m);
-    let (l, rest) = words.split_at_mut(tri);
-    let (x, rest) = rest.split_at_mut(m);
-    let (y, rest) = rest.split_at_mut(m);
-    let dinv = &mut rest[..m];
-    let at = |r: usize| index[r].to_f64() as usize;
-    cholesky::factorize(
+    let (l, rest) = words.split_at_mut_checked(tri).ok_or(E)?;
+    let (x, rest) = rest.split_at_mut_checked(m).ok_or(E)?;
+    let (y, rest) = rest.split_at_mut_checked(m).ok_or(E)?;
+    let dinv = rest.get_mut(..m).ok_or(E)?;
+    let at = |r: usize| index.get(r).map(|v| v.to_f64() as usize).ok_or(E);
+    let factor = cholesky::factorize(
         l,
         &mut [],
         0,
         m,
-        |r, t| kernel::gaussian(data.state(at(r)), data.state(at(t)), h),
-        |r| kernel::self_similarity::<T>() + lambda * data.costs[at(r)],
-        |_, _| {},
-    )
-    .ok()?;
+        |r, t| {
+            Ok(kernel::gaussian(
+                data.state(at(r)?)?,
+                data.state(at(t)?)?,
+                h,
+            ))
+        },
+        |r| Ok(kernel::self_similarity::<T>() + lambda * data.cost(at(r)?)?),
+        |_, _| Ok(()),
+    );
+    match factor {
+        Ok(()) => {}
+        Err(CrkrError::StorageTooSmall) => return Err(E),
+        Err(_) => return Ok(None),
+    }
     // diag(A⁻¹)_i = ‖L⁻¹e_i‖²: x = L⁻¹e_i is zero above row i.
-    for i in 0..m {
-        let v = T::ONE / l[tri_at(i, i)];
-        x[i] = v;
+    for (i, di) in dinv.iter_mut().enumerate() {
+        let v = T::ONE / *l.get(tri_at(i, i)).ok_or(E)?;
+        *x.get_mut(i).ok_or(E)? = v;
         let mut acc = v * v;
         for r in i + 1..m {
             let s = cholesky::row_start(r);
-            let row = &l[s..s + r + 1];
-            let v = -cholesky::dot(&row[i..r], &x[i..r]) / row[r];
-            x[r] = v;
+            let (&l_rr, row) = l.get(s..=s + r).ok_or(E)?.split_last().ok_or(E)?;
+            let (done, rest) = x.split_at_mut_checked(r).ok_or(E)?;
+            let v = -cholesky::dot(row.get(i..).ok_or(E)?, done.get(i..).ok_or(E)?) / l_rr;
+            *rest.first_mut().ok_or(E)? = v;
             acc += v * v;
         }
-        dinv[i] = acc;
+        *di = acc;
     }
     let dg = data.dg;
     let mut err = T::ZERO;
     for g in 0..dg {
         let mut sum = T::ZERO;
         for j in 0..m {
-            sum += data.metas[at(j) * dg + g];
+            sum += data.meta(at(j)?, g)?;
         }
         let mean = sum / T::from_usize(m);
         for (j, yj) in y.iter_mut().enumerate() {
-            *yj = data.metas[at(j) * dg + g] - mean;
+            *yj = data.meta(at(j)?, g)? - mean;
         }
         // A⁻¹Γ̃ = L⁻ᵀ(L⁻¹Γ̃).
-        cholesky::forward_solve(l, y, None).ok()?;
+        cholesky::forward_solve(l, y, None)?;
         for r in (0..m).rev() {
             let s = cholesky::row_start(r);
-            let v = y[r] / l[s + r];
-            y[r] = v;
-            for (yk, &lk) in y[..r].iter_mut().zip(&l[s..s + r]) {
+            let (&l_rr, row) = l.get(s..=s + r).ok_or(E)?.split_last().ok_or(E)?;
+            let (above, rest) = y.split_at_mut_checked(r).ok_or(E)?;
+            let yr = rest.first_mut().ok_or(E)?;
+            let v = *yr / l_rr;
+            *yr = v;
+            for (yk, &lk) in above.iter_mut().zip(row) {
                 *yk -= lk * v;
             }
         }
-        for i in 0..m {
-            let r = y[i] / dinv[i];
+        for (i, (&yi, &di)) in y.iter().zip(dinv.iter()).enumerate() {
+            let r = yi / di;
             let w = match weights {
-                Weights::InverseCost => T::ONE / data.costs[at(i)],
+                Weights::InverseCost => T::ONE / data.cost(at(i)?)?,
                 Weights::Uniform => T::ONE,
             };
             err += w * r * r;
         }
     }
-    err.is_finite().then_some(err)
+    Ok(err.is_finite().then_some(err))
 }
 
 /// Index of entry (r, c), c ≤ r, of the packed factor.
@@ -360,9 +396,9 @@ pub fn loo_error<T: Real>(
         return Err(CrkrError::BadConfig);
     }
     check(data, lambda, scratch.len())?;
-    let (words, index) = split(data.len(), scratch);
+    let (words, index) = split(data.len(), scratch)?;
     let m = select(data, index);
-    Ok(loo_at(data, m, widths, lambda, weights, words, index))
+    loo_at(data, m, widths, lambda, weights, words, index)
 }
 
 /// The candidate over the state ranges `ranges` (one per state dimension, each finite and > 0)
@@ -388,13 +424,15 @@ pub fn choose<T: Real>(
     if m == 0 {
         return Ok(None);
     }
-    let (words, index) = split(data.len(), scratch);
+    let (words, index) = split(data.len(), scratch)?;
     let m = select(data, index);
     let mut h = [T::ONE; MAX_STATE_DIM];
     let mut best: Option<Choice<T>> = None;
     for k in 0..candidate_count(ds) {
         candidate(ranges, k, &mut h)?;
-        let Some(err) = loo_at(data, m, &h[..ds], lambda, weights, words, index) else {
+        // `candidate` checked ds ≤ MAX_STATE_DIM.
+        let hk = h.get(..ds).ok_or(CrkrError::DimensionMismatch)?;
+        let Some(err) = loo_at(data, m, hk, lambda, weights, words, index)? else {
             continue;
         };
         if best.is_none_or(|b| err < b.error) {
@@ -409,11 +447,14 @@ pub fn choose<T: Real>(
 }
 
 /// The scratch of a choice on `n` samples as (factor and vectors, indices): with
-/// m = min(n, [`MAX_SAMPLES`]), the first m(m + 1)/2 + 3m words and the m after them.
-fn split<T>(n: usize, scratch: &mut [T]) -> (&mut [T], &mut [T]) {
+/// m = min(n, [`MAX_SAMPLES`]), the first m(m + 1)/2 + 3m words and the m after them;
+/// `StorageTooSmall` for a shorter scratch (the callers checked it; no panic path).
+fn split<T>(n: usize, scratch: &mut [T]) -> Result<(&mut [T], &mut [T]), CrkrError> {
     let m = n.min(MAX_SAMPLES);
-    let (words, rest) = scratch.split_at_mut(scratch_len(m) - m);
-    (words, &mut rest[..m])
+    let (words, rest) = scratch
+        .split_at_mut_checked(scratch_len(m) - m)
+        .ok_or(CrkrError::StorageTooSmall)?;
+    Ok((words, rest.get_mut(..m).ok_or(CrkrError::StorageTooSmall)?))
 }
 
 /// When the widths are re-chosen, and what was chosen last (see the module docs): after
@@ -479,7 +520,7 @@ impl<T: Real> Schedule<T> {
             return Err(CrkrError::BadConfig);
         }
         let mut r = [T::ONE; MAX_STATE_DIM];
-        r[..ranges.len()].copy_from_slice(ranges);
+        r.iter_mut().zip(ranges).for_each(|(o, &v)| *o = v);
         Ok(Self {
             first,
             ranges: r,
@@ -504,7 +545,8 @@ impl<T: Real> Schedule<T> {
 
     /// The state ranges the candidates are made of (`state_dim` long).
     pub fn ranges(&self) -> &[T] {
-        &self.ranges[..self.ds]
+        // `new` checked ds ≤ MAX_STATE_DIM: never the fallback.
+        self.ranges.get(..self.ds).unwrap_or(&self.ranges)
     }
 
     /// Where the schedule is.
@@ -519,7 +561,8 @@ impl<T: Real> Schedule<T> {
 
     /// The widths chosen last (`state_dim` long), if any.
     pub fn chosen(&self) -> Option<&[T]> {
-        self.chosen.as_ref().map(|c| &c[..self.ds])
+        // `new` checked ds ≤ MAX_STATE_DIM: never the fallback.
+        self.chosen.as_ref().map(|c| c.get(..self.ds).unwrap_or(c))
     }
 
     /// The schedule at position `p` (from [`Schedule::position`]). Errors (`BadConfig`, the
@@ -527,11 +570,14 @@ impl<T: Real> Schedule<T> {
     /// `u64::MAX`), chosen widths not finite and > 0.
     pub fn resume(&mut self, p: Position<T>) -> Result<(), CrkrError> {
         let first = u64::from(self.first);
+        // `new` checked first ≥ 1: the checked division and remainder never fail.
         let on_schedule = p.next == u64::MAX
-            || (p.next >= first && p.next % first == 0 && (p.next / first).is_power_of_two());
+            || (p.next >= first
+                && p.next.checked_rem(first) == Some(0)
+                && p.next.checked_div(first).is_some_and(u64::is_power_of_two));
         let chosen_ok = p
             .chosen
-            .is_none_or(|c| c[..self.ds].iter().all(|&h| positive(h)));
+            .is_none_or(|c| c.iter().take(self.ds).all(|&h| positive(h)));
         if p.seen >= p.next || !on_schedule || !chosen_ok {
             return Err(CrkrError::BadConfig);
         }
@@ -576,8 +622,8 @@ impl<T: Real> Schedule<T> {
         }
         let lambda = crkr.config().lambda;
         let Some(c) = choose(
-            &crkr.samples(),
-            &self.ranges[..self.ds],
+            &crkr.samples()?,
+            self.ranges(),
             lambda,
             Weights::InverseCost,
             scratch,
@@ -586,7 +632,9 @@ impl<T: Real> Schedule<T> {
             return Ok(Step::Kept);
         };
         let mut cfg = *crkr.config();
-        cfg.bandwidths[..self.ds].copy_from_slice(&c.widths[..self.ds]);
+        for (o, &h) in cfg.bandwidths.iter_mut().zip(&c.widths).take(self.ds) {
+            *o = h;
+        }
         crkr.set_config(cfg)?;
         self.chosen = Some(c.widths);
         Ok(Step::Chose {

@@ -146,7 +146,7 @@ pub fn resume_from_wire(s: &mut Schedule<f32>, p: &WidthPosition) -> Result<(), 
             }
             finite(c)?;
             let mut h = [1.0f32; MAX_STATE_DIM];
-            h[..c.len()].copy_from_slice(c);
+            h.iter_mut().zip(c.iter()).for_each(|(o, &v)| *o = v);
             Some(h)
         }
         None => None,

@@ -199,7 +199,7 @@ impl<'a> Handler<'a> {
         }
         // The words were factorised with the widths the schedule chose last.
         if let Some(h) = schedule.as_ref().and_then(|s| s.chosen()) {
-            cfg.bandwidths[..h.len()].copy_from_slice(h);
+            cfg.bandwidths.iter_mut().zip(h).for_each(|(o, &v)| *o = v);
         }
         let dims = dims_of(&header.config);
         let dg = dims.meta_dim;
