@@ -129,13 +129,15 @@ fn a_second_writer_is_refused_at_once() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
-/// The study whose checkpoint the damage tests resume (a few seconds, so a SIGINT lands in it).
+/// The study whose checkpoint the damage tests resume: long enough (several seconds in the
+/// test profile on an idle machine; 20 000 shots took under 0.5 s and ended before the signal)
+/// that the SIGINT sent 200 ms after its first checkpoint lands mid-run.
 const CK: [&str; 9] = [
     "cannon",
     "--runs",
     "2",
     "--shots",
-    "20000",
+    "400000",
     "--bandwidths",
     "0.5,1.2",
     "--checkpoint-secs",
