@@ -17,7 +17,7 @@ use clap::parser::ValueSource;
 use clap::{ArgMatches, CommandFactory};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::sync::Mutex;
 
 /// The subcommands whose studies checkpoint and resume.
 const RESUMABLE: [&str; 3] = ["cannon", "darts", "table-tennis"];
@@ -29,11 +29,19 @@ const NOT_RECORDED: [&str; 5] = ["out", "resume", "force", "threads", "checkpoin
 /// Largest `summary.json` read to find the recorded command (ours are a few KiB).
 const MAX_SUMMARY_BYTES: u64 = 1 << 20;
 
-static COMMAND: OnceLock<Vec<String>> = OnceLock::new();
+/// The command line of the study [`resolve`] last parsed. Replaced at every parse (the Python
+/// package runs many commands in one process), cleared for a command that is not a study.
+static COMMAND: Mutex<Option<Vec<String>>> = Mutex::new(None);
 
-/// The command line a checkpoint records for this process's study, if [`resolve`] saw one.
+/// The command line a checkpoint records for the study of the last parsed command, if any.
 pub fn recorded_command() -> Option<Vec<String>> {
-    COMMAND.get().cloned()
+    COMMAND.lock().ok().and_then(|c| c.clone())
+}
+
+fn set_command(argv: Option<Vec<String>>) {
+    if let Ok(mut c) = COMMAND.lock() {
+        *c = argv;
+    }
 }
 
 /// Why `--resume DIR` alone could not be turned into the recorded command.
@@ -101,6 +109,7 @@ impl std::error::Error for ResumeError {}
 /// `argv` (with the program name first) as it should be parsed: unchanged unless it is a
 /// resumable study's `--resume DIR` whose directory records its command (module docs).
 pub fn resolve(argv: Vec<OsString>) -> Result<Vec<OsString>, ResumeError> {
+    set_command(None);
     let Ok(matches) = Cli::command().try_get_matches_from(&argv) else {
         // Let the real parse report it.
         return Ok(argv);
@@ -158,7 +167,7 @@ pub fn resolve(argv: Vec<OsString>) -> Result<Vec<OsString>, ResumeError> {
             }
         }
     }
-    let _ = COMMAND.set(recorded);
+    set_command(Some(recorded));
     Ok(out)
 }
 
@@ -167,7 +176,7 @@ fn record(name: &str, argv: &[OsString]) {
     if !RESUMABLE.contains(&name) {
         return;
     }
-    let _ = COMMAND.set(strip(argv));
+    set_command(Some(strip(argv)));
 }
 
 /// `argv` without the program name and without the [`NOT_RECORDED`] options (`--flag VALUE`
