@@ -1,7 +1,7 @@
 //! `metaprim darts`: robot dart throwing, paper sec. 3.2 (Fig. 9), on a simulated Barrett WAM
 //! (launcher), CBi (hand release) or Kuka KR 6 (release-timing noise and drift).
 //!
-//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`metaprim_tasks::darts::study`]); with
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`metaprim_study::darts`]); with
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 

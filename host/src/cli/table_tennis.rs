@@ -2,7 +2,7 @@
 //! Barrett WAM: CrKR learns the 15 hitting meta-parameters over the 6-D ball state from the
 //! five demonstrations, updating on hits only.
 //!
-//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`metaprim_tasks::table_tennis::study`])
+//! Writes `DIR/curve.csv` and `DIR/summary.json` (formats: [`metaprim_study::table_tennis`])
 //! and, from each run's learned policy, `DIR/fig14.csv` ([`FIG14_FILE`]) and `DIR/fig12.csv`
 //! ([`FIG12_FILE`]).
 //! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the

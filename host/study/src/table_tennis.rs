@@ -2,7 +2,7 @@
 //! the test serves of [`TtTask`] (`metaprim-tasks`), result files and the learners' defaults.
 //!
 //! **Evaluation.** At episode 0 (the demonstrations only) and every [`EVAL_EVERY`] episodes,
-//! the mean policy plays [`TEST_SERVES`] serves drawn once per study, with their observed
+//! the mean policy plays [`TEST_SERVES`](metaprim_tasks::table_tennis::study_task::TEST_SERVES) serves drawn once per study, with their observed
 //! (noisy) states, from the `(seed, TEST, 0)` stream that no run learns from.
 //!
 //! Files:
@@ -49,7 +49,7 @@ pub const EVAL_EVERY: u64 = 50;
 /// (and a t_hit exploration of 0.04 s) 68 % / 76 % after 3 000. A narrower kernel starts worse
 /// (it falls back to the first demonstration's stroke, the prior mean, a little away from each
 /// demonstration) and learns far more slowly: on a gun twice the narrow one
-/// ([`super::serve::Gun::narrow`]) in every range, one spread started at 8 % hits, 35 cm, and
+/// ([`metaprim_tasks::table_tennis::serve::Gun::narrow`]) in every range, one spread started at 8 % hits, 35 cm, and
 /// reached only 20 % / 24 % in 3 000 episodes, against 16 % → 88 % / 96 % at three spreads.
 /// On the narrow gun two spreads were best (the earlier default).
 pub const BANDWIDTHS: [f64; STATE_DIM] = [
@@ -109,7 +109,7 @@ pub fn learner_defaults() -> LearnerSpec {
 pub const FIG14_POINTS: usize = 21;
 
 /// Fig. 14 of the learned policy (paper sec. 3.3): per ball velocity towards the robot `v`
-/// (m/s, at the net), the mean over [`FIG14_SWEEPS`] sweeps of the policy's t_hit (s). Each
+/// (m/s, at the net), the mean over [`FIG14_SWEEPS`](metaprim_tasks::table_tennis::study_task::FIG14_SWEEPS) sweeps of the policy's t_hit (s). Each
 /// sweep starts from the true state above the net of a serve drawn from the gun (the `(seed,
 /// TEST, 1)` stream) and replaces only `vy` by `−v`, keeping the other position and velocity
 /// values fixed, as the paper's caption says; `v` runs over [`FIG14_POINTS`] values from the
@@ -122,7 +122,7 @@ pub const FIG12_STROKES: usize = 4;
 /// One learned forehand of the Fig. 12 picture: the arm at t_hit and the ball's path.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fig12Stroke {
-    /// The arm's points at the 1 ms sample nearest t_hit ([`super::robot::arm_points`]: base,
+    /// The arm's points at the 1 ms sample nearest t_hit ([`metaprim_tasks::table_tennis::robot::arm_points`]: base,
     /// J1..J7, flange, paddle centre), m.
     pub arm: Vec<[f64; 3]>,
     /// The paddle's unit normal there.
@@ -147,7 +147,7 @@ pub struct TtEval {
     /// At the last evaluation of a run only: Fig. 14 of the policy ([`Fig14`]).
     pub fig14: Option<std::sync::Arc<Fig14>>,
     /// At the last evaluation of a run only: the policy's strokes for [`FIG12_STROKES`] test
-    /// serves spread across the table ([`TtTask::fig12`]).
+    /// serves spread across the table ([`fig12`]).
     pub fig12: Option<std::sync::Arc<Vec<Fig12Stroke>>>,
 }
 
@@ -455,7 +455,7 @@ mod tests {
 }
 /// The probes behind [`BANDWIDTHS`] and [`EXPLORATION`]: `GUN=2 GVY=3 GE=0.1 VE=0.3 TE=0.03
 /// BW=3.5 EP=4000 cargo test -p metaprim-host --lib sim::table_tennis::study::tuning --
-/// --ignored --nocapture` (the gun: [`super::serve::Gun::narrow`] with every range scaled by
+/// --ignored --nocapture` (the gun: [`metaprim_tasks::table_tennis::serve::Gun::narrow`] with every range scaled by
 /// `GUN` (default 2), or per range by `GX`, `GZ`, `GVX`, `GVY` (default 1.5 `GUN`), `GVZ`;
 /// joint-goal, goal-velocity and t_hit
 /// exploration; bandwidths in measured state spreads; episodes) prints the gun's unplayable

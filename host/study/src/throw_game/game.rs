@@ -172,7 +172,7 @@ pub struct CrkrBehaviourOptions {
 }
 
 impl CrkrBehaviourOptions {
-    /// The options for the BioRob ([`super::biorob`]): the state is a target's height (targets
+    /// The options for the BioRob ([`metaprim_tasks::throw_game::biorob`]): the state is a target's height (targets
     /// 0.3 m apart), so the bandwidth is 0.15 m (neighbouring targets again at kernel value e⁻²,
     /// as the simulation's 0.5 m for targets 1 m apart); the meta-parameters are in units of their
     /// limits, so the exploration scale is 0.15 per unit of σ (the simulation's 2 m/s against

@@ -50,7 +50,7 @@ pub struct DartThrow {
 /// every throw draws a release-timing error from the task's own generator (learning throws and
 /// game throws from separate ones), and [`DartTask::set_drift`] (or, in a study,
 /// [`Task::begin_episode`]) sets the current upward drift. The evaluation is a game of Around
-/// the Clock ([`super::study`]).
+/// the Clock (the study crate's `darts` protocol).
 pub struct DartTask {
     setup: DartSetup,
     primitive: ThrowPrimitive,
