@@ -367,3 +367,99 @@ fn resume_from_the_directory_alone() {
         &["curve.csv", "impact.csv", "summary.json"],
     );
 }
+
+/// The throwing game's four files.
+const GAME_FILES: [&str; 4] = ["curve.csv", "games.csv", "probs.csv", "summary.json"];
+
+/// `metaprim throw-game` (issue 22.5), on the point mass and on the BioRob (whose release-noise
+/// generator is part of the checkpoint), killed at random points (SIGINT and SIGKILL in turn)
+/// and resumed until complete: its four files are byte-identical to an uninterrupted run's, and
+/// nothing else is left in --out.
+#[test]
+fn throw_game_killed_and_resumed_gives_the_same_files() {
+    let root = tmp("resume-throw");
+    let mut rng = Rng::new(18);
+    let mut stopped = 0;
+    for (robot, games, seed) in [("sim", "400", "3"), ("biorob", "3", "2")] {
+        let base = vec![
+            "throw-game",
+            "--robot",
+            robot,
+            "--runs",
+            "3",
+            "--games",
+            games,
+            "--seed",
+            seed,
+            "--threads",
+            "2",
+        ];
+        let reference = root.join(format!("ref-{robot}"));
+        let t0 = Instant::now();
+        let o = metaprim(&args_with(&base, &["--out", reference.to_str().unwrap()]));
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let wall_ms = t0.elapsed().as_secs_f64() * 1000.0;
+        let out = root.join(format!("killed-{robot}"));
+        stopped += interrupted_study(
+            &base,
+            &out,
+            &out.join("checkpoint.bin"),
+            &mut rng,
+            4,
+            wall_ms,
+        );
+        assert_same(&reference, &out, &GAME_FILES);
+        let mut want = vec![".metaprim.lock"];
+        want.extend(GAME_FILES);
+        assert_eq!(names(&out), want);
+    }
+    assert!(stopped > 0, "no kill landed before the study finished");
+}
+
+/// `metaprim throw-game --resume DIR` alone: a game stopped by SIGINT mid-run (its partial
+/// `summary.json` records the command) finishes with the recorded options and writes the files
+/// of an uninterrupted run; an option that differs from the recorded one is refused, naming
+/// the flag with both values.
+#[test]
+fn throw_game_resumes_from_the_directory_alone() {
+    let root = tmp("resume-throw-alone");
+    let base = vec![
+        "throw-game",
+        "--runs",
+        "2",
+        "--games",
+        "1000",
+        "--seed",
+        "9",
+        "--lambda",
+        "0.8",
+        "--threads",
+        "2",
+    ];
+    let reference = root.join("ref");
+    let o = metaprim(&args_with(&base, &["--out", reference.to_str().unwrap()]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = root.join("o");
+    let o_s = out.to_str().unwrap();
+    let st = run_and_kill(
+        &args_with(&base, &["--out", o_s, "--checkpoint-secs", "0.05"]),
+        &out.join("checkpoint.bin"),
+        Duration::from_millis(150),
+        true,
+    );
+    assert_eq!(st.code(), Some(130), "the study finished before the signal");
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["command"][0], "throw-game", "{s}");
+    let o = metaprim(&["throw-game", "--resume", o_s, "--games", "7"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--games: the study has 1000, this command gives 7"),
+        "{err}"
+    );
+    let o = metaprim(&["throw-game", "--resume", o_s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_same(&reference, &out, &GAME_FILES);
+    assert!(!out.join("checkpoint.bin").exists());
+}

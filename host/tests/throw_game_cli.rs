@@ -1,5 +1,6 @@
-//! The `metaprim throw-game` command as a user runs it: bad input, determinism whatever the
-//! threads, and the files' headers.
+//! The `metaprim throw-game` command as a user runs it: bad input, the learner options it
+//! takes and those it refuses (naming why), determinism whatever the threads, and the files'
+//! headers.
 
 mod common;
 
@@ -25,7 +26,8 @@ fn bad_input_exits_2_with_a_message() {
             "1",
         ],
         vec!["throw-game", "--miss-window", "0"],
-        vec!["throw-game", "--bandwidth", "NaN"],
+        vec!["throw-game", "--bandwidths", "NaN"],
+        vec!["throw-game", "--bandwidths", "0.5,0.5"],
         vec!["throw-game", "--lambda", "-1"],
         vec!["throw-game", "--exploration-scale", "0"],
         vec!["throw-game", "--capacity", "1"],
@@ -36,7 +38,7 @@ fn bad_input_exits_2_with_a_message() {
         let bad = [
             vec!["throw-game", "--robot", robot, "--games", "0"],
             vec!["throw-game", "--robot", robot, "--miss-model", "guess"],
-            vec!["throw-game", "--robot", robot, "--bandwidth", "-0.1"],
+            vec!["throw-game", "--robot", robot, "--bandwidths", "-0.1"],
             vec!["throw-game", "--robot", robot, "--capacity", "100000"],
         ];
         assert_bad_input(&bad, "");
@@ -134,4 +136,76 @@ fn same_seed_same_files_whatever_the_threads() {
         serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["runs"].as_array().unwrap().len(), 3);
     assert!(s["paper_vs_measured"]["throws_per_game_from_game_8"]["paper"].is_number());
+}
+
+/// The shared learner options the game takes (CrKR's: `--bandwidths`, `--lambda`,
+/// `--capacity`, `--eviction`, `--variance`, `--exploration-scale` with one value, `--scalar`)
+/// are recorded in `summary.json`; learners and options that do not fit are refused with exit
+/// 2 and a message naming why; the old `--bandwidth` is gone (clap points at `--bandwidths`).
+#[test]
+fn learner_options_are_taken_or_refused_naming_why() {
+    let d = tmp("tg-opts");
+    run_to(
+        &d,
+        &[
+            "--seed",
+            "2",
+            "--algo",
+            "crkr",
+            "--bandwidths",
+            "0.4",
+            "--lambda",
+            "0.7",
+            "--capacity",
+            "30",
+            "--eviction",
+            "local:4",
+            "--variance",
+            "text",
+            "--exploration-scale",
+            "1.5",
+            "--scalar",
+            "f32",
+        ],
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let l = &s["parameters"]["learner"];
+    assert_eq!(l["algo"], "crkr");
+    assert_eq!(l["scalar"], "f32");
+    assert_eq!(s["algo"], "crkr-f32");
+    assert_eq!(l["crkr"]["bandwidths"], serde_json::json!([0.4]));
+    assert_eq!(l["crkr"]["lambda"], 0.7);
+    assert_eq!(l["crkr"]["capacity"], 30);
+    assert_eq!(l["crkr"]["variance"], "text");
+    assert_eq!(
+        l["crkr"]["exploration_scale"],
+        serde_json::json!([1.5, 1.5])
+    );
+    // The defaults are the behaviour level's tuned ones.
+    let e = tmp("tg-defaults");
+    run_to(&e, &["--seed", "2"]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(e.join("summary.json")).unwrap()).unwrap();
+    let c = &s["parameters"]["learner"]["crkr"];
+    assert_eq!(c["bandwidths"], serde_json::json!([0.5]));
+    assert_eq!(
+        (c["lambda"].as_f64(), c["capacity"].as_u64()),
+        (Some(1.0), Some(24))
+    );
+    assert_eq!(c["acceptance"], "all");
+    let refused = |args: &[&str], why: &str| {
+        let mut v = vec!["throw-game", "--runs", "1", "--games", "1"];
+        v.extend_from_slice(args);
+        assert_bad_input(&[v], why);
+    };
+    for algo in ["rwr", "fd", "creps", "gpr-prior", "gpr-final"] {
+        refused(&["--algo", algo], "predictive variance");
+    }
+    refused(&["--active", "4"], "chooses the target");
+    refused(&["--buffer", "paper"], "not known before");
+    refused(&["--bandwidths-from", "optimum"], "optimum");
+    refused(&["--exploration-scale", "1,2"], "one value");
+    refused(&["--rwr-beta", "3"], "does not apply to --algo crkr");
+    refused(&["--bandwidth", "0.5"], "--bandwidths");
 }

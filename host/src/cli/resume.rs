@@ -1,6 +1,6 @@
 //! `metaprim <study> --resume DIR` from the directory alone.
 //!
-//! A resumable study (`cannon`, its λ sweep, `darts`, `table-tennis`) records its command line in
+//! A resumable study (`cannon`, its λ sweep, `darts`, `table-tennis`, `throw-game`) records its command line in
 //! the partial `summary.json` beside its checkpoint (`"command"`: the subcommand and its options,
 //! without `--out`, `--resume`, `--force`, `--threads` and `--checkpoint-secs`, which cannot change
 //! a number). [`resolve`] turns `metaprim cannon --resume DIR [options]` into that recorded command
@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 /// The subcommands whose studies checkpoint and resume.
-const RESUMABLE: [&str; 3] = ["cannon", "darts", "table-tennis"];
+const RESUMABLE: [&str; 4] = ["cannon", "darts", "table-tennis", "throw-game"];
 
 /// Options that are not part of the recorded command (they cannot change a number, or they
 /// name where the study is): given with `--resume`, they apply to the resumed run.

@@ -248,6 +248,27 @@ pub fn run_and_write<T: Protocol>(
 where
     T::Eval: Serialize + DeserializeOwned,
 {
+    run_and_write_with(spec, board, opts, make_task, unit, out, &|_| Vec::new())
+}
+
+/// A task's tables beside `curve.csv` and `summary.json`: (file name, text) from the study.
+pub type ExtraFiles<'a, E> = dyn Fn(&StudyRecord<E>) -> Vec<(&'static str, String)> + 'a;
+
+/// [`run_and_write`] with the task's further tables (`extra`: the throwing game's `games.csv`
+/// and `probs.csv`), written atomically before `summary.json`, which comes last (the manifest
+/// says `"complete": true` only once every file is there), while the checkpoint still exists.
+pub fn run_and_write_with<T: Protocol>(
+    spec: &StudySpec,
+    board: &BoardArgs,
+    opts: impl Into<RunOpts>,
+    make_task: &TaskFactory<'_, T>,
+    unit: &str,
+    out: &Path,
+    extra: &ExtraFiles<'_, T::Eval>,
+) -> Result<(StudyRecord<T::Eval>, serde_json::Value, f64), String>
+where
+    T::Eval: Serialize + DeserializeOwned,
+{
     let RunOpts {
         threads,
         force,
@@ -269,6 +290,10 @@ where
         None => learners.run(spec, make_task, unit),
     })??;
     let task = make_task(0).map_err(|e| e.to_string())?;
+    for (name, text) in extra(&st) {
+        let p = out.join(name);
+        report::write_atomic(&p, &text).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
     report::write_study(out, &task, &st)?;
     if let Some(ck) = ck {
         ck.finish()?;

@@ -12,10 +12,16 @@
 //! - [`Task::begin_episode`]`(j, N)` (the Kuka's drift);
 //! - at the task's evaluation points ([`Protocol::eval_points`]) the protocol evaluates the mean
 //!   policy ([`Protocol::evaluate`]: the cannon's test set, a darts game);
-//! - then (j < N) one learning episode: a state (proposed by the learner, e.g. finite
-//!   differences re-using a batch of states, or drawn by the task from the run's state stream),
-//!   meta-parameters sampled by the learner, the episode, the learner observes the outcome.
-//!   Every episode counts, also those a learner does not store.
+//! - then (j < N) one learning episode: a state ([`choose_state`], the first of these ways
+//!   that applies: the protocol's own chooser, [`Protocol::choose_state`], e.g. the throwing
+//!   game's strategy level; the learner's proposal, e.g. finite differences re-using a batch of
+//!   states; active learning, the candidate of largest variance; or drawn by the task from the
+//!   run's state stream), meta-parameters sampled by the learner (as the robot executes them,
+//!   [`Protocol::execute_meta`]), the episode, the learner observes the outcome, and the
+//!   protocol sees it ([`Protocol::observed`]). Every episode counts, also those a learner does
+//!   not store.
+//! - A protocol may end a run before N episodes ([`StateChoice::EndRun`]: the game after its
+//!   last game); the run then ends with one more evaluation.
 //!
 //! Seeds ([`derive_seed`]): run r draws its learning states from `(seed, STATES, r)` and its
 //! learner uses `(seed, LEARNER, r)`; the task of run r is built by the caller's factory from the
@@ -38,7 +44,7 @@ use metaprim_core::Rng;
 use metaprim_episode::{derive_seed, stream};
 use metaprim_learners::crkr::cross_validate_bandwidths;
 use metaprim_learners::{self as learn, ConfigError, LearnError, Learner, LearnerSpec, TaskInfo};
-pub use metaprim_tasks::{draw_states, Task};
+pub use metaprim_tasks::{draw_states, Outcome, Task};
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -58,7 +64,8 @@ pub trait Protocol: Task {
     /// One evaluation's record.
     type Eval: Evaluation;
     /// The learning episodes after which the mean policy is evaluated, for a run of `episodes`:
-    /// sorted, without duplicates, starting at 0 and ending at `episodes`.
+    /// sorted, without duplicates, ending at `episodes` (and starting at 0, but for a protocol
+    /// that evaluates only where its run ends: the throwing game).
     fn eval_points(&self, episodes: u64) -> Vec<u64>;
     /// Evaluates the learner's mean policy ([`Learner::predict`]) after `episode` learning
     /// episodes.
@@ -69,6 +76,47 @@ pub trait Protocol: Task {
     ) -> Result<Self::Eval, LearnError>;
     /// The task's `summary.json` of a finished study (the fields its module documents).
     fn summary(&self, study: &StudyRecord<Self::Eval>) -> serde_json::Value;
+    /// The experiment's own choice of the next learning state, asked first before every
+    /// learning episode ([`choose_state`]): the throwing game's strategy level picks the target
+    /// to aim at from the score and the learner's policies ([`throw_game::ThrowGame`]). The
+    /// default, [`StateChoice::Runner`], leaves the choice to the runner's other ways.
+    fn choose_state(
+        &mut self,
+        _learner: &mut dyn Learner,
+        _state: &mut [f64],
+    ) -> Result<StateChoice, LearnError> {
+        Ok(StateChoice::Runner)
+    }
+    /// The learner's sampled meta-parameters as the robot will execute them (e.g. clamped into
+    /// its limits): the episode runs them and the learner observes them. Called between
+    /// [`Learner::sample`] and [`Task::run`]; the default keeps them as sampled.
+    fn execute_meta(&mut self, _meta: &mut [f64]) -> Result<(), LearnError> {
+        Ok(())
+    }
+    /// Called after the learner observed a learning episode (`state`, the executed `meta`, the
+    /// task's `outcome`), for a protocol that keeps its own record of the episodes (the game's
+    /// score and throws). The default does nothing.
+    fn observed(
+        &mut self,
+        _learner: &mut dyn Learner,
+        _state: &[f64],
+        _meta: &[f64],
+        _outcome: &Outcome<Self::Info>,
+    ) -> Result<(), LearnError> {
+        Ok(())
+    }
+}
+
+/// What [`Protocol::choose_state`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateChoice {
+    /// Nothing: the runner chooses (the learner's proposal, active learning or a drawn state).
+    Runner,
+    /// The state is written.
+    Chosen,
+    /// The run is over before its episode budget (the game played its last game): no further
+    /// episode; the runner evaluates once more and ends the run.
+    EndRun,
 }
 
 /// Everything that defines a study besides the task; recorded in `summary.json`.
@@ -149,28 +197,57 @@ pub fn teach<T: Protocol>(
     let mut state = vec![0.0; task.state_dim()];
     let mut meta = vec![0.0; task.meta_dim()];
     for _ in 0..episodes {
-        episode(task, learner, state_rng, &mut state, &mut meta)?;
+        if episode(task, learner, state_rng, &mut state, &mut meta)?.is_none() {
+            break;
+        }
     }
     Ok(())
 }
 
+/// One learning episode; its cost, or `None` when the protocol ended the run instead
+/// ([`StateChoice::EndRun`]).
 fn episode<T: Protocol>(
     task: &mut T,
     learner: &mut dyn Learner,
     state_rng: &mut Rng,
     state: &mut [f64],
     meta: &mut [f64],
-) -> Result<f64, LearnError> {
+) -> Result<Option<f64>, LearnError> {
+    if choose_state(task, learner, state_rng, state, meta)? == StateChoice::EndRun {
+        return Ok(None);
+    }
+    learner.sample(state, meta)?;
+    task.execute_meta(meta)?;
+    let o = task.run(state, meta)?;
+    learner.observe(state, meta, &o.feedback())?;
+    task.observed(learner, state, meta, &o)?;
+    Ok(Some(o.cost))
+}
+
+/// Chooses the next learning state into `state`, the first of these ways that applies: the
+/// protocol's own chooser ([`Protocol::choose_state`]: the throwing game's strategy level,
+/// which may also end the run), the learner's proposal ([`Learner::propose_state`]: finite
+/// differences), active learning ([`Learner::active_candidates`], [`choose_active`]), or a
+/// state drawn by the task from the run's state stream ([`Task::draw_state`]). `meta` is
+/// scratch space. Returns [`StateChoice::Chosen`] or [`StateChoice::EndRun`].
+pub fn choose_state<T: Protocol>(
+    task: &mut T,
+    learner: &mut dyn Learner,
+    state_rng: &mut Rng,
+    state: &mut [f64],
+    meta: &mut [f64],
+) -> Result<StateChoice, LearnError> {
+    match task.choose_state(learner, state)? {
+        StateChoice::Runner => {}
+        c => return Ok(c),
+    }
     if !learner.propose_state(state) {
         match learner.active_candidates() {
             Some(m) => choose_active(task, learner, state_rng, m, state, meta)?,
             None => task.draw_state(state_rng, state),
         }
     }
-    learner.sample(state, meta)?;
-    let o = task.run(state, meta)?;
-    learner.observe(state, meta, &o.feedback())?;
-    Ok(o.cost)
+    Ok(StateChoice::Chosen)
 }
 
 /// Active learning (`--active M`; paper sec. 2.4 and 3.4: "we could choose the next target ...
@@ -283,7 +360,15 @@ pub fn run_from<T: Protocol>(
         if j == episodes {
             break;
         }
-        let c = episode(task, learner, state_rng, &mut state, &mut meta)?;
+        let Some(c) = episode(task, learner, state_rng, &mut state, &mut meta)? else {
+            // The protocol ended the run before its budget: evaluate once more, and count the
+            // budget left as done (a progress bar over the budget then completes).
+            if out.evals.last().map(|e| e.0) != Some(j) {
+                out.evals.push((j, task.evaluate(learner, j)?));
+            }
+            pending += episodes - j;
+            break;
+        };
         out.episode_costs.push(c);
         pending += 1;
         if pending == 1024 {

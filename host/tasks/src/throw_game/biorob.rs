@@ -160,6 +160,18 @@ impl BiorobSim {
         })
     }
 
+    /// The release-noise generator in its current state (what a study's checkpoint keeps:
+    /// everything else of the set-up is fixed).
+    pub fn noise_rng(&self) -> &Rng {
+        &self.rng
+    }
+
+    /// Puts a [`BiorobSim::noise_rng`] back: the next throws draw the noise the saved set-up's
+    /// would have drawn.
+    pub fn set_noise_rng(&mut self, rng: Rng) {
+        self.rng = rng;
+    }
+
     /// The arm.
     pub fn arm(&self) -> &BiorobThrower {
         &self.arm
