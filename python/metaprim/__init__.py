@@ -110,8 +110,8 @@ def study(task: str, out: "Union[str, os.PathLike[str]]", *, resume: bool = Fals
     shots=2000, seed=1, lam=0.5, bandwidths=[0.5, 1.2])`. The same seed writes the same files
     as the `metaprim` binary.
 
-    Ctrl-C (`KeyboardInterrupt`) stops a resumable study (`cannon`, `darts`, `table-tennis`)
-    after it wrote its checkpoint into `out`, as the binary does on SIGINT; the same call
+    Ctrl-C (`KeyboardInterrupt`) stops a resumable study (`cannon`, `darts`, `table-tennis`,
+    `throw-game`) after it wrote its checkpoint into `out`, as the binary does on SIGINT; the same call
     with `resume=True` finishes it, to the same files as an uninterrupted run.
 
     The command's own output (a summary table, "wrote ...", its timing line) is captured from

@@ -6,9 +6,9 @@
 //! ([`crate::locked::interruptible`]). A `KeyboardInterrupt` stores SIGINT in the host's study
 //! stop flag (`checkpoint::embedded_signal_flag`; the package installs no signal handler of
 //! its own, Python's stays in charge), so a resumable study (`cannon`, `darts`,
-//! `table-tennis`) writes its checkpoint and stops within an episode, as the binary does on
-//! SIGINT; the `KeyboardInterrupt` then says where the checkpoint is. A command that does not
-//! checkpoint (`throw-game`, `plot`, ...) runs to its end before the `KeyboardInterrupt`.
+//! `table-tennis`, `throw-game`) writes its checkpoint and stops within an episode, as the
+//! binary does on SIGINT; the `KeyboardInterrupt` then says where the checkpoint is. A command
+//! that does not checkpoint (`plot`, ...) runs to its end before the `KeyboardInterrupt`.
 
 use metaprim_host::cli::{self, Cli};
 use metaprim_study::checkpoint;

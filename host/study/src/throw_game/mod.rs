@@ -10,7 +10,7 @@
 //!   hit the intended target).
 //!
 //! The game's files (written by the `throw-game` command; nothing time-dependent):
-//! - `curve.csv` ([`GameLog::curve_rows`]), one row per throw:
+//! - `curve.csv` ([`GameLog`]'s [`Evaluation::curve_rows`]), one row per throw:
 //!   `run,game,throw,score_before,behaviour,outcome,cost` (`behaviour` 1..3 = the target aimed
 //!   at, `outcome` 1..3 = the target hit or 0 = a miss; `throw` counts within the game, from 0);
 //! - `games.csv` ([`games_csv`]), one row per game: `run,game,final_score,throws,busted`
