@@ -60,7 +60,9 @@ fn a_loopback_board_plays_as_scalar_f32_clean_and_faulty() {
     assert_same(&f32_dir, &clean);
     // The strategy's three Predict requests per decision, the draw and the report(s): more than
     // five requests per throw, no resends on a clean link.
-    let throws = count(&e, "throws");
+    let throws = count(&e, "episodes");
+    let curve = std::fs::read_to_string(clean.join("curve.csv")).unwrap();
+    assert_eq!(throws as usize, curve.lines().count() - 1, "{e}");
     assert!(count(&e, "requests") > 5 * throws, "{e}");
     assert!(e.contains(" 0 resends"), "{e}");
     let e = game(
@@ -74,7 +76,7 @@ fn a_loopback_board_plays_as_scalar_f32_clean_and_faulty() {
     assert_same(&f32_dir, &faulty);
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(clean.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(s["parameters"]["scalar"], "f32");
+    assert_eq!(s["parameters"]["learner"]["scalar"], "f32");
     // The board's f32 is not the host's default f64: the comparison can fail.
     game(&f64_dir, "sim", "3", "3", &[]);
     assert_ne!(

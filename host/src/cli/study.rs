@@ -116,13 +116,22 @@ impl<'a> Learners<'a> {
         }
     }
 
-    /// Prints the board link's traffic (stderr), if the policy lived on boards.
+    /// Prints the board link's traffic (stderr), if the policy lived on boards, for runs of
+    /// `episodes` learning episodes each.
     pub fn report_link(&self, episodes: u64) {
         if let Some(b) = &self.boards {
+            self.report_link_done(b.totals().runs * episodes);
+        }
+    }
+
+    /// [`Learners::report_link`] for runs of different lengths (the throwing game's): `done`
+    /// learning episodes in all.
+    pub fn report_link_done(&self, done: u64) {
+        if let Some(b) = &self.boards {
             let t = b.totals();
-            let n = (t.runs * episodes).max(1) as f64;
+            let n = done.max(1) as f64;
             eprintln!(
-                "board link: {} runs, {} requests, {} resends, {} B to the board, {} B back ({:.1} B per episode, evaluation included), {} clamped",
+                "board link: {} runs, {done} episodes, {} requests, {} resends, {} B to the board, {} B back ({:.1} B per episode, evaluation included), {} clamped",
                 t.runs,
                 t.requests,
                 t.resends,
@@ -298,7 +307,7 @@ where
     if let Some(ck) = ck {
         ck.finish()?;
     }
-    learners.report_link(spec.episodes);
+    learners.report_link_done(st.runs.iter().map(|r| r.episode_costs.len() as u64).sum());
     let summary = task.summary(&st);
     Ok((st, summary, secs))
 }

@@ -227,9 +227,9 @@ fn episode<T: Protocol>(
 /// Chooses the next learning state into `state`, the first of these ways that applies: the
 /// protocol's own chooser ([`Protocol::choose_state`]: the throwing game's strategy level,
 /// which may also end the run), the learner's proposal ([`Learner::propose_state`]: finite
-/// differences), active learning ([`Learner::active_candidates`], [`choose_active`]), or a
-/// state drawn by the task from the run's state stream ([`Task::draw_state`]). `meta` is
-/// scratch space. Returns [`StateChoice::Chosen`] or [`StateChoice::EndRun`].
+/// differences), active learning ([`Learner::active_candidates`]: the candidate of largest
+/// variance), or a state drawn by the task from the run's state stream ([`Task::draw_state`]).
+/// `meta` is scratch space. Returns [`StateChoice::Chosen`] or [`StateChoice::EndRun`].
 pub fn choose_state<T: Protocol>(
     task: &mut T,
     learner: &mut dyn Learner,
