@@ -385,6 +385,9 @@ impl<T: Real + Send> Learner for CrkrLearner<T> {
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         self.predict_with_variance(state, meta_out).map(|_| ())
     }
+    fn takes_hindsight(&self) -> bool {
+        true
+    }
     fn active_candidates(&self) -> Option<u32> {
         self.active
     }

@@ -446,7 +446,8 @@ impl From<TaskError> for LearnError {
 /// - Deterministic: the same construction (including its seed) and the same call sequence give
 ///   the same numbers. All randomness comes from a generator the learner owns.
 /// - `sample` is called exactly once per episode, followed by exactly one `observe` of that
-///   episode's outcome (whether or not the learner uses it: every shot counts).
+///   episode's outcome (whether or not the learner uses it: every shot counts). A sample seen
+///   again in hindsight at another state comes through `observe_hindsight`, never `observe`.
 /// - `predict` is the deterministic mean policy γ̄(s) used for evaluation; it must not change
 ///   the learner's state or consume randomness.
 pub trait Learner: Send {
@@ -465,6 +466,29 @@ pub trait Learner: Send {
         -> Result<(), LearnError>;
     /// The mean policy γ̄(s) into `meta_out`.
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError>;
+    /// Learns from meta-parameters `meta` that already ran, seen in hindsight as a sample at
+    /// another `state` (the throwing game's relabelled throw: aimed at one target, it hit
+    /// another, so it is also a sample of reaching that one), after the episode's `observe`.
+    /// Returns whether the learner took it ([`Learner::takes_hindsight`]; then it is stored as
+    /// [`Learner::observe`] stores a sample, and the learner's episode clock counts it too).
+    fn observe_hindsight(
+        &mut self,
+        state: &[f64],
+        meta: &[f64],
+        outcome: &Outcome,
+    ) -> Result<bool, LearnError> {
+        if !self.takes_hindsight() {
+            return Ok(false);
+        }
+        self.observe(state, meta, outcome).map(|()| true)
+    }
+    /// Whether [`Learner::observe_hindsight`] takes a sample: `false` (the default) for a
+    /// learner that learns only from its own draws (RWR, FD and C-REPS weigh a sample by the
+    /// exploration that drew it); CrKR's cost-weighted regression has no notion of who drew a
+    /// sample.
+    fn takes_hindsight(&self) -> bool {
+        false
+    }
     /// Active learning: the number of candidate states per episode from which the runner takes
     /// the one of largest [`Learner::predict_with_variance`] variance (`--active M`), or `None`
     /// (the default): the runner draws the state.

@@ -568,6 +568,11 @@ impl Learner for RemoteCrkr {
         self.predict_with_variance(state, meta_out).map(|_| ())
     }
 
+    /// A hindsight sample is a Report request, as an observed one.
+    fn takes_hindsight(&self) -> bool {
+        true
+    }
+
     fn active_candidates(&self) -> Option<u32> {
         self.active
     }

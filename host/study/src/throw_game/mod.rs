@@ -546,8 +546,9 @@ impl Protocol for ThrowGame {
     /// ([`Thrower::cost_for`]): the landing was observed either way, and it is a real sample of
     /// meta-parameters that reach o. Without it a behaviour the safe strategy seldom chooses
     /// (aim at 2: 3 + 3 + 3 + 1 reaches 10 without it) gets almost no samples of its own and its
-    /// policy stays wide (BENCHMARKS, issue 12). Such a throw is two observations of one sample:
-    /// the learner's episode clock (CrKR's forgetting window, its width schedule) counts both.
+    /// policy stays wide (BENCHMARKS, issue 12). The learner takes it through
+    /// [`Learner::observe_hindsight`] (its episode clock, CrKR's forgetting window and width
+    /// schedule, counts it too); a learner that does not take hindsight samples is refused.
     /// Then the score: a hit adds its points, above 10 is a bust; the throw cap ends a game too.
     fn observed(
         &mut self,
@@ -574,7 +575,15 @@ impl Protocol for ThrowGame {
                 accepted: true,
                 info: (),
             };
-            learner.observe(&[robot.state(hit).map_err(throw_error)?], &meta, &as_hit)?;
+            let s = [robot.state(hit).map_err(throw_error)?];
+            if !learner.observe_hindsight(&s, &meta, &as_hit)? {
+                return Err(ConfigError::OutOfRange {
+                    learner: "throw-game",
+                    option:
+                        "relabelled hits: the learner takes no hindsight samples (--no-relabel)",
+                }
+                .into());
+            }
         }
         let (mean, var) = d.policy;
         let total_throw = self.player.total_throws();
@@ -854,6 +863,7 @@ mod game_tests {
         pred: [f64; 3],
         draw: [f64; 3],
         var: Option<f64>,
+        hindsight: bool,
     }
 
     fn target(s: &[f64]) -> usize {
@@ -870,6 +880,9 @@ mod game_tests {
         }
         fn observe(&mut self, _: &[f64], _: &[f64], _: &Outcome) -> Result<(), LearnError> {
             Ok(())
+        }
+        fn takes_hindsight(&self) -> bool {
+            self.hindsight
         }
         fn predict(&mut self, s: &[f64], out: &mut [f64]) -> Result<(), LearnError> {
             out.copy_from_slice(&[self.pred[target(s)], 0.0]);
@@ -909,6 +922,7 @@ mod game_tests {
             pred: CENTRES,
             draw: CENTRES,
             var: Some(1e-4),
+            hindsight: true,
         };
         let log = play(&mut g, &mut l).unwrap();
         assert_eq!(log.games.len(), 6);
@@ -949,6 +963,7 @@ mod game_tests {
                 pred: CENTRES,
                 draw: [CENTRES[1], CENTRES[1], CENTRES[2]],
                 var: Some(1e-4),
+                hindsight: true,
             };
             play(&mut g, &mut l).unwrap();
             let p = g.transitions(&mut l).unwrap();
@@ -968,6 +983,7 @@ mod game_tests {
             pred: CENTRES,
             draw: CENTRES,
             var: None,
+            hindsight: true,
         };
         let e = play(&mut game(PlayerConfig::default(), 1), &mut none).unwrap_err();
         assert!(
@@ -978,20 +994,38 @@ mod game_tests {
             pred: [f64::NAN; 3],
             draw: CENTRES,
             var: Some(1.0),
+            hindsight: true,
         };
         assert!(play(&mut game(PlayerConfig::default(), 1), &mut nan).is_err());
         let mut zero = Fixed {
             pred: CENTRES,
             draw: CENTRES,
             var: Some(0.0),
+            hindsight: true,
         };
         assert!(play(&mut game(PlayerConfig::default(), 1), &mut zero).is_err());
         let mut bad_draw = Fixed {
             pred: CENTRES,
             draw: [f64::INFINITY; 3],
             var: Some(1.0),
+            hindsight: true,
         };
         assert!(play(&mut game(PlayerConfig::default(), 1), &mut bad_draw).is_err());
+        // A learner that takes no hindsight samples: a relabelled hit is refused, and the same
+        // learner plays without relabelling.
+        let mut own_only = Fixed {
+            pred: CENTRES,
+            draw: [CENTRES[1], CENTRES[1], CENTRES[2]],
+            var: Some(1e-4),
+            hindsight: false,
+        };
+        let e = play(&mut game(PlayerConfig::default(), 2), &mut own_only).unwrap_err();
+        assert!(e.to_string().contains("hindsight"), "{e}");
+        let no_relabel = PlayerConfig {
+            relabel_hits: false,
+            ..PlayerConfig::default()
+        };
+        play(&mut game(no_relabel, 2), &mut own_only).unwrap();
         let d = PlayerConfig::default();
         for cfg in [
             PlayerConfig {
