@@ -2,7 +2,7 @@
 //! of the registry can learn to hit the three targets and a study runner can drive it.
 //!
 //! - **State**: the chosen target, as its centre s_x in m (1-D, the same state
-//!   the study crate's `LearnerBehaviour::crkr` uses). [`Task::draw_state`] picks one of the
+//!   the study crate's game, `ThrowGame`, gives its learner). [`Task::draw_state`] picks one of the
 //!   three centres uniformly (the strategy level is what chooses targets in the game; here every
 //!   target is practised equally); [`Task::state_bounds`] is the span [2, 4] m of the centres.
 //!   [`Task::run`] accepts any finite s_x: the cost is the paper's c = Σ ḃ_i² + (b_x − s_x)²
