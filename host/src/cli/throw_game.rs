@@ -11,6 +11,9 @@
 //! `--measured-hits`). Learners and options that do not fit the game are refused, naming why
 //! ([`spec_from_args`]).
 //!
+//! The progress bar counts throws against each run's budget of G × 100 (the safety cap of a
+//! game, [`PlayerConfig::max_throws`]); a run's bar jumps to its budget when its last game ends.
+//!
 //! Files in `--out DIR` (formats: [`metaprim_study::throw_game`]): `curve.csv`, `games.csv`,
 //! `probs.csv`, `summary.json`. With `--via`, each run's CrKR policy lives on a board (sample,
 //! observe and the strategy's mean and variance per behaviour, a Predict request); the files
