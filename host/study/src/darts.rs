@@ -20,8 +20,10 @@
 //!   without τ), `games_all_within_10cm_last_100` (the share of the last 100 rollouts' games in
 //!   which every throw landed within 10 cm: how *reliably* the robot hits, the Kuka's
 //!   criterion), `games_all_within_10cm_after_first` (the same share over the games from the
-//!   first all-within-10-cm game on, null if none: whether it *stays* reliable once it got there)
-//!   and `simulation_steps`; plus `mean` over runs of the costs, errors and shares, the
+//!   first all-within-10-cm game on, null if none: whether it *stays* reliable once it got there),
+//!   `throws_within_10cm_last_100` (the share of single game throws in the last 100 rollouts
+//!   within 10 cm: the paper's Kuka sentence read per throw, beside the all-21 measure) and
+//!   `simulation_steps`; plus `mean` over runs of the costs, errors and shares, the
 //!   `median` of the two rollout counts, and `simulation_steps`.
 //!
 //! Seeds: run r's learning-throw noise comes from `(seed, NOISE, r)`, its game noise from
@@ -259,8 +261,9 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
 }
 
 /// Per run: game cost first 100, last 100; rollout cost first 100, last 100; game throw error
-/// first 100, last 100; share of the last 100's games with every throw within 10 cm.
-fn windows(run: &RunRecord<DartGame>, n: u64) -> [Option<f64>; 7] {
+/// first 100, last 100; share of the last 100's games with every throw within 10 cm; share of
+/// the last 100's single game throws within 10 cm (the paper's sentence read per throw).
+fn windows(run: &RunRecord<DartGame>, n: u64) -> [Option<f64>; 8] {
     let games: Vec<_> = run.evals.iter().map(|(_, g)| g.summary()).collect();
     let lo = n.saturating_sub(100);
     let err = |keep: &dyn Fn(u64) -> bool| {
@@ -285,13 +288,20 @@ fn windows(run: &RunRecord<DartGame>, n: u64) -> [Option<f64>; 7] {
                 .filter(|g| g.0 >= lo)
                 .map(|g| if g.3 { 1.0 } else { 0.0 }),
         ),
+        mean(
+            run.evals
+                .iter()
+                .flat_map(|(_, g)| &g.0)
+                .filter(|t| t.rollout >= lo)
+                .map(|t| f64::from(u8::from(t.error_m <= REPRODUCTION_ACCURACY_M))),
+        ),
     ]
 }
 
 /// The summary as JSON (fields: see the module docs).
 pub fn summary_json(task: &DartTask, st: &StudyRecord<DartGame>) -> Value {
     let sp = &st.spec;
-    let w: Vec<[Option<f64>; 7]> = st.runs.iter().map(|r| windows(r, sp.episodes)).collect();
+    let w: Vec<[Option<f64>; 8]> = st.runs.iter().map(|r| windows(r, sp.episodes)).collect();
     let all: Vec<Option<u64>> = st.runs.iter().map(rollouts_until_all_fields).collect();
     let within: Vec<Option<u64>> = st.runs.iter().map(rollouts_until_all_within).collect();
     let after: Vec<Option<f64>> = st.runs.iter().map(reliability_after_first_within).collect();
@@ -313,6 +323,7 @@ pub fn summary_json(task: &DartTask, st: &StudyRecord<DartGame>) -> Value {
                 "error_m_last_100": w[i][5],
                 "games_all_within_10cm_last_100": w[i][6],
                 "games_all_within_10cm_after_first": after[i],
+                "throws_within_10cm_last_100": w[i][7],
                 "simulation_steps": r.steps,
             })
         })
@@ -344,6 +355,7 @@ pub fn summary_json(task: &DartTask, st: &StudyRecord<DartGame>) -> Value {
             "error_m_last_100": m(5),
             "games_all_within_10cm_last_100": m(6),
             "games_all_within_10cm_after_first": mean(after.iter().flatten().copied()),
+            "throws_within_10cm_last_100": m(7),
         },
         "median": {
             "rollouts_until_all_fields": median_shots(&all),
@@ -414,6 +426,36 @@ mod tests {
         // Both start from the demonstration's policy (RWR's normalised RBFs up to rounding).
         assert!((r[0] - c[0]).abs() < 1e-9, "{r:?} vs {c:?}");
         assert!(0.5 * (r[1] + r[2]) > late, "RWR {r:?} vs CrKR {c:?}");
+    }
+
+    /// The per-throw share of the last 100 rollouts counts single throws (the paper's Kuka
+    /// sentence), where the all-21 share counts whole games: one game at rollout 50 (outside
+    /// the last 100 of 200), two at 150 and 200 with 20 and 21 throws of 21 within 10 cm.
+    #[test]
+    fn the_per_throw_share_counts_single_throws_of_the_last_100_rollouts() {
+        let game = |rollout, misses: usize| {
+            DartGame(
+                around_the_clock()
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, f)| GameThrow {
+                        rollout,
+                        target: f,
+                        cost: 1.0,
+                        hit: f,
+                        error_m: if i < misses { 0.2 } else { 0.05 },
+                    })
+                    .collect(),
+            )
+        };
+        let run = RunRecord {
+            evals: vec![(50, game(50, 21)), (150, game(150, 1)), (200, game(200, 0))],
+            episode_costs: vec![1.0; 200],
+            steps: 0,
+        };
+        let w = windows(&run, 200);
+        assert_eq!(w[6], Some(0.5), "games all within");
+        assert_eq!(w[7], Some(41.0 / 42.0), "single throws within");
     }
 
     /// The Kuka, reduced: 150 rollouts with the release noise and the whole drift (11.3 cm
