@@ -87,15 +87,15 @@ impl Default for CrepsConfig {
     }
 }
 
-/// The feature map φ(s) over a state box.
+/// The feature map φ(s) over a state box (also C-CMA-ES's, [`crate::ccmaes`]).
 #[derive(Clone, Debug, PartialEq)]
-struct FeatureMap {
-    bounds: Vec<(f64, f64)>,
-    kind: Features,
+pub(crate) struct FeatureMap {
+    pub(crate) bounds: Vec<(f64, f64)>,
+    pub(crate) kind: Features,
 }
 
 impl FeatureMap {
-    fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         let d = self.bounds.len();
         match self.kind {
             Features::Affine => 1 + d,
@@ -103,7 +103,7 @@ impl FeatureMap {
         }
     }
 
-    fn features(&self, s: &[f64]) -> Vec<f64> {
+    pub(crate) fn features(&self, s: &[f64]) -> Vec<f64> {
         let z: Vec<f64> = s
             .iter()
             .zip(&self.bounds)
@@ -120,6 +120,23 @@ impl FeatureMap {
             }
         }
         f
+    }
+}
+
+/// γ = Wᵀφ into `out`: the mean of a Gaussian policy linear in features (C-REPS's and
+/// C-CMA-ES's); `w` is features × meta-parameters.
+pub(crate) fn linear_mean(w: &DMatrix<f64>, phi: &[f64], out: &mut [f64]) {
+    for (d, o) in out.iter_mut().enumerate() {
+        *o = phi.iter().enumerate().map(|(k, p)| p * w[(k, d)]).sum();
+    }
+}
+
+/// Adds `scale · L ξ` to `out`, ξ ~ N(0, I) drawn from `rng` and `chol` = L lower triangular:
+/// a draw of N(0, scale² L Lᵀ).
+pub(crate) fn add_gaussian(chol: &DMatrix<f64>, scale: f64, rng: &mut Rng, out: &mut [f64]) {
+    let xi: Vec<f64> = (0..out.len()).map(|_| rng.gaussian_f64()).collect();
+    for (i, o) in out.iter_mut().enumerate() {
+        *o += scale * (0..=i).map(|j| chol[(i, j)] * xi[j]).sum::<f64>();
     }
 }
 
@@ -332,13 +349,7 @@ impl Creps {
     }
 
     fn mean(&self, phi: &[f64], out: &mut [f64]) {
-        for (d, o) in out.iter_mut().enumerate() {
-            *o = phi
-                .iter()
-                .enumerate()
-                .map(|(k, p)| p * self.w[(k, d)])
-                .sum();
-        }
+        linear_mean(&self.w, phi, out);
     }
 
     fn update(&mut self) -> Result<(), LearnError> {
@@ -405,12 +416,7 @@ impl Learner for Creps {
     fn sample(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         let phi = self.map.features(state);
         self.mean(&phi, meta_out);
-        let xi: Vec<f64> = (0..meta_out.len())
-            .map(|_| self.rng.gaussian_f64())
-            .collect();
-        for (i, o) in meta_out.iter_mut().enumerate() {
-            *o += (0..=i).map(|j| self.chol[(i, j)] * xi[j]).sum::<f64>();
-        }
+        add_gaussian(&self.chol, 1.0, &mut self.rng, meta_out);
         Ok(())
     }
     fn observe(

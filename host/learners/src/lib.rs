@@ -28,6 +28,7 @@
 
 #![deny(missing_docs)]
 
+pub mod ccmaes;
 pub mod creps;
 pub mod crkr;
 pub mod fd;
