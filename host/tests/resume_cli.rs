@@ -161,13 +161,21 @@ fn cannon_killed_and_resumed_gives_the_same_files() {
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(reference.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["complete"], true);
-    let t0 = Instant::now();
-    // The reference's wall time bounds the kill delays, so kills land all over the study.
-    let o = metaprim(&args_with(
+    // The time from the first checkpoint to the end bounds the kill delays (they start when
+    // the checkpoint appears), so kills land all over the study; the process's whole wall time
+    // (its start-up included) let both first kills land after the end now and then.
+    let timing = root.join("timing");
+    let timing_ck = timing.join("checkpoint.bin");
+    let mut child = spawn(&args_with(
         &base,
-        &["--out", root.join("timing").to_str().unwrap()],
+        &["--out", timing.to_str().unwrap(), "--checkpoint-secs", "0.05"],
     ));
-    assert!(o.status.success());
+    assert!(
+        wait_for(&mut child, &timing_ck).is_none(),
+        "the study ended before its first checkpoint"
+    );
+    let t0 = Instant::now();
+    assert!(child.wait().unwrap().success());
     let wall_ms = t0.elapsed().as_secs_f64() * 1000.0;
     let mut rng = Rng::new(16);
     let mut stopped = 0;
@@ -179,7 +187,7 @@ fn cannon_killed_and_resumed_gives_the_same_files() {
             &out.join("checkpoint.bin"),
             &mut rng,
             3,
-            wall_ms,
+            0.8 * wall_ms,
         );
         assert_same(
             &reference,

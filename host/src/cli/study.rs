@@ -307,7 +307,7 @@ where
     if let Some(ck) = ck {
         ck.finish()?;
     }
-    learners.report_link_done(st.runs.iter().map(|r| r.episode_costs.len() as u64).sum());
+    learners.report_link_done(st.runs.iter().map(|r| r.episode_costs.count()).sum());
     let summary = task.summary(&st);
     Ok((st, summary, secs))
 }

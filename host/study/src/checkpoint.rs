@@ -42,9 +42,10 @@ use std::time::Duration;
 /// The checkpoint's file name in its directory.
 pub const FILE: &str = "checkpoint.bin";
 
-/// Format number of the checkpoint files this code writes and reads (2: the header with
-/// length and CRC-32; format 1 had neither).
-pub const FORMAT: u32 = 2;
+/// Format number of the checkpoint files this code writes and reads (3: a run's episode costs
+/// bounded to its first and last [`crate::KEPT_COSTS`]; 2 kept every cost; 2 and 3 have the
+/// header with length and CRC-32, format 1 had neither).
+pub const FORMAT: u32 = 3;
 
 /// The first 8 bytes of a checkpoint file.
 pub const MAGIC: [u8; 8] = *b"MPRIMCK\0";
@@ -99,8 +100,8 @@ pub struct PartialRun<E> {
     pub episode: u64,
     /// The evaluations so far.
     pub evals: Vec<(u64, E)>,
-    /// Every episode's cost so far.
-    pub episode_costs: Vec<f64>,
+    /// The episodes' costs so far, as a run keeps them ([`crate::EpisodeCosts`]: bounded).
+    pub episode_costs: crate::EpisodeCosts,
     /// The run's state generator.
     pub state_rng: Rng,
     /// The learner's snapshot.
@@ -458,7 +459,7 @@ impl<E: Serialize + DeserializeOwned + Clone> Checkpointer<E> {
                         let (state, done) = match s {
                             RunSlot::Pending => ("pending", 0),
                             RunSlot::Partial(p) => ("partial", p.episode),
-                            RunSlot::Done(d) => ("done", d.episode_costs.len() as u64),
+                            RunSlot::Done(d) => ("done", d.episode_costs.count()),
                         };
                         serde_json::json!({ "run": r, "state": state, "episodes_done": done })
                     })

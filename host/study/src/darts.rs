@@ -278,8 +278,8 @@ fn windows(run: &RunRecord<DartGame>, n: u64) -> [Option<f64>; 8] {
     [
         mean(games.iter().filter(|g| g.0 <= 100).map(|g| g.1)),
         mean(games.iter().filter(|g| g.0 >= lo).map(|g| g.1)),
-        mean(run.episode_costs.iter().take(100).copied()),
-        mean(run.episode_costs.iter().skip(lo as usize).copied()),
+        mean(run.episode_costs.first().iter().copied()),
+        mean(run.episode_costs.last()),
         err(&|r| r <= 100),
         err(&|r| r >= lo),
         mean(
@@ -400,7 +400,7 @@ mod tests {
         };
         let learners = in_process(seed, &make_task);
         let st = run_study(&study, &make_task, &learners, &|_| {}).unwrap();
-        assert_eq!(st.runs[0].episode_costs.len() as u64, rollouts);
+        assert_eq!(st.runs[0].episode_costs.count(), rollouts);
         st.runs[0]
             .evals
             .iter()
@@ -450,7 +450,11 @@ mod tests {
         };
         let run = RunRecord {
             evals: vec![(50, game(50, 21)), (150, game(150, 1)), (200, game(200, 0))],
-            episode_costs: vec![1.0; 200],
+            episode_costs: {
+                let mut c = crate::EpisodeCosts::default();
+                (0..200).for_each(|_| c.push(1.0));
+                c
+            },
             steps: 0,
         };
         let w = windows(&run, 200);

@@ -139,10 +139,55 @@ pub struct StudySpec {
 pub struct RunRecord<E> {
     /// The evaluations: (learning episodes done, record), in order.
     pub evals: Vec<(u64, E)>,
-    /// The cost of every learning episode, in order.
-    pub episode_costs: Vec<f64>,
+    /// The learning episodes' costs: how many ran, the first and the most recent
+    /// [`KEPT_COSTS`] (bounded, however long the run).
+    pub episode_costs: EpisodeCosts,
     /// Simulation steps the run's task took ([`Task::steps`]).
     pub steps: u64,
+}
+
+/// How many of a run's first and of its most recent learning-episode costs it keeps: what the
+/// protocols report (darts' rollout cost over the first and the last 100 rollouts).
+pub const KEPT_COSTS: usize = 100;
+
+/// A run's learning-episode costs as its record and its checkpoint keep them: their count, the
+/// first [`KEPT_COSTS`] and the most recent [`KEPT_COSTS`]. Bounded (at most 1.6 kB of costs),
+/// so a checkpoint no longer grows by 8 bytes per episode (issue 24); the costs in between
+/// live only in the episodes that made them.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeCosts {
+    count: u64,
+    first: Vec<f64>,
+    last: std::collections::VecDeque<f64>,
+}
+
+impl EpisodeCosts {
+    /// Records the next episode's cost.
+    pub fn push(&mut self, cost: f64) {
+        self.count += 1;
+        if self.first.len() < KEPT_COSTS {
+            self.first.push(cost);
+        }
+        if self.last.len() == KEPT_COSTS {
+            self.last.pop_front();
+        }
+        self.last.push_back(cost);
+    }
+
+    /// The learning episodes recorded.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The costs of the first `min(count, KEPT_COSTS)` episodes, in order.
+    pub fn first(&self) -> &[f64] {
+        &self.first
+    }
+
+    /// The costs of the last `min(count, KEPT_COSTS)` episodes, in order.
+    pub fn last(&self) -> impl Iterator<Item = f64> + '_ {
+        self.last.iter().copied()
+    }
 }
 
 /// The result of a study.
@@ -297,7 +342,7 @@ pub fn run_one<T: Protocol>(
     let points = task.eval_points(episodes);
     let out = RunRecord {
         evals: Vec::with_capacity(points.len()),
-        episode_costs: Vec::with_capacity(usize::try_from(episodes).unwrap_or(0).min(1 << 24)),
+        episode_costs: EpisodeCosts::default(),
         steps: 0,
     };
     run_from(
@@ -312,7 +357,7 @@ pub fn run_one<T: Protocol>(
 }
 
 /// A run between two learning episodes, as [`run_from`]'s hook sees it: `record` holds the
-/// evaluations and episode costs so far (`record.episode_costs.len()` episodes done).
+/// evaluations and episode costs so far (`record.episode_costs.count()` episodes done).
 pub struct Boundary<'a, T: Protocol> {
     /// The task (its state is that after the episodes done).
     pub task: &'a T,
@@ -324,7 +369,7 @@ pub struct Boundary<'a, T: Protocol> {
     pub record: &'a RunRecord<T::Eval>,
 }
 
-/// [`run_one`] continued from `record` (a run with `record.episode_costs.len()` episodes done
+/// [`run_one`] continued from `record` (a run with `record.episode_costs.count()` episodes done
 /// and its evaluations up to then; `task`, `learner` and `state_rng` in their state at that
 /// point). Before each further episode (not before the first one of this call) `hook` sees the
 /// run ([`Boundary`]); an error from it stops the run with that error.
@@ -338,7 +383,7 @@ pub fn run_from<T: Protocol>(
     hook: &mut dyn FnMut(Boundary<'_, T>) -> Result<(), LearnError>,
 ) -> Result<RunRecord<T::Eval>, LearnError> {
     let points = task.eval_points(episodes);
-    let start = out.episode_costs.len() as u64;
+    let start = out.episode_costs.count();
     let mut next = out.evals.len();
     let mut state = vec![0.0; task.state_dim()];
     let mut meta = vec![0.0; task.meta_dim()];
@@ -449,7 +494,7 @@ where
                     if let (Some(learner), Some(task)) = (b.learner.snapshot(), b.task.save_state())
                     {
                         let p = PartialRun {
-                            episode: b.record.episode_costs.len() as u64,
+                            episode: b.record.episode_costs.count(),
                             evals: b.record.evals.clone(),
                             episode_costs: b.record.episode_costs.clone(),
                             state_rng: b.state_rng.clone(),
@@ -525,9 +570,7 @@ fn run_study_with<T: Protocol>(
                     let points = task.eval_points(spec_ref.episodes);
                     let mut record = RunRecord {
                         evals: Vec::with_capacity(points.len()),
-                        episode_costs: Vec::with_capacity(
-                            usize::try_from(spec_ref.episodes).unwrap_or(0).min(1 << 24),
-                        ),
+                        episode_costs: EpisodeCosts::default(),
                         steps: 0,
                     };
                     if let Some(p) = start.from {
@@ -686,6 +729,25 @@ mod tests {
         assert!(p.len() > 70 && p.len() < 100, "{}", p.len());
         assert_eq!(log_points(0), vec![0]);
         assert_eq!(log_points(1), vec![0, 1]);
+    }
+
+    /// A run keeps its first and its most recent [`KEPT_COSTS`] costs and the count, whatever
+    /// its length: the darts' windows read the same numbers as from every cost.
+    #[test]
+    fn episode_costs_keep_the_first_and_the_last_only() {
+        let mut c = EpisodeCosts::default();
+        for i in 0..250 {
+            c.push(f64::from(i));
+        }
+        assert_eq!(c.count(), 250);
+        let all: Vec<f64> = (0..250).map(f64::from).collect();
+        assert_eq!(c.first(), &all[..KEPT_COSTS]);
+        assert_eq!(c.last().collect::<Vec<_>>(), all[250 - KEPT_COSTS..]);
+        let mut short = EpisodeCosts::default();
+        short.push(1.0);
+        short.push(2.0);
+        assert_eq!(short.first(), &[1.0, 2.0]);
+        assert_eq!(short.last().collect::<Vec<_>>(), vec![1.0, 2.0]);
     }
 
     #[test]
