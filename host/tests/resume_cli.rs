@@ -322,25 +322,37 @@ fn resume_refuses_other_options() {
     assert!(!out.join("checkpoint.bin").exists());
 }
 
+/// The study `base` run to the end into `root/ref`, and into `root/o` stopped by SIGINT as soon
+/// as its first checkpoint exists; returns both directories.
+fn reference_and_interrupted(
+    base: &[&str],
+    root: &Path,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let reference = root.join("ref");
+    let o = metaprim(&args_with(base, &["--out", reference.to_str().unwrap()]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = root.join("o");
+    let st = run_and_kill(
+        &args_with(
+            base,
+            &["--out", out.to_str().unwrap(), "--checkpoint-secs", "0"],
+        ),
+        &out.join("checkpoint.bin"),
+        Duration::ZERO,
+        true,
+    );
+    assert!(!st.success(), "the study finished before the signal");
+    (reference, out)
+}
+
 /// `metaprim cannon --resume DIR` alone (issue 22.7): the command recorded in the partial
 /// `summary.json` finishes the study with its own options, byte-identical to an uninterrupted
 /// run; a `darts --resume` of the cannon's directory is refused naming both commands.
 #[test]
 fn resume_from_the_directory_alone() {
     let root = tmp("resume-alone");
-    let base = cannon_base();
-    let reference = root.join("ref");
-    let o = metaprim(&args_with(&base, &["--out", reference.to_str().unwrap()]));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let out = root.join("o");
+    let (reference, out) = reference_and_interrupted(&cannon_base(), &root);
     let o_s = out.to_str().unwrap();
-    let st = run_and_kill(
-        &args_with(&base, &["--out", o_s, "--checkpoint-secs", "0"]),
-        &out.join("checkpoint.bin"),
-        Duration::ZERO,
-        true,
-    );
-    assert!(!st.success(), "the study finished before the signal");
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["command"][0], "cannon", "{s}");
@@ -359,6 +371,34 @@ fn resume_from_the_directory_alone() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let o = metaprim(&["cannon", "--resume", o_s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_same(
+        &reference,
+        &out,
+        &["curve.csv", "impact.csv", "summary.json"],
+    );
+}
+
+/// The settings file's content is part of what a resume checks (issue 27.3): a study started
+/// with `--settings FILE` resumes to the uninterrupted run's files while FILE is unchanged, and
+/// is refused once FILE says otherwise.
+#[test]
+fn resume_checks_the_settings_files_content() {
+    let root = tmp("resume-settings");
+    let f = root.join("tuned.json");
+    let write = |lambda: f64| {
+        let v = serde_json::json!({ "settings": { "lambda": { "value": lambda } } });
+        std::fs::write(&f, v.to_string()).unwrap();
+    };
+    write(0.25);
+    let f_s = f.to_str().unwrap();
+    let base = args_with(&cannon_base(), &["--settings", f_s]);
+    let (reference, out) = reference_and_interrupted(&base, &root);
+    let o_s = out.to_str().unwrap();
+    write(0.3);
+    assert_bad_input(&[vec!["cannon", "--resume", o_s]], "--resume");
+    write(0.25);
     let o = metaprim(&["cannon", "--resume", o_s]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_same(

@@ -172,7 +172,8 @@ fn build(kind: &str, robot: &str, seed: u64) -> Result<Box<dyn Env>, String> {
             env::<sim::throw_game::task::ThrowGameTask>(Box::new(make), game_info, seed)
         }
         k => Err(format!(
-            "task {k:?}: expected cannon, darts, table-tennis or throw-game"
+            "task {k:?}: expected {}",
+            metaprim_study::registry::names()
         )),
     }
 }

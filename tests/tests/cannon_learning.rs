@@ -17,6 +17,7 @@ fn study(algo: Algo, shots: u64, f: impl FnOnce(&mut StudySpec)) -> StudyRecord<
         seed: SEED,
         learner: learner_defaults(),
         label: None,
+        settings: Default::default(),
     };
     spec.learner.algo = algo;
     f(&mut spec);

@@ -27,6 +27,7 @@
 //! `bolero/optimizer/creps.py`: `epsilon=2.0`, `n_samples_per_update=100`, `train_freq=25`). Every
 //! episode is a sample (C-REPS has no acceptance rule).
 
+use super::options::{at_least_one, json, positive, within, OptionError};
 use super::{ConfigError, LearnError, Learner};
 use argmin::core::{CostFunction, Executor, Gradient, State};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
@@ -43,7 +44,17 @@ pub const MIN_ETA: f64 = 1e-8;
 pub const MAX_WINDOW: usize = 100_000;
 
 /// The state features of the policy mean and of the baseline.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Features {
     /// 1 and the scaled state: a policy mean linear in the state.
@@ -435,6 +446,84 @@ impl Learner for Creps {
         let phi = self.map.features(state);
         self.mean(&phi, meta_out);
         Ok(())
+    }
+}
+
+/// C-REPS's flags, applied over the task's tuned [`CrepsConfig`] ([`crate::options`]);
+/// `--exploration-scale` (σ₀'s scale) is shared ([`crate::SharedArgs`]).
+#[derive(clap::Args, Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct CrepsArgs {
+    /// C-REPS KL bound ε (> 0) [default: 2].
+    #[arg(long)]
+    pub creps_epsilon: Option<f64>,
+    /// C-REPS window: the most recent episodes an update uses, 2 to 100000 [default: 100].
+    #[arg(long)]
+    pub creps_window: Option<usize>,
+    /// C-REPS episodes between updates [default: 25].
+    #[arg(long)]
+    pub creps_update_every: Option<usize>,
+    /// C-REPS initial exploration σ₀ (times --exploration-scale) [default: 1].
+    #[arg(long)]
+    pub creps_sigma: Option<f64>,
+    /// C-REPS state features of the policy mean and the baseline [default: quadratic].
+    #[arg(long, value_enum)]
+    pub creps_features: Option<Features>,
+}
+
+impl CrepsArgs {
+    /// The flags of this group, as typed, with whether each was given (C-REPS only).
+    pub fn given(&self) -> [(&'static str, bool); 5] {
+        [
+            ("--creps-epsilon", self.creps_epsilon.is_some()),
+            ("--creps-window", self.creps_window.is_some()),
+            ("--creps-update-every", self.creps_update_every.is_some()),
+            ("--creps-sigma", self.creps_sigma.is_some()),
+            ("--creps-features", self.creps_features.is_some()),
+        ]
+    }
+
+    /// These flags over a settings file's: a flag wins.
+    pub fn over(&self, file: &Self) -> Self {
+        Self {
+            creps_epsilon: self.creps_epsilon.or(file.creps_epsilon),
+            creps_window: self.creps_window.or(file.creps_window),
+            creps_update_every: self.creps_update_every.or(file.creps_update_every),
+            creps_sigma: self.creps_sigma.or(file.creps_sigma),
+            creps_features: self.creps_features.or(file.creps_features),
+        }
+    }
+
+    /// Applies the given options to `cfg`, checked: ε and σ₀ positive, the window 2 to
+    /// [`MAX_WINDOW`], at least one episode between updates.
+    pub fn apply(&self, cfg: &mut CrepsConfig) -> Result<(), OptionError> {
+        if let Some(v) = self.creps_epsilon {
+            cfg.epsilon = positive("--creps-epsilon", v)?;
+        }
+        if let Some(v) = self.creps_window {
+            cfg.window = within("--creps-window", v, 2, MAX_WINDOW)?;
+        }
+        if let Some(v) = self.creps_update_every {
+            cfg.update_every = at_least_one("--creps-update-every", v)?;
+        }
+        if let Some(v) = self.creps_sigma {
+            cfg.sigma0 = positive("--creps-sigma", v)?;
+        }
+        if let Some(f) = self.creps_features {
+            cfg.features = f;
+        }
+        Ok(())
+    }
+
+    /// C-REPS's settings of `cfg` as the flags take them.
+    pub fn describe(cfg: &CrepsConfig, out: &mut Vec<(&'static str, serde_json::Value)>) {
+        out.extend([
+            ("creps-epsilon", json(&cfg.epsilon)),
+            ("creps-window", json(&cfg.window)),
+            ("creps-update-every", json(&cfg.update_every)),
+            ("creps-sigma", json(&cfg.sigma0)),
+            ("creps-features", json(&cfg.features)),
+        ]);
     }
 }
 

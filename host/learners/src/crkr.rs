@@ -33,7 +33,8 @@
 //! - Sampling uses the core's σ²(s) (text or box variance) and the learner's own generator.
 
 use super::gp::kernel;
-use super::{ConfigError, LearnError, Learner};
+use super::options::{at_least_one, json, positive, positive_list, within, OptionError};
+use super::{Algo, ConfigError, LearnError, Learner};
 use metaprim_core::crkr::widths::{self, Position, Schedule};
 use metaprim_core::crkr::{storage_len, Config, Crkr, Dims, Eviction, VarianceMode};
 use metaprim_core::crkr::{MAX_META_DIM, MAX_STATE_DIM};
@@ -42,9 +43,20 @@ use metaprim_core::{Real, Rng};
 use metaprim_episode::Outcome;
 use metaprim_robots::Limits;
 use nalgebra::DMatrix;
+use serde_json::Value;
 
 /// The prior mean of the regression.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Prior {
     /// Regress Γ − γ⁰ and add γ⁰ back (default).
@@ -55,7 +67,17 @@ pub enum Prior {
 }
 
 /// Which shots are offered to the buffer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Acceptance {
     /// Only shots whose outcome landed in range (default, the paper's rule).
@@ -519,6 +541,446 @@ pub fn cross_validate_bandwidths(
     best.ok_or(LearnError::Numeric(
         "no bandwidth candidate gave a finite CV error",
     ))
+}
+
+/// `--variance` choices (the core's [`VarianceMode`]).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum VarianceArg {
+    /// σ² with "+ λ" (the paper's text).
+    Text,
+    /// Algorithm 1's box, without "+ λ".
+    Box,
+}
+
+/// `--bandwidths-from` choices: where CrKR's kernel widths come from.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum BandwidthsFrom {
+    /// The learner's own data: cost-weighted leave-one-out on the samples its buffer holds,
+    /// after `--bandwidth-pilot` episodes and again at twice, four times, ... that count.
+    Samples,
+    /// The oracle: leave-one-out before the runs against the task's per-state optimum (the
+    /// cannon only; kept for comparison).
+    Optimum,
+}
+
+/// `--buffer` choices.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum BufferArg {
+    /// The task's bounded buffer with its eviction policy (default).
+    Bounded,
+    /// The paper's: every accepted sample is kept (capacity = episodes + demonstrations, at
+    /// most 4096; no eviction, no forgetting window).
+    Paper,
+}
+
+/// Largest CrKR buffer the CLI accepts: the packed factor grows as n²/2, so 4096 samples take
+/// about 70 MB per run at f64 (the benchmarks stop at 1024).
+pub const MAX_CAPACITY: usize = 4096;
+
+/// Most candidate states `--active` takes per episode.
+pub const MAX_ACTIVE: u32 = 1024;
+
+/// CrKR's flags (also those of the GPR learners' CrKR teacher; `--capacity`, `--eviction`,
+/// `--bandwidths` and `--accept` also shape RWR's `--rwr-set buffer`). No clap defaults: each
+/// is applied over the task's tuned [`CrkrOptions`] ([`crate::options`]).
+#[derive(clap::Args, Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct CrkrArgs {
+    /// CrKR scalar type (default f64; f32 is the board's, and the default with --via).
+    #[arg(long, value_enum)]
+    pub scalar: Option<crate::Scalar>,
+    /// CrKR λ (> 0) [default: 0.5, the paper's].
+    #[arg(long)]
+    pub lambda: Option<f64>,
+    /// CrKR buffer capacity (also RWR's buffer with --rwr-set buffer), at most 4096 [default:
+    /// the task's].
+    #[arg(long)]
+    pub capacity: Option<usize>,
+    /// CrKR eviction when full: `oldest`, `worst-cost`, `local[:K]` or `cell:WIDTH` [default: the
+    /// task's].
+    #[arg(long)]
+    pub eviction: Option<String>,
+    /// CrKR kernel bandwidths, one per state dimension [default: the task's; for the cannon,
+    /// chosen from the learner's own samples, see --bandwidths-from].
+    #[arg(long, value_delimiter = ',')]
+    pub bandwidths: Option<Vec<f64>>,
+    /// Where CrKR's kernel widths come from: samples (cost-weighted leave-one-out on the
+    /// learner's own buffer, re-chosen on a doubling schedule) or optimum (the oracle: the task's
+    /// per-state optimum, cannon only) [default: samples for the cannon's crkr; the task's fixed
+    /// widths elsewhere].
+    #[arg(long, value_enum, conflicts_with = "bandwidths")]
+    pub bandwidths_from: Option<BandwidthsFrom>,
+    /// Episodes before the first choice of --bandwidths-from samples, 1 to 1000; later
+    /// choices at 2x, 4x, ... that count (all within the run's budget) [default: 200].
+    #[arg(long)]
+    pub bandwidth_pilot: Option<u64>,
+    /// Active learning, CrKR only (cannon and darts): each episode's state is the one of this
+    /// many candidates from the task's state distribution with the largest CrKR variance, 2 to
+    /// 1024 (paper sec. 2.4 / 3.4) [default: off, the drawn state].
+    #[arg(long)]
+    pub active: Option<u32>,
+    /// CrKR buffer: bounded (the task's capacity and eviction) or paper (keep every accepted
+    /// sample) [default: bounded].
+    #[arg(long, value_enum)]
+    pub buffer: Option<BufferArg>,
+    /// CrKR prior mean: initial (γ⁰) or zero (the literal formula) [default: initial].
+    #[arg(long, value_enum)]
+    pub prior: Option<Prior>,
+    /// Which shots are offered to the buffer: in-range (the task's accepted range) or all
+    /// [default: the task's].
+    #[arg(long, value_enum)]
+    pub accept: Option<Acceptance>,
+    /// CrKR variance: text (with + λ) or box (Algorithm 1's box) [default: text].
+    #[arg(long, value_enum)]
+    pub variance: Option<VarianceArg>,
+    /// CrKR forgetting window: samples stored more than this many episodes ago are dropped
+    /// [default: the task's; none but for the Kuka].
+    #[arg(long)]
+    pub max_age: Option<u64>,
+    /// Keep CrKR samples until evicted (no forgetting window), whatever the task's default.
+    #[arg(long, conflicts_with = "max_age")]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub no_max_age: bool,
+}
+
+/// Parses `--eviction`: `oldest`, `worst-cost`, `local[:K]` (K ≥ 1, default 8) or `cell:WIDTH`
+/// (WIDTH > 0).
+pub fn parse_eviction(s: &str) -> Result<Eviction<f64>, OptionError> {
+    let bad = || OptionError::Unparsable {
+        flag: "--eviction",
+        value: s.to_string(),
+        expected: "oldest, worst-cost, local[:K] or cell:WIDTH",
+    };
+    Ok(match s.split_once(':') {
+        None if s == "oldest" => Eviction::Oldest,
+        None if s == "worst-cost" => Eviction::WorstCost,
+        None if s == "local" => Eviction::LocalWorst { k: 8 },
+        Some(("local", k)) => {
+            let k: u16 = k.parse().map_err(|_| bad())?;
+            if k == 0 {
+                return Err(bad());
+            }
+            Eviction::LocalWorst { k }
+        }
+        Some(("cell", w)) => {
+            let w: f64 = w.parse().map_err(|_| bad())?;
+            if !(w > 0.0 && w.is_finite()) {
+                return Err(bad());
+            }
+            Eviction::Cell { width: w }
+        }
+        _ => return Err(bad()),
+    })
+}
+
+/// An eviction policy as `--eviction` takes it (the inverse of [`parse_eviction`]).
+pub fn eviction_flag(e: &Eviction<f64>) -> String {
+    match e {
+        Eviction::Oldest => "oldest".into(),
+        Eviction::WorstCost => "worst-cost".into(),
+        Eviction::LocalWorst { k } => format!("local:{k}"),
+        Eviction::Cell { width } => format!("cell:{width}"),
+    }
+}
+
+impl CrkrArgs {
+    /// The flags of this group, as typed, with whether each was given.
+    pub fn given(&self) -> [(&'static str, bool); 14] {
+        [
+            ("--scalar", self.scalar.is_some()),
+            ("--lambda", self.lambda.is_some()),
+            ("--capacity", self.capacity.is_some()),
+            ("--eviction", self.eviction.is_some()),
+            ("--bandwidths", self.bandwidths.is_some()),
+            ("--bandwidths-from", self.bandwidths_from.is_some()),
+            ("--bandwidth-pilot", self.bandwidth_pilot.is_some()),
+            ("--active", self.active.is_some()),
+            ("--buffer", self.buffer.is_some()),
+            ("--prior", self.prior.is_some()),
+            ("--accept", self.accept.is_some()),
+            ("--variance", self.variance.is_some()),
+            ("--max-age", self.max_age.is_some()),
+            ("--no-max-age", self.no_max_age),
+        ]
+    }
+
+    /// Whether flag `flag` of this group applies to learner `algo` (`rwr_buffer`: RWR regresses
+    /// on a CrKR-like buffer, `--rwr-set buffer`).
+    pub fn applies(flag: &str, algo: Algo, rwr_buffer: bool) -> bool {
+        match flag {
+            "--capacity" | "--eviction" | "--bandwidths" | "--accept" => {
+                algo.uses_crkr() || rwr_buffer
+            }
+            "--bandwidth-pilot" | "--active" => algo == Algo::Crkr,
+            _ => algo.uses_crkr(),
+        }
+    }
+
+    /// These flags over `file`'s (a settings file's, [`crate::options`]): a flag wins. The
+    /// kernel widths are one setting: `--bandwidths` or `--bandwidths-from` replace the file's
+    /// widths; `--bandwidth-pilot` alone changes only the pilot. So are the forgetting window
+    /// (`--max-age`, `--no-max-age`); with the paper's buffer the file's capacity, eviction and
+    /// window give way to it.
+    pub fn over(&self, file: &Self) -> Self {
+        let mut m = Self {
+            scalar: self.scalar.or(file.scalar),
+            lambda: self.lambda.or(file.lambda),
+            capacity: self.capacity.or(file.capacity),
+            eviction: self.eviction.clone().or_else(|| file.eviction.clone()),
+            bandwidths: file.bandwidths.clone(),
+            bandwidths_from: file.bandwidths_from,
+            bandwidth_pilot: self.bandwidth_pilot.or(file.bandwidth_pilot),
+            active: self.active.or(file.active),
+            buffer: self.buffer.or(file.buffer),
+            prior: self.prior.or(file.prior),
+            accept: self.accept.or(file.accept),
+            variance: self.variance.or(file.variance),
+            max_age: file.max_age,
+            no_max_age: file.no_max_age,
+        };
+        if self.bandwidths.is_some() || self.bandwidths_from.is_some() {
+            m.bandwidths = self.bandwidths.clone();
+            m.bandwidths_from = self.bandwidths_from;
+            m.bandwidth_pilot = self.bandwidth_pilot;
+        }
+        if self.max_age.is_some() || self.no_max_age {
+            m.max_age = self.max_age;
+            m.no_max_age = self.no_max_age;
+        }
+        if m.buffer == Some(BufferArg::Paper) {
+            m.capacity = self.capacity;
+            m.eviction = self.eviction.clone();
+            if self.max_age.is_none() {
+                m.max_age = None;
+                m.no_max_age = false;
+            }
+        }
+        m
+    }
+
+    /// Applies the given options to `spec`'s CrKR options (and the widths' choice, `spec.cv`),
+    /// checked; `state_dim` sizes `--bandwidths`. `--exploration-scale` and `--buffer paper` are
+    /// applied by the caller ([`crate::LearnerArgs::resolve`], [`CrkrArgs::apply_buffer`]).
+    pub fn apply(
+        &self,
+        spec: &mut crate::LearnerSpec,
+        state_dim: usize,
+    ) -> Result<(), OptionError> {
+        if let Some(s) = self.scalar {
+            spec.scalar = s;
+        }
+        let c = &mut spec.crkr;
+        if let Some(l) = self.lambda {
+            c.lambda = positive("--lambda", l)?;
+        }
+        if let Some(n) = self.capacity {
+            c.capacity = within("--capacity", n, 2, MAX_CAPACITY)?;
+        }
+        if let Some(e) = &self.eviction {
+            c.eviction = parse_eviction(e)?;
+        }
+        if let Some(h) = &self.bandwidths {
+            c.bandwidths = positive_list("--bandwidths", h, state_dim, "one per state dimension")?;
+            spec.cv = false;
+            c.bandwidth_pilot = None;
+        }
+        match self.bandwidths_from {
+            Some(BandwidthsFrom::Samples) => {
+                if spec.algo != Algo::Crkr {
+                    return Err(OptionError::Conflict(format!(
+                        "--bandwidths-from samples: only --algo crkr chooses its widths from its own samples, not {} (use optimum or --bandwidths)",
+                        spec.algo.as_str()
+                    )));
+                }
+                spec.cv = false;
+                c.bandwidth_pilot = Some(c.bandwidth_pilot.unwrap_or(DEFAULT_PILOT));
+            }
+            Some(BandwidthsFrom::Optimum) => {
+                spec.cv = true;
+                c.bandwidth_pilot = None;
+            }
+            None => {}
+        }
+        if let Some(n) = self.bandwidth_pilot {
+            within("--bandwidth-pilot", n, 1, MAX_PILOT)?;
+            if c.bandwidth_pilot.is_none() {
+                return Err(OptionError::Conflict(
+                    "--bandwidth-pilot needs --bandwidths-from samples (the widths here are not chosen from samples)"
+                        .into(),
+                ));
+            }
+            c.bandwidth_pilot = Some(n);
+        }
+        if let Some(m) = self.active {
+            c.active = Some(within("--active", m, 2, MAX_ACTIVE)?);
+        }
+        if let Some(p) = self.prior {
+            c.prior = p;
+        }
+        if let Some(a) = self.accept {
+            c.acceptance = a;
+        }
+        if let Some(v) = self.variance {
+            c.variance = match v {
+                VarianceArg::Text => VarianceMode::Text,
+                VarianceArg::Box => VarianceMode::Box,
+            };
+        }
+        match self.max_age {
+            Some(m) => c.max_age = Some(at_least_one("--max-age", m)?),
+            None if self.no_max_age => c.max_age = None,
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// Settles where CrKR's widths come from once the task is known: `optimum` needs a task
+    /// with a per-state optimum (`has_optimum`). `samples` runs in process and on a board alike
+    /// (the core's schedule, [`metaprim_core::crkr::widths`]): `--via` changes nothing here.
+    /// Where the task's *default* is `samples` but the learner is not CrKR (the GPR learners,
+    /// whose CrKR teacher keeps fixed widths), the default falls back to the oracle, as before
+    /// `--bandwidths-from` existed, so those commands keep their results.
+    pub fn settle_bandwidths(
+        &self,
+        spec: &mut crate::LearnerSpec,
+        has_optimum: bool,
+    ) -> Result<(), OptionError> {
+        match self.bandwidths_from {
+            Some(BandwidthsFrom::Optimum) if !has_optimum => {
+                return Err(OptionError::Conflict("--bandwidths-from optimum needs the task's per-state optimum, which this task does not know: use --bandwidths-from samples or --bandwidths".into()));
+            }
+            Some(_) => return Ok(()),
+            None => {}
+        }
+        let c = &mut spec.crkr;
+        if c.bandwidth_pilot.is_some() && spec.algo != Algo::Crkr {
+            if self.bandwidth_pilot.is_some() {
+                return Err(OptionError::Conflict(
+                    "--bandwidth-pilot needs --algo crkr".into(),
+                ));
+            }
+            c.bandwidth_pilot = None;
+            spec.cv = has_optimum;
+        }
+        Ok(())
+    }
+
+    /// Applies `--buffer paper` for a study of `episodes` episodes on a task with `demos`
+    /// demonstrations: capacity = every sample the run could offer (episodes + demonstrations),
+    /// at most [`MAX_CAPACITY`], oldest-first eviction (never reached) and no forgetting
+    /// window. It conflicts with `--capacity`, `--eviction` and `--max-age`. Returns whether the
+    /// paper's buffer is used.
+    pub fn apply_buffer(
+        &self,
+        spec: &mut crate::LearnerSpec,
+        episodes: u64,
+        demos: usize,
+    ) -> Result<bool, OptionError> {
+        if self.buffer != Some(BufferArg::Paper) {
+            return Ok(false);
+        }
+        for (name, given) in [
+            ("--capacity", self.capacity.is_some()),
+            ("--eviction", self.eviction.is_some()),
+            ("--max-age", self.max_age.is_some()),
+        ] {
+            if given {
+                return Err(OptionError::Conflict(format!(
+                    "--buffer paper keeps every accepted sample: drop {name}"
+                )));
+            }
+        }
+        let need = episodes.saturating_add(demos as u64);
+        if need > MAX_CAPACITY as u64 {
+            return Err(OptionError::Conflict(format!(
+                "--buffer paper needs a capacity of episodes + demonstrations = {need}, more than {MAX_CAPACITY}: run at most {} episodes",
+                MAX_CAPACITY.saturating_sub(demos)
+            )));
+        }
+        let c = &mut spec.crkr;
+        c.capacity = (need as usize).max(2);
+        c.eviction = Eviction::Oldest;
+        c.max_age = None;
+        Ok(true)
+    }
+
+    /// The settings of this group that `spec`'s learner uses, each as its flag takes it
+    /// ([`crate::options`]): for CrKR and the GPR learners' teacher all of them (`bandwidths`
+    /// as one value, `active` for CrKR only), for RWR on a buffer its capacity, eviction,
+    /// widths and acceptance. `paper_buffer`: the paper's buffer is used.
+    pub fn describe(
+        spec: &crate::LearnerSpec,
+        paper_buffer: bool,
+        out: &mut Vec<(&'static str, Value)>,
+    ) {
+        let c = &spec.crkr;
+        if spec.algo.uses_crkr() {
+            let widths = if spec.cv {
+                Value::from("optimum")
+            } else if let Some(n) = c.bandwidth_pilot {
+                serde_json::json!({ "samples": { "pilot": n } })
+            } else {
+                json(&c.bandwidths)
+            };
+            out.extend([
+                ("scalar", json(&spec.scalar)),
+                ("lambda", json(&c.lambda)),
+                ("capacity", json(&c.capacity)),
+                ("eviction", Value::from(eviction_flag(&c.eviction))),
+                ("bandwidths", widths),
+                (
+                    "buffer",
+                    json(&if paper_buffer {
+                        BufferArg::Paper
+                    } else {
+                        BufferArg::Bounded
+                    }),
+                ),
+                ("prior", json(&c.prior)),
+                ("accept", json(&c.acceptance)),
+                (
+                    "variance",
+                    json(&match c.variance {
+                        VarianceMode::Text => VarianceArg::Text,
+                        VarianceMode::Box => VarianceArg::Box,
+                    }),
+                ),
+                ("max-age", json(&c.max_age)),
+            ]);
+            if spec.algo == Algo::Crkr {
+                out.push(("active", json(&c.active)));
+            }
+        } else if let crate::rwr::ShotSet::Buffer {
+            capacity,
+            k,
+            bandwidths,
+            in_range_only,
+        } = &spec.rwr.shots
+        {
+            out.extend([
+                ("capacity", json(capacity)),
+                ("eviction", Value::from(format!("local:{k}"))),
+                ("bandwidths", json(bandwidths)),
+                (
+                    "accept",
+                    json(&if *in_range_only {
+                        Acceptance::InRange
+                    } else {
+                        Acceptance::All
+                    }),
+                ),
+            ]);
+        }
+    }
 }
 
 #[cfg(test)]

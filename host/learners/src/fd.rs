@@ -9,6 +9,7 @@
 //! highly unstable" at the start when tuned for speed; the clip keeps it finite).
 //! Shots run the perturbed policy's mean without extra noise; `predict` is the unperturbed mean.
 
+use super::options::{json, positive, OptionError};
 use super::rbf::{RbfFeatures, RbfPolicy};
 use super::{ConfigError, LearnError, Learner};
 use metaprim_core::Rng;
@@ -176,5 +177,64 @@ impl Learner for Fd {
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         self.policy.mean(state, meta_out);
         Ok(())
+    }
+}
+
+/// FD's flags, applied over the task's tuned [`FdConfig`] ([`crate::options`]). FD explores by
+/// its perturbations, so `--exploration-scale` does not apply to it.
+#[derive(clap::Args, Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct FdArgs {
+    /// FD learning rate α.
+    #[arg(long)]
+    pub fd_alpha: Option<f64>,
+    /// FD perturbation half-width ε.
+    #[arg(long)]
+    pub fd_epsilon: Option<f64>,
+    /// FD largest step norm per gradient.
+    #[arg(long)]
+    pub fd_max_step: Option<f64>,
+}
+
+impl FdArgs {
+    /// The flags of this group, as typed, with whether each was given (FD only).
+    pub fn given(&self) -> [(&'static str, bool); 3] {
+        [
+            ("--fd-alpha", self.fd_alpha.is_some()),
+            ("--fd-epsilon", self.fd_epsilon.is_some()),
+            ("--fd-max-step", self.fd_max_step.is_some()),
+        ]
+    }
+
+    /// These flags over a settings file's: a flag wins.
+    pub fn over(&self, file: &Self) -> Self {
+        Self {
+            fd_alpha: self.fd_alpha.or(file.fd_alpha),
+            fd_epsilon: self.fd_epsilon.or(file.fd_epsilon),
+            fd_max_step: self.fd_max_step.or(file.fd_max_step),
+        }
+    }
+
+    /// Applies the given options to `cfg`, checked (each positive and finite).
+    pub fn apply(&self, cfg: &mut FdConfig) -> Result<(), OptionError> {
+        if let Some(v) = self.fd_alpha {
+            cfg.alpha = positive("--fd-alpha", v)?;
+        }
+        if let Some(v) = self.fd_epsilon {
+            cfg.epsilon = positive("--fd-epsilon", v)?;
+        }
+        if let Some(v) = self.fd_max_step {
+            cfg.max_step = positive("--fd-max-step", v)?;
+        }
+        Ok(())
+    }
+
+    /// FD's settings of `cfg` as the flags take them.
+    pub fn describe(cfg: &FdConfig, out: &mut Vec<(&'static str, serde_json::Value)>) {
+        out.extend([
+            ("fd-alpha", json(&cfg.alpha)),
+            ("fd-epsilon", json(&cfg.epsilon)),
+            ("fd-max-step", json(&cfg.max_step)),
+        ]);
     }
 }

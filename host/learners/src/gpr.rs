@@ -9,6 +9,7 @@
 //! The GP does not look at the costs: it reproduces its teacher, it cannot improve on it.
 
 use super::gp::DenseFit;
+use super::options::{json, positive, within, OptionError};
 use super::{ConfigError, LearnError, Learner};
 use metaprim_episode::Outcome;
 
@@ -99,5 +100,90 @@ impl Learner for Gpr {
             f.predict(state, meta_out);
         }
         Ok(())
+    }
+}
+
+/// Options of the GPR learners.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct GprOptions {
+    /// Noise variance σ_n² (> 0).
+    pub noise: f64,
+    /// Shots of the CrKR teacher run of `gpr-final`.
+    pub teacher_shots: u64,
+}
+
+impl Default for GprOptions {
+    fn default() -> Self {
+        Self {
+            noise: 0.1,
+            teacher_shots: 10_000,
+        }
+    }
+}
+
+/// Most shots of gpr-final's CrKR teacher run (`--teacher-shots`): the cannon's own
+/// `--shots` bound.
+pub const MAX_TEACHER_SHOTS: u64 = 100_000_000;
+
+/// The GPR learners' flags, applied over the task's [`GprOptions`] ([`crate::options`]); their
+/// CrKR teacher takes CrKR's flags ([`crate::crkr::CrkrArgs`]).
+#[derive(clap::Args, Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct GprArgs {
+    /// GPR noise variance σ_n².
+    #[arg(long)]
+    pub gp_noise: Option<f64>,
+    /// Shots of the CrKR teacher run of gpr-final, 1 to 100 000 000.
+    #[arg(long)]
+    pub teacher_shots: Option<u64>,
+}
+
+impl GprArgs {
+    /// The flags of this group, as typed, with whether each was given.
+    pub fn given(&self) -> [(&'static str, bool); 2] {
+        [
+            ("--gp-noise", self.gp_noise.is_some()),
+            ("--teacher-shots", self.teacher_shots.is_some()),
+        ]
+    }
+
+    /// Whether flag `flag` of this group applies to `algo`.
+    pub fn applies(flag: &str, algo: crate::Algo) -> bool {
+        use crate::Algo::{GprFinal, GprPrior};
+        match flag {
+            "--teacher-shots" => algo == GprFinal,
+            _ => matches!(algo, GprPrior | GprFinal),
+        }
+    }
+
+    /// These flags over a settings file's: a flag wins.
+    pub fn over(&self, file: &Self) -> Self {
+        Self {
+            gp_noise: self.gp_noise.or(file.gp_noise),
+            teacher_shots: self.teacher_shots.or(file.teacher_shots),
+        }
+    }
+
+    /// Applies the given options to `cfg`, checked.
+    pub fn apply(&self, cfg: &mut GprOptions) -> Result<(), OptionError> {
+        if let Some(v) = self.gp_noise {
+            cfg.noise = positive("--gp-noise", v)?;
+        }
+        if let Some(v) = self.teacher_shots {
+            cfg.teacher_shots = within("--teacher-shots", v, 1, MAX_TEACHER_SHOTS)?;
+        }
+        Ok(())
+    }
+
+    /// The GPR settings of `cfg` for `algo` as the flags take them.
+    pub fn describe(
+        cfg: &GprOptions,
+        algo: crate::Algo,
+        out: &mut Vec<(&'static str, serde_json::Value)>,
+    ) {
+        out.push(("gp-noise", json(&cfg.noise)));
+        if algo == crate::Algo::GprFinal {
+            out.push(("teacher-shots", json(&cfg.teacher_shots)));
+        }
     }
 }

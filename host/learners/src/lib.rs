@@ -9,8 +9,11 @@
 //! its mean policy for evaluation. The study runner (`metaprim-study`) implements Algorithm 1's
 //! loop; it knows neither the task's nor the learner's insides. The registry is [`Algo`] (the
 //! `--algo` choices), [`LearnerSpec`] (a learner and its options, as `summary.json` records
-//! them) and [`make_learner`]; adding a learner is one file here plus its [`Algo`] variant and
-//! its arm in [`make_learner`].
+//! them) and [`make_learner`]; adding a learner is one file here plus its [`Algo`] variant, its
+//! arm in [`make_learner`] and its flag group's lines in [`LearnerArgs`] (README lists every
+//! place). Each learner's file owns its flags (a `clap::Args` group of `Option`s and their
+//! checks); [`LearnerArgs::resolve`] is the one route a setting takes, and [`options`] says
+//! where each came from (`summary.json`'s `"settings"`) and reads a settings file.
 //!
 //! Each learner owns its own random generator (seeded when it is built), exactly as a board that
 //! holds the policy would: this is the seam for a *remote* learner that forwards `sample`,
@@ -33,18 +36,22 @@ pub mod crkr;
 pub mod fd;
 pub mod gp;
 pub mod gpr;
+pub mod options;
 pub mod rbf;
 pub mod remote;
 pub mod rwr;
+mod settings;
+
+pub use settings::{LearnerArgs, Resolved, SharedArgs};
 
 use core::fmt;
 use metaprim_core::crkr::CrkrError;
 pub use metaprim_episode::{derive_seed, stream};
 use metaprim_episode::{Outcome, Sample, TaskError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The learners a study can run (`--algo`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Algo {
     /// Cost-regularized Kernel Regression (paper sec. 2.3).
@@ -81,7 +88,7 @@ impl Algo {
 }
 
 /// The scalar type the CrKR learner computes in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Scalar {
     /// f64 (host default).
@@ -91,23 +98,7 @@ pub enum Scalar {
     F32,
 }
 
-/// Options of the GPR learners.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct GprOptions {
-    /// Noise variance σ_n² (> 0).
-    pub noise: f64,
-    /// Shots of the CrKR teacher run of `gpr-final`.
-    pub teacher_shots: u64,
-}
-
-impl Default for GprOptions {
-    fn default() -> Self {
-        Self {
-            noise: 0.1,
-            teacher_shots: 10_000,
-        }
-    }
-}
+pub use gpr::GprOptions;
 
 /// A learner and all its options: what [`make_learner`] builds and `summary.json` records.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -132,6 +123,21 @@ pub struct LearnerSpec {
 }
 
 impl LearnerSpec {
+    /// `algo` with every learner's own defaults (its options structs' `Default`), before any
+    /// task's tuning: what a setting's source `default` means ([`options::Source`]).
+    pub fn own_defaults(algo: Algo) -> Self {
+        Self {
+            algo,
+            scalar: Scalar::F64,
+            cv: false,
+            crkr: crkr::CrkrOptions::default(),
+            rwr: rwr::RwrConfig::default(),
+            fd: fd::FdConfig::default(),
+            gpr: GprOptions::default(),
+            creps: creps::CrepsConfig::default(),
+        }
+    }
+
     /// The default `algo` column of a study: the learner's name (`crkr`, `crkr-f32`, `rwr`,
     /// `rwr-buffer`, `fd`, `gpr-prior`, `gpr-final`).
     pub fn label(&self) -> String {

@@ -13,6 +13,7 @@
 //! - [`ShotSet::Buffer`]: the CrKR sample buffer (same acceptance rule, capacity and eviction as
 //!   the CrKR learner: only shots that landed in range are offered to it).
 
+use super::options::{at_least_one, json, positive, OptionError};
 use super::rbf::{RbfFeatures, RbfPolicy, NODES};
 use super::{ConfigError, LearnError, Learner};
 use metaprim_core::Rng;
@@ -305,5 +306,169 @@ impl Learner for Rwr {
     fn predict(&mut self, state: &[f64], meta_out: &mut [f64]) -> Result<(), LearnError> {
         self.policy.mean(state, meta_out);
         Ok(())
+    }
+}
+
+/// `--rwr-set` choices.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum RwrSetArg {
+    /// The most recent shots (`--rwr-window`).
+    Window,
+    /// A CrKR-like sample buffer (`--capacity`, local eviction, `--bandwidths`, `--accept`).
+    Buffer,
+}
+
+/// RWR's flags, applied over the task's tuned [`RwrConfig`] ([`crate::options`]);
+/// `--exploration-scale` (σ's scale) is shared ([`crate::SharedArgs`]).
+#[derive(clap::Args, Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct RwrArgs {
+    /// RWR regression set.
+    #[arg(long, value_enum)]
+    pub rwr_set: Option<RwrSetArg>,
+    /// RWR window length in shots.
+    #[arg(long)]
+    pub rwr_window: Option<usize>,
+    /// RWR initial exploration σ₀ (times --exploration-scale).
+    #[arg(long)]
+    pub rwr_sigma: Option<f64>,
+    /// RWR σ decay per update, in (0, 1].
+    #[arg(long)]
+    pub rwr_decay: Option<f64>,
+    /// RWR σ floor.
+    #[arg(long)]
+    pub rwr_sigma_min: Option<f64>,
+    /// RWR reward temperature β (>= 0).
+    #[arg(long)]
+    pub rwr_beta: Option<f64>,
+    /// RWR shots between updates.
+    #[arg(long)]
+    pub rwr_update_every: Option<usize>,
+    /// RWR ridge ρ toward the current weights.
+    #[arg(long)]
+    pub rwr_ridge: Option<f64>,
+}
+
+impl RwrArgs {
+    /// The flags of this group, as typed, with whether each was given (all apply to RWR only).
+    pub fn given(&self) -> [(&'static str, bool); 8] {
+        [
+            ("--rwr-set", self.rwr_set.is_some()),
+            ("--rwr-window", self.rwr_window.is_some()),
+            ("--rwr-sigma", self.rwr_sigma.is_some()),
+            ("--rwr-decay", self.rwr_decay.is_some()),
+            ("--rwr-sigma-min", self.rwr_sigma_min.is_some()),
+            ("--rwr-beta", self.rwr_beta.is_some()),
+            ("--rwr-update-every", self.rwr_update_every.is_some()),
+            ("--rwr-ridge", self.rwr_ridge.is_some()),
+        ]
+    }
+
+    /// Whether RWR regresses on a CrKR-like buffer (`--rwr-set buffer`).
+    pub fn buffer(&self) -> bool {
+        self.rwr_set == Some(RwrSetArg::Buffer)
+    }
+
+    /// These flags over a settings file's: a flag wins; `--rwr-set` also replaces the file's
+    /// window.
+    pub fn over(&self, file: &Self) -> Self {
+        Self {
+            rwr_set: self.rwr_set.or(file.rwr_set),
+            rwr_window: match self.rwr_set {
+                Some(_) => self.rwr_window,
+                None => self.rwr_window.or(file.rwr_window),
+            },
+            rwr_sigma: self.rwr_sigma.or(file.rwr_sigma),
+            rwr_decay: self.rwr_decay.or(file.rwr_decay),
+            rwr_sigma_min: self.rwr_sigma_min.or(file.rwr_sigma_min),
+            rwr_beta: self.rwr_beta.or(file.rwr_beta),
+            rwr_update_every: self.rwr_update_every.or(file.rwr_update_every),
+            rwr_ridge: self.rwr_ridge.or(file.rwr_ridge),
+        }
+    }
+
+    /// Applies the given options to `spec.rwr`, checked. `--rwr-set buffer` takes the buffer's
+    /// shape from `spec.crkr` (capacity, the k of a local eviction or 8, widths, acceptance), so
+    /// CrKR's flags are applied first.
+    pub fn apply(&self, spec: &mut crate::LearnerSpec) -> Result<(), OptionError> {
+        let r = &mut spec.rwr;
+        if let Some(v) = self.rwr_sigma {
+            r.sigma0 = positive("--rwr-sigma", v)?;
+        }
+        if let Some(v) = self.rwr_decay {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(OptionError::OutOfRange {
+                    flag: "--rwr-decay",
+                    range: "in (0, 1]".into(),
+                    got: v.to_string(),
+                });
+            }
+            r.sigma_decay = v;
+        }
+        if let Some(v) = self.rwr_sigma_min {
+            r.sigma_min = positive("--rwr-sigma-min", v)?;
+        }
+        if let Some(v) = self.rwr_beta {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(OptionError::OutOfRange {
+                    flag: "--rwr-beta",
+                    range: "a finite number >= 0".into(),
+                    got: v.to_string(),
+                });
+            }
+            r.beta = v;
+        }
+        if let Some(v) = self.rwr_update_every {
+            r.update_every = at_least_one("--rwr-update-every", v)?;
+        }
+        if let Some(v) = self.rwr_ridge {
+            r.ridge = positive("--rwr-ridge", v)?;
+        }
+        if let Some(w) = self.rwr_window {
+            at_least_one("--rwr-window", w)?;
+            if self.buffer() {
+                return Err(OptionError::Conflict(
+                    "--rwr-window does not apply to --rwr-set buffer".into(),
+                ));
+            }
+            r.shots = ShotSet::Window(w);
+        }
+        if self.buffer() {
+            let c = &spec.crkr;
+            spec.rwr.shots = ShotSet::Buffer {
+                capacity: c.capacity,
+                k: match c.eviction {
+                    metaprim_core::crkr::Eviction::LocalWorst { k } => k as usize,
+                    _ => 8,
+                },
+                bandwidths: c.bandwidths.clone(),
+                in_range_only: c.acceptance == crate::crkr::Acceptance::InRange,
+            };
+        }
+        Ok(())
+    }
+
+    /// RWR's settings of `spec` as the flags take them (the buffer's shape is CrKR's group's,
+    /// [`crate::crkr::CrkrArgs::describe`]).
+    pub fn describe(spec: &crate::LearnerSpec, out: &mut Vec<(&'static str, serde_json::Value)>) {
+        let r = &spec.rwr;
+        match r.shots {
+            ShotSet::Window(w) => out.extend([
+                ("rwr-set", json(&RwrSetArg::Window)),
+                ("rwr-window", json(&w)),
+            ]),
+            ShotSet::Buffer { .. } => out.push(("rwr-set", json(&RwrSetArg::Buffer))),
+        }
+        out.extend([
+            ("rwr-sigma", json(&r.sigma0)),
+            ("rwr-decay", json(&r.sigma_decay)),
+            ("rwr-sigma-min", json(&r.sigma_min)),
+            ("rwr-beta", json(&r.beta)),
+            ("rwr-update-every", json(&r.update_every)),
+            ("rwr-ridge", json(&r.ridge)),
+        ]);
     }
 }

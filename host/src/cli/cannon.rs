@@ -59,14 +59,16 @@
 //! of `--scalar f32` with the same seed, also with `--link-faults RATE`. A loopback board per run
 //! keeps the runs parallel; a port, a socket or QEMU is one board that the runs take in turn.
 
-use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::args::{
+    key_with_settings, resolve_learner, study_key, BoardArgs, CheckpointArgs, LearnerArgs,
+    SettingsArgs, StudyArgs,
+};
 use super::study::{run_and_write, Checkpointing, Learners};
 use clap::Args;
 use metaprim_learners::{Algo, LearnError};
 use metaprim_study::cannon::{impact_csv, CannonEval};
 use metaprim_study::checkpoint;
 use metaprim_study::files as report;
-use metaprim_study::Protocol as _;
 use metaprim_study::{StudyRecord, StudySpec};
 use metaprim_tasks::cannon::{Cannon, TEST_STATES};
 use std::path::PathBuf;
@@ -89,6 +91,9 @@ pub struct CannonArgs {
     /// The learner and its options.
     #[command(flatten)]
     pub learner: LearnerArgs,
+    /// A settings file for the learner (`--settings`, `--allow-seed-overlap`).
+    #[command(flatten)]
+    pub settings: SettingsArgs,
     /// The board link.
     #[command(flatten)]
     pub board: BoardArgs,
@@ -130,17 +135,28 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<StudySpec, String> {
             a.test_states
         ));
     }
-    let mut learner = a.learner.resolve(learner_defaults(), 2, 2)?;
-    a.learner.settle_bandwidths(&mut learner, true)?;
-    let paper_buffer = a.learner.apply_buffer(&mut learner, a.shots, 1)?;
-    a.board.check(&mut learner, a.learner.scalar.is_some())?;
+    let mut r = resolve_learner(
+        &a.learner,
+        &a.settings,
+        a.study.seed,
+        learner_defaults(),
+        2,
+        2,
+    )?;
+    r.settle_bandwidths(true)?;
+    let paper_buffer = r.apply_buffer(a.shots, 1)?;
+    a.board.check(&mut r.spec, r.merged.crkr.scalar.is_some())?;
+    if a.board.via.is_some() {
+        r.set_by_flag("scalar");
+    }
+    let learner = r.spec.clone();
     if matches!(learner.algo, Algo::GprPrior | Algo::GprFinal) && a.shots > 4000 {
         return Err("GPR refits a dense GP at every evaluation: use --shots <= 4000".into());
     }
     if a.lambda_sweep && learner.algo != Algo::Crkr {
         return Err("--lambda-sweep runs CrKR: use it with --algo crkr".into());
     }
-    if a.lambda_sweep && a.learner.lambda.is_some() {
+    if a.lambda_sweep && r.flag_given("--lambda") {
         return Err("--lambda-sweep sets λ itself: drop --lambda".into());
     }
     Ok(StudySpec {
@@ -148,6 +164,7 @@ pub fn spec_from_args(a: &CannonArgs) -> Result<StudySpec, String> {
         episodes: a.shots,
         seed: a.study.seed,
         label: paper_buffer.then(|| format!("{}-paper-buffer", learner.label())),
+        settings: r.settings(),
         learner,
     })
 }
@@ -177,7 +194,7 @@ fn report_line(st: &StudyRecord<CannonEval>, s: &serde_json::Value, secs: f64) {
 /// Runs `metaprim cannon`.
 pub fn run(a: &CannonArgs) -> Result<(), String> {
     let spec = spec_from_args(a)?;
-    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
+    let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
     let (seed, n) = (spec.seed, a.test_states);
     let make_task = move |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(seed, n)) };
     if !a.lambda_sweep {
@@ -238,16 +255,27 @@ fn lambda_sweep(
             let mut s = spec.clone();
             s.learner.crkr.lambda = lambda;
             s.label = Some(format!("crkr-lambda-{lambda}"));
+            // Set by --lambda-sweep.
+            s.settings.0.insert(
+                "lambda".into(),
+                metaprim_learners::options::Setting {
+                    value: lambda.into(),
+                    source: metaprim_learners::options::Source::Flag,
+                },
+            );
             let (st, secs) = learners.run_checkpointed(&s, make_task, "shots", &ckp, i)?;
             report::write_study(&dir.join(format!("lambda-{lambda}")), &task, &st)?;
-            report_line(&st, &task.summary(&st), secs);
+            report_line(&st, &report::study_summary(&task, &st), secs);
             studies.push(st);
         }
         Ok::<_, String>(studies)
     })??;
     let refs: Vec<_> = studies.iter().collect();
     report::write_curves(&dir.join("curve.csv"), &refs)?;
-    let all: Vec<_> = studies.iter().map(|st| task.summary(st)).collect();
+    let all: Vec<_> = studies
+        .iter()
+        .map(|st| report::study_summary(&task, st))
+        .collect();
     let first = &all[0];
     // The contract's fields at the top level too: `runs` of every λ (each row names its `algo`
     // and `lambda`) and `median` keyed by the `algo` label.

@@ -5,7 +5,10 @@
 //! `--picture FILE.png` it instead draws one simulated throw of the demonstration's
 //! meta-parameters (arm poses and the dart's path) and writes no study.
 
-use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::args::{
+    key_with_settings, resolve_learner, study_key, BoardArgs, CheckpointArgs, LearnerArgs,
+    SettingsArgs, StudyArgs,
+};
 use super::study::{run_and_write, Checkpointing};
 use clap::Args;
 use metaprim_learners::LearnError;
@@ -33,6 +36,9 @@ pub struct DartsArgs {
     /// The learner and its options (defaults: the darts study's, see `sim::darts::study`).
     #[command(flatten)]
     pub learner: LearnerArgs,
+    /// A settings file for the learner (`--settings`, `--allow-seed-overlap`).
+    #[command(flatten)]
+    pub settings: SettingsArgs,
     /// The board link.
     #[command(flatten)]
     pub board: BoardArgs,
@@ -91,27 +97,29 @@ pub fn spec_from_args(a: &DartsArgs) -> Result<StudySpec, String> {
     if a.eval_every == 0 {
         return Err("--eval-every must be at least 1".into());
     }
-    let mut learner = a.learner.resolve(learner_defaults(a.robot), 2, 3)?;
-    a.learner.settle_bandwidths(&mut learner, false)?;
+    let mut r = resolve_learner(
+        &a.learner,
+        &a.settings,
+        a.study.seed,
+        learner_defaults(a.robot),
+        2,
+        3,
+    )?;
+    r.settle_bandwidths(false)?;
     // The dart task holds one demonstration, the initial example.
-    let paper_buffer = a.learner.apply_buffer(&mut learner, a.rollouts, 1)?;
-    a.board.check(&mut learner, a.learner.scalar.is_some())?;
-    if !matches!(
-        learner.algo,
-        metaprim_learners::Algo::Crkr
-            | metaprim_learners::Algo::Rwr
-            | metaprim_learners::Algo::Creps
-    ) {
-        return Err(format!(
-            "darts runs --algo crkr, rwr or creps, not {}",
-            learner.algo.as_str()
-        ));
+    let paper_buffer = r.apply_buffer(a.rollouts, 1)?;
+    a.board.check(&mut r.spec, r.merged.crkr.scalar.is_some())?;
+    if a.board.via.is_some() {
+        r.set_by_flag("scalar");
     }
+    let learner = r.spec.clone();
+    metaprim_study::registry::check("darts", learner.algo)?;
     Ok(StudySpec {
         runs: a.study.runs,
         episodes: a.rollouts,
         seed: a.study.seed,
         label: paper_buffer.then(|| format!("{}-paper-buffer", learner.label())),
+        settings: r.settings(),
         learner,
     })
 }
@@ -150,7 +158,7 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
         study_task(setup.clone(), seed, r, every)
             .map_err(|_| LearnError::Task(metaprim_tasks::TaskError::Setup))
     };
-    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
+    let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
     let (st, s, secs) = run_and_write(
         &spec,
         &a.board,

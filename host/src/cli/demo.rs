@@ -35,6 +35,7 @@ pub fn run(a: &DemoArgs) -> Result<(), String> {
         seed: a.seed,
         learner: super::cannon::learner_defaults(),
         label: None,
+        settings: Default::default(),
     };
     let seed = a.seed;
     let make_task =

@@ -143,19 +143,15 @@ fn draw(a: &PlotArgs, out: &Path) -> Result<(), String> {
         }
         return Ok(());
     }
-    if a.dirs
-        .iter()
-        .any(|d| crate::report::plot_game::is_game_dir(d))
-    {
+    // Which task wrote each directory: the task registry, by the header of its curve.csv.
+    let kind = |d: &PathBuf| metaprim_study::registry::of_dir(d).map(|t| t.name);
+    if a.dirs.iter().any(|d| kind(d) == Some("throw-game")) {
         return run_game(a, out);
     }
     if matches!(a.figure, Some(Figure::Intended | Figure::Games)) {
         return Err("--figure intended|games applies only to a throw-game result directory".into());
     }
-    if a.dirs
-        .iter()
-        .all(|d| crate::report::plot_darts::is_darts_dir(d))
-    {
+    if a.dirs.iter().all(|d| kind(d) == Some("darts")) {
         let title = a
             .title
             .as_deref()
@@ -163,7 +159,7 @@ fn draw(a: &PlotArgs, out: &Path) -> Result<(), String> {
         crate::report::plot_darts::plot(&a.dirs, out, title)?;
         return Ok(());
     }
-    if a.dirs.iter().all(|d| crate::report::plot_tt::is_tt_dir(d)) {
+    if a.dirs.iter().all(|d| kind(d) == Some("table-tennis")) {
         if a.figure == Some(Figure::F12) {
             let title = a
                 .title

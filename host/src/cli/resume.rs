@@ -19,8 +19,10 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// The subcommands whose studies checkpoint and resume.
-const RESUMABLE: [&str; 3] = ["cannon", "darts", "table-tennis"];
+/// Whether the subcommand `name` is a study that checkpoints and resumes (the task registry).
+fn resumable(name: &str) -> bool {
+    metaprim_study::registry::task(name).is_some_and(|t| t.resumable)
+}
 
 /// Options that are not part of the recorded command (they cannot change a number, or they
 /// name where the study is): given with `--resume`, they apply to the resumed run.
@@ -121,7 +123,7 @@ pub fn resolve(argv: Vec<OsString>) -> Result<Vec<OsString>, ResumeError> {
         .try_get_one::<PathBuf>("resume")
         .ok()
         .flatten()
-        .filter(|_| RESUMABLE.contains(&name))
+        .filter(|_| resumable(name))
         .cloned()
     else {
         record(name, &argv);
@@ -173,7 +175,7 @@ pub fn resolve(argv: Vec<OsString>) -> Result<Vec<OsString>, ResumeError> {
 
 /// Remembers a fresh resumable study's command for its checkpoint (without [`NOT_RECORDED`]).
 fn record(name: &str, argv: &[OsString]) {
-    if !RESUMABLE.contains(&name) {
+    if !resumable(name) {
         return;
     }
     set_command(Some(strip(argv)));

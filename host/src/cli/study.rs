@@ -274,6 +274,6 @@ where
         ck.finish()?;
     }
     learners.report_link(spec.episodes);
-    let summary = task.summary(&st);
+    let summary = report::study_summary(&task, &st);
     Ok((st, summary, secs))
 }

@@ -8,10 +8,13 @@
 //! With `--via`, the CrKR policy lives on a board (ds 6, dg 15, at most 128 samples: the
 //! firmware's largest configuration); the files are those of `--scalar f32`.
 
-use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::args::{
+    key_with_settings, resolve_learner, study_key, BoardArgs, CheckpointArgs, LearnerArgs,
+    SettingsArgs, StudyArgs,
+};
 use super::study::{run_and_write, Checkpointing};
 use clap::Args;
-use metaprim_learners::{Algo, LearnError};
+use metaprim_learners::LearnError;
 use metaprim_study::table_tennis::{fig12_csv, fig14_csv, learner_defaults, TtTask, EVAL_EVERY};
 use metaprim_study::StudySpec;
 use metaprim_tasks::table_tennis::{TableTennis, TtConfig, META_DIM, STATE_DIM};
@@ -42,6 +45,9 @@ pub struct TableTennisArgs {
     /// `sim::table_tennis::study`); only CrKR.
     #[command(flatten)]
     pub learner: LearnerArgs,
+    /// A settings file for the learner (`--settings`, `--allow-seed-overlap`).
+    #[command(flatten)]
+    pub settings: SettingsArgs,
     /// The board link.
     #[command(flatten)]
     pub board: BoardArgs,
@@ -69,30 +75,33 @@ pub fn spec_from_args(a: &TableTennisArgs) -> Result<StudySpec, String> {
             a.episodes
         ));
     }
-    let mut learner = a.learner.resolve(learner_defaults(), STATE_DIM, META_DIM)?;
-    if learner.crkr.active.is_some() {
+    let mut r = resolve_learner(
+        &a.learner,
+        &a.settings,
+        a.study.seed,
+        learner_defaults(),
+        STATE_DIM,
+        META_DIM,
+    )?;
+    if r.spec.crkr.active.is_some() {
         // A serve is drawn with its hidden true ball state kept by the task: candidates cannot
         // be drawn and put back.
         return Err("--active applies to cannon and darts, not table-tennis".into());
     }
-    if learner.algo != Algo::Crkr {
-        return Err(format!(
-            "table-tennis runs --algo crkr, not {}",
-            learner.algo.as_str()
-        ));
+    metaprim_study::registry::check("table-tennis", r.spec.algo)?;
+    r.settle_bandwidths(false)?;
+    let paper_buffer = r.apply_buffer(a.episodes, metaprim_tasks::table_tennis::demo::N_DEMOS)?;
+    a.board.check(&mut r.spec, r.merged.crkr.scalar.is_some())?;
+    if a.board.via.is_some() {
+        r.set_by_flag("scalar");
     }
-    a.learner.settle_bandwidths(&mut learner, false)?;
-    let paper_buffer = a.learner.apply_buffer(
-        &mut learner,
-        a.episodes,
-        metaprim_tasks::table_tennis::demo::N_DEMOS,
-    )?;
-    a.board.check(&mut learner, a.learner.scalar.is_some())?;
+    let learner = r.spec.clone();
     Ok(StudySpec {
         runs: a.study.runs,
         episodes: a.episodes,
         seed: a.study.seed,
         label: paper_buffer.then(|| format!("{}-paper-buffer", learner.label())),
+        settings: r.settings(),
         learner,
     })
 }
@@ -106,7 +115,7 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
         TtTask::new(tt.clone(), seed, EVAL_EVERY)
             .map_err(|_| LearnError::Task(metaprim_tasks::TaskError::Setup))
     };
-    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
+    let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
     let out = ck.out(&a.out).to_path_buf();
     let (st, s, secs) = run_and_write(
         &spec,

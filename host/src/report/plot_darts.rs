@@ -15,14 +15,6 @@ use metaprim_tasks::darts::{ThrowOutcome, BOARD_RADIUS_M};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
-/// Whether `dir/curve.csv` is a darts curve (by its header).
-pub fn is_darts_dir(dir: &Path) -> bool {
-    std::fs::read_to_string(dir.join("curve.csv"))
-        .ok()
-        .and_then(|t| t.lines().next().map(|l| l.trim() == CURVE_HEADER))
-        .unwrap_or(false)
-}
-
 /// Reads a darts `curve.csv` into one line per algo: per game, the mean over runs of the game's
 /// mean cost and its standard deviation. Errors name the file and line.
 pub fn read_game_lines(dir: &Path) -> Result<Vec<GameLine>, String> {

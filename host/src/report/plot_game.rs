@@ -14,17 +14,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Header of a throw-game `curve.csv`.
-pub const CURVE_HEADER: &str = "run,game,throw,score_before,behaviour,outcome,cost";
+pub const CURVE_HEADER: &str = metaprim_study::registry::THROW_GAME_CURVE_HEADER;
 const PROBS_HEADER: &str = "run,throw,behaviour,outcome,p";
 const GAMES_HEADER: &str = "run,game,final_score,throws,busted";
-
-/// Whether `dir` holds `metaprim throw-game` results (by the header of its `curve.csv`).
-pub fn is_game_dir(dir: &Path) -> bool {
-    std::fs::read_to_string(dir.join("curve.csv"))
-        .ok()
-        .and_then(|t| t.lines().next().map(|l| l.trim() == CURVE_HEADER))
-        .unwrap_or(false)
-}
 
 /// One curve: (x, mean, std) sorted by x.
 type Curve = Vec<(f64, f64, f64)>;
@@ -259,7 +251,7 @@ mod tests {
         let d = std::env::temp_dir().join(format!("metaprim-plot-game-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
         std::fs::write(d.join("curve.csv"), format!("{CURVE_HEADER}\n")).unwrap();
-        assert!(is_game_dir(&d));
+        assert!(metaprim_study::registry::of_dir(&d).map(|t| t.name) == Some("throw-game"));
         let mut probs = format!("{PROBS_HEADER}\n");
         // Two runs; run 1 stops after throw 0. Behaviour 1's intended p: run 0 0.2, 0.4; run 1 0.6.
         for (run, throw, p) in [(0, 0, 0.2), (0, 1, 0.4), (1, 0, 0.6)] {

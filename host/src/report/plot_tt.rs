@@ -22,14 +22,6 @@ use std::path::{Path, PathBuf};
 
 const CURVE_HEADER: &str = TtEval::CURVE_HEADER;
 
-/// Whether `dir/curve.csv` is a table-tennis curve (by its header).
-pub fn is_tt_dir(dir: &Path) -> bool {
-    std::fs::read_to_string(dir.join("curve.csv"))
-        .ok()
-        .and_then(|t| t.lines().next().map(|l| l.trim() == CURVE_HEADER))
-        .unwrap_or(false)
-}
-
 /// Reads a table-tennis `curve.csv` into (hit-rate lines, mean-cost lines), one per algo: per
 /// evaluation the mean over runs and its standard deviation. Errors name the file and line.
 pub fn read_tt_lines(dir: &Path) -> Result<(Vec<Line>, Vec<Line>), String> {
@@ -374,7 +366,7 @@ mod tests {
         let rows = "crkr,0,0,0.2,0.1,4e-1\ncrkr,1,0,0.3,0.1,3e-1\ncrkr,0,50,0.9,0.5,2e-2\n\
                     crkr,1,50,1,0.6,1e-2\n";
         std::fs::write(d.join("curve.csv"), format!("{CURVE_HEADER}\n{rows}")).unwrap();
-        assert!(is_tt_dir(&d));
+        assert!(metaprim_study::registry::of_dir(&d).map(|t| t.name) == Some("table-tennis"));
         let (h, c) = read_tt_lines(&d).unwrap();
         assert_eq!(h[0].points[1].0, 50);
         assert!((h[0].points[1].1 - 0.95).abs() < 1e-12);

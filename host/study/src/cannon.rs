@@ -4,11 +4,8 @@
 
 use crate::files::{median, median_shots};
 use crate::{log_points, Evaluation, Protocol, StudyRecord};
-use metaprim_learners::creps::CrepsConfig;
 use metaprim_learners::crkr::{CrkrOptions, DEFAULT_PILOT};
-use metaprim_learners::fd::FdConfig;
-use metaprim_learners::rwr::RwrConfig;
-use metaprim_learners::{Algo, GprOptions, LearnError, Learner, LearnerSpec, Scalar};
+use metaprim_learners::{Algo, LearnError, Learner, LearnerSpec};
 use metaprim_tasks::cannon::Cannon;
 use metaprim_tasks::Task;
 use serde_json::{json, Value};
@@ -55,17 +52,11 @@ impl Evaluation for CannonEval {
 /// defaults and its widths from its own samples ([`DEFAULT_PILOT`] on).
 pub fn learner_defaults() -> LearnerSpec {
     LearnerSpec {
-        algo: Algo::Crkr,
-        scalar: Scalar::F64,
-        cv: false,
         crkr: CrkrOptions {
             bandwidth_pilot: Some(DEFAULT_PILOT),
             ..CrkrOptions::default()
         },
-        rwr: RwrConfig::default(),
-        fd: FdConfig::default(),
-        gpr: GprOptions::default(),
-        creps: CrepsConfig::default(),
+        ..LearnerSpec::own_defaults(Algo::Crkr)
     }
 }
 

@@ -33,9 +33,8 @@ use metaprim_core::crkr::Eviction;
 use metaprim_episode::derive_seed;
 use metaprim_learners::creps::CrepsConfig;
 use metaprim_learners::crkr::{Acceptance, CrkrOptions};
-use metaprim_learners::fd::FdConfig;
 use metaprim_learners::rwr::{RwrConfig, ShotSet};
-use metaprim_learners::{Algo, GprOptions, LearnError, Learner, LearnerSpec, Scalar};
+use metaprim_learners::{Algo, LearnError, Learner, LearnerSpec, Scalar};
 use metaprim_tasks::darts::{
     around_the_clock, field_centre, DartRobot, DartSetup, DartTask, DartsError, Field, SecondMeta,
 };
@@ -147,12 +146,11 @@ pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
             rbf_width: 1.0,
             grid_nodes: 15,
         },
-        fd: FdConfig::default(),
-        gpr: GprOptions::default(),
         creps: CrepsConfig {
             sigma_scale: exploration,
             ..CrepsConfig::default()
         },
+        ..LearnerSpec::own_defaults(Algo::Crkr)
     }
 }
 
@@ -385,6 +383,7 @@ mod tests {
             seed,
             learner: spec,
             label: None,
+            settings: Default::default(),
         };
         let learners = in_process(seed, &make_task);
         let st = run_study(&study, &make_task, &learners, &|_| {}).unwrap();

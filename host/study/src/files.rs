@@ -495,7 +495,86 @@ pub fn write_study<T: Protocol>(
     let c = dir.join("curve.csv");
     write_atomic(&c, &curve_csv(&[st])).map_err(|e| at(&c, e))?;
     let s = dir.join("summary.json");
-    write_json(&s, &complete(task.summary(st))).map_err(|e| at(&s, e))
+    write_json(&s, &complete(study_summary(task, st))).map_err(|e| at(&s, e))
+}
+
+/// The `summary.json` of a finished study: the protocol's summary ([`Protocol::summary`]), the
+/// spread over runs of every per-run figure ([`add_spread`]) and, for a spec resolved from the
+/// command line, the learner's `"settings"` with their sources ([`metaprim_learners::options`]).
+pub fn study_summary<T: Protocol>(task: &T, st: &StudyRecord<T::Eval>) -> serde_json::Value {
+    let mut s = task.summary(st);
+    add_spread(&mut s);
+    if !st.spec.settings.is_empty() {
+        if let Some(o) = s.as_object_mut() {
+            o.insert("settings".into(), st.spec.settings.to_json());
+        }
+    }
+    s
+}
+
+/// The quantile `p` (0..=1) of `v` by linear interpolation between order statistics (numpy's
+/// default; the median of an even count is the mean of the middle two), `None` counted as
+/// "never" (infinite): the result is then `None` where it falls on one.
+pub fn quantile(v: &[Option<f64>], p: f64) -> Option<f64> {
+    let mut x: Vec<f64> = v.iter().map(|o| o.unwrap_or(f64::INFINITY)).collect();
+    if x.is_empty() {
+        return None;
+    }
+    x.sort_by(f64::total_cmp);
+    let h = (x.len() - 1) as f64 * p.clamp(0.0, 1.0);
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    let q = if lo == hi {
+        x[lo]
+    } else {
+        x[lo] + (h - lo as f64) * (x[hi] - x[lo])
+    };
+    q.is_finite().then_some(q)
+}
+
+/// Adds the spread over runs of every per-run figure of a summary (issue 27.3): for each
+/// numeric field of the objects in `"runs"` (but `"run"`; `null` is "never", as in
+/// [`median_shots`]), its median into `"median"` where the protocol did not put one, and its
+/// interquartile range `[q1, q3]` ([`quantile`] at 0.25 and 0.75) into `"iqr"`.
+pub fn add_spread(summary: &mut serde_json::Value) {
+    use serde_json::Value;
+    let Some(runs) = summary.get("runs").and_then(Value::as_array) else {
+        return;
+    };
+    let Some(first) = runs.first().and_then(Value::as_object) else {
+        return;
+    };
+    let mut median = serde_json::Map::new();
+    let mut iqr = serde_json::Map::new();
+    for key in first.keys().filter(|k| *k != "run") {
+        let vals: Option<Vec<Option<f64>>> = runs
+            .iter()
+            .map(|r| match r.get(key) {
+                Some(Value::Number(n)) => n.as_f64().map(Some),
+                Some(Value::Null) => Some(None),
+                _ => None,
+            })
+            .collect();
+        let Some(vals) = vals else {
+            continue;
+        };
+        median.insert(key.clone(), quantile(&vals, 0.5).into());
+        iqr.insert(
+            key.clone(),
+            serde_json::json!([quantile(&vals, 0.25), quantile(&vals, 0.75)]),
+        );
+    }
+    let Some(o) = summary.as_object_mut() else {
+        return;
+    };
+    let m = o
+        .entry("median")
+        .or_insert_with(|| Value::Object(Default::default()));
+    if let Some(m) = m.as_object_mut() {
+        for (k, v) in median {
+            m.entry(k).or_insert(v);
+        }
+    }
+    o.insert("iqr".into(), Value::Object(iqr));
 }
 
 /// A finished study's `summary.json` object with `"complete": true` (a checkpoint's partial

@@ -30,6 +30,7 @@ pub mod cannon;
 pub mod checkpoint;
 pub mod darts;
 pub mod files;
+pub mod registry;
 pub mod table_tennis;
 pub mod throw_game;
 
@@ -84,6 +85,9 @@ pub struct StudySpec {
     pub learner: LearnerSpec,
     /// Label of the `algo` column (default: [`LearnerSpec::label`]).
     pub label: Option<String>,
+    /// Where each of the learner's options came from, as `summary.json`'s `"settings"`
+    /// ([`metaprim_learners::options`]); empty for a spec built in code (then not written).
+    pub settings: metaprim_learners::options::Settings,
 }
 
 /// One run's record.

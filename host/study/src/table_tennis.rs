@@ -423,6 +423,7 @@ mod tests {
             seed,
             learner: learner_defaults(),
             label: None,
+            settings: Default::default(),
         };
         let learners = in_process(seed, &make_task);
         let st = run_study(&spec, &make_task, &learners, &|_| {}).unwrap();
@@ -549,6 +550,7 @@ mod tuning {
             seed,
             learner: l,
             label: None,
+            settings: Default::default(),
         };
         let learners = in_process(seed, &make_task);
         let st = run_study(&spec, &make_task, &learners, &|_| {}).unwrap();
