@@ -127,3 +127,34 @@ fn a_loopback_board_learns_as_scalar_f32() {
     let fig14 = |d: &Path| std::fs::read(d.join("fig14.csv")).unwrap();
     assert_eq!(fig14(&a), fig14(&b), "fig14.csv differs");
 }
+
+/// Every learner that fits table tennis runs it (C-REPS beside CrKR, from the task registry);
+/// the others are refused naming why.
+#[test]
+fn creps_runs_and_the_rbf_learners_are_refused_naming_why() {
+    let d = tmp("tt-creps");
+    run_to(&d, &["--algo", "creps", "--episodes", "30"]);
+    let csv = std::fs::read_to_string(d.join("curve.csv")).unwrap();
+    assert!(
+        csv.lines().nth(1).unwrap().starts_with("creps,0,0,"),
+        "{csv}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["settings"]["creps-window"]["value"], 100);
+    assert_eq!(
+        s["settings"]["exploration-scale"]["value"]
+            .as_array()
+            .unwrap()
+            .len(),
+        15
+    );
+    assert_bad_input(
+        &[vec!["table-tennis", "--algo", "rwr"]],
+        "table-tennis does not run --algo rwr: their RBF policy is a grid over a 2-D state",
+    );
+    assert_bad_input(
+        &[vec!["table-tennis", "--algo", "gpr-prior"]],
+        "not a hard limit",
+    );
+}

@@ -41,8 +41,9 @@ pub struct TableTennisArgs {
     /// Learning episodes (strokes) per run.
     #[arg(long, default_value_t = 1000)]
     pub episodes: u64,
-    /// The learner and its options (defaults: the table-tennis study's, see
-    /// `sim::table_tennis::study`); only CrKR.
+    /// The learner and its options (defaults: the table-tennis study's,
+    /// `metaprim_study::table_tennis::learner_defaults`); CrKR or C-REPS (the task registry
+    /// says why not the others).
     #[command(flatten)]
     pub learner: LearnerArgs,
     /// A settings file for the learner (`--settings`, `--allow-seed-overlap`).

@@ -49,9 +49,9 @@ fn darts(a: Algo) -> Result<(), &'static str> {
 
 fn table_tennis(a: Algo) -> Result<(), &'static str> {
     match a {
-        Algo::Crkr => Ok(()),
+        Algo::Crkr | Algo::Creps => Ok(()),
         Algo::Rwr | Algo::Fd => Err("their RBF policy is a grid over a 2-D state, and the ball's state is 6-D"),
-        Algo::Creps | Algo::GprPrior | Algo::GprFinal => Err("not enabled here (not a hard limit): the study's defaults (15 exploration scales, learning from hits only) exist for CrKR alone"),
+        Algo::GprPrior | Algo::GprFinal => Err("not enabled here (not a hard limit): the GPR baselines reproduce the cannon's Fig. 5 (imitating a CrKR teacher) and have no table-tennis defaults"),
     }
 }
 

@@ -82,8 +82,10 @@ pub const EXPLORATION: [f64; META_DIM] = [
 /// [`BANDWIDTHS`] and [`EXPLORATION`] above, capacity 128 (the board's) with `LocalWorst { k:
 /// 8 }` eviction (a new hit replaces the worst of its 8 nearest stored samples if it is
 /// better), and `Acceptance::InRange`: only hits are stored.
-/// (RWR, FD and GPR keep the darts study's options, with RWR's σ scale set to [`EXPLORATION`];
-/// `metaprim table-tennis` runs CrKR only.)
+/// C-REPS keeps its own defaults (ε 2, window 100, quadratic features of the 6-D ball state)
+/// with σ₀ = 1 times [`EXPLORATION`]; untuned here. (RWR, FD and GPR keep the darts study's
+/// options, with RWR's σ scale set to [`EXPLORATION`]; `metaprim table-tennis` refuses them,
+/// see [`crate::registry`].)
 pub fn learner_defaults() -> LearnerSpec {
     let base = crate::darts::learner_defaults(metaprim_tasks::darts::DartRobot::Wam);
     let mut spec = LearnerSpec {
@@ -102,6 +104,7 @@ pub fn learner_defaults() -> LearnerSpec {
         ..base
     };
     spec.rwr.sigma_scale = EXPLORATION.to_vec();
+    spec.creps.sigma_scale = EXPLORATION.to_vec();
     spec
 }
 
