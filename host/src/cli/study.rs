@@ -308,6 +308,6 @@ where
         ck.finish()?;
     }
     learners.report_link_done(st.runs.iter().map(|r| r.episode_costs.count()).sum());
-    let summary = task.summary(&st);
+    let summary = report::study_summary(&task, &st);
     Ok((st, summary, secs))
 }

@@ -19,7 +19,10 @@
 //! observe and the strategy's mean and variance per behaviour, a Predict request); the files
 //! are those of `--scalar f32` in process, byte for byte.
 
-use super::args::{study_key, BoardArgs, CheckpointArgs, LearnerArgs, StudyArgs};
+use super::args::{
+    key_with_settings, resolve_learner, study_key, BoardArgs, CheckpointArgs, LearnerArgs,
+    SettingsArgs, StudyArgs,
+};
 use super::study::{run_and_write_with, Checkpointing};
 use clap::{Args, ValueEnum};
 use metaprim_learners::{Algo, LearnError};
@@ -94,6 +97,9 @@ pub struct ThrowGameArgs {
     /// the same on both meta-parameters).
     #[command(flatten)]
     pub learner: LearnerArgs,
+    /// A settings file for the learner (`--settings`, `--allow-seed-overlap`).
+    #[command(flatten)]
+    pub settings: SettingsArgs,
     /// The board link.
     #[command(flatten)]
     pub board: BoardArgs,
@@ -142,13 +148,13 @@ fn refuse_misfits(l: &LearnerArgs) -> Result<(), String> {
             l.algo.as_str()
         ));
     }
-    if l.active.is_some() {
+    if l.crkr.active.is_some() {
         return Err(
             "--active does not apply to throw-game: its strategy level chooses the target of every throw"
                 .into(),
         );
     }
-    if l.buffer.is_some() {
+    if l.crkr.buffer.is_some() {
         return Err(
             "--buffer does not apply to throw-game: the paper's buffer is sized by a run's episodes, and a game's throws are not known before they are played (use --capacity)"
                 .into(),
@@ -171,9 +177,9 @@ pub fn spec_from_args(a: &ThrowGameArgs) -> Result<(StudySpec, PlayerConfig), St
     refuse_misfits(&a.learner)?;
     // The transition integral assumes isotropic draws N(mean, σ² scale² I): one scale for both.
     let mut learner_args = a.learner.clone();
-    if let Some(e) = &learner_args.exploration_scale {
+    if let Some(e) = &learner_args.shared.exploration_scale {
         match e.as_slice() {
-            [x] => learner_args.exploration_scale = Some(vec![*x, *x]),
+            [x] => learner_args.shared.exploration_scale = Some(vec![*x, *x]),
             [x, y] if x == y => {}
             _ => {
                 return Err(format!(
@@ -183,14 +189,26 @@ pub fn spec_from_args(a: &ThrowGameArgs) -> Result<(StudySpec, PlayerConfig), St
             }
         }
     }
-    let mut learner = learner_args.resolve(learner_defaults_for(a.robot.into()), 1, 2)?;
-    learner_args.settle_bandwidths(&mut learner, false)?;
-    a.board.check(&mut learner, a.learner.scalar.is_some())?;
+    let mut r = resolve_learner(
+        &learner_args,
+        &a.settings,
+        a.study.seed,
+        learner_defaults_for(a.robot.into()),
+        1,
+        2,
+    )?;
+    r.settle_bandwidths(false)?;
+    a.board.check(&mut r.spec, r.merged.crkr.scalar.is_some())?;
+    if a.board.via.is_some() {
+        r.set_by_flag("scalar");
+    }
+    metaprim_study::registry::check("throw-game", r.spec.algo)?;
     let spec = StudySpec {
         runs: a.study.runs,
         episodes: (a.games * cfg.max_throws) as u64,
         seed: a.study.seed,
-        learner,
+        settings: r.settings(),
+        learner: r.spec,
         label: None,
     };
     Ok((spec, cfg))
@@ -204,7 +222,7 @@ pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
     let make_task = move |r: u64| -> Result<ThrowGame, LearnError> {
         ThrowGame::new(robot_for(robot, seed, r), cfg, games, scale)
     };
-    let ck = Checkpointing::new(&a.checkpoint, key(a))?;
+    let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
     let dir = ck.out(&a.out).to_path_buf();
     let (_, s, secs) = run_and_write_with(
         &spec,

@@ -1067,6 +1067,7 @@ mod game_tests {
             seed,
             learner: learner_defaults_for(robot),
             label: None,
+            settings: Default::default(),
         };
         let scale = spec.learner.crkr.exploration_scale[0];
         let make_task = move |r: u64| {
