@@ -16,7 +16,7 @@
 //!   optimum (low cost) say what the meta-parameter function is, exploration noise on costly
 //!   ones says little. [`Weights::Uniform`] is the oracle's (a test set of per-state optima).
 //! - The candidates are a grid: every combination of [`FACTORS`] times each state dimension's
-//!   range for up to 3 dimensions ([`candidate_count`]: 8, 64 or 512), one factor for all
+//!   range for up to 3 dimensions ([`candidate_count`]: 6, 36 or 216), one factor for all
 //!   dimensions beyond. The smallest finite error wins (ties: the first candidate). A candidate
 //!   whose A is not numerically positive definite at the scalar `T` is skipped.
 //! - With more than [`MAX_SAMPLES`] samples only the [`MAX_SAMPLES`] cheapest take part (in
@@ -24,8 +24,29 @@
 //!
 //! [`Schedule`] says when: after `first` episodes, and again after 2·`first`, 4·`first`, ...
 //! (a doubling schedule: the choice follows the buffer as it fills with better samples, at a
-//! cost logarithmic in the run). A choice refactorizes the learner with the chosen widths
-//! ([`Crkr::set_config`]), also when they equal the widths in use.
+//! cost logarithmic in the run).
+//!
+//! # When a choice is taken
+//! A choice never undoes what the learner has: the best candidate replaces the widths in use
+//! only when, on the same samples, its weighted LOO error is below (1 − [`MARGIN`]) times
+//! theirs ([`Step::Chose`], which refactorizes the learner, [`Crkr::set_config`]); otherwise
+//! the learner is not touched ([`Step::Declined`]). The widths in use are scored by the same
+//! [`loo_error`], so on the samples of a choice the error of the widths in use never grows.
+//! The margin is 10 %: a new width changes the mean everywhere at once and, with cell
+//! eviction, the cells the buffer is kept in, so a switch has a cost the LOO does not see;
+//! on the cannon the choices the schedule made without a margin after 25 600 shots
+//! improved the LOO by 0.3 % to 4 % (flipping between near-tied candidates) and the test cost
+//! then rose 2 to 25-fold over the following 100 000 shots (BENCHMARKS.md, "Widths that never
+//! undo learning"). Gains of 10 % and more came only in the first few choices, while the
+//! buffer still fills with better samples; no margin, 0.2 and 0.3 were measured against it.
+//!
+//! With [`Eviction::Cell`] eviction a candidate is admitted only when its cells (`width`
+//! times the candidate's widths per dimension) over the state ranges number at most the
+//! learner's capacity, Π_d (⌈r_d / (width·h_d)⌉ + 1) ≤ capacity ([`cells_fit`]): with more
+//! cells than samples a new sample often falls in an empty cell and evicts the worst of its
+//! neighbours instead, which moves the buffer towards states that are cheap by nature (on the
+//! cannon: short distances) and leaves the rest of the box to be extrapolated (a run at
+//! widths (0.15 m, 0.4 m/s), 135 cells for 100 samples, drifted from +1 % to +380 %).
 //!
 //! # Numerics and memory
 //! Per candidate: the Cholesky factor L of A (n³/6 multiply-adds), diag(A⁻¹)_i = ‖L⁻¹e_i‖²
@@ -36,11 +57,12 @@
 //! `const fn`, as for the learner itself.
 //!
 //! ```
-//! use metaprim_core::crkr::widths::{scratch_len, Schedule, Step};
+//! use metaprim_core::crkr::widths::{self, scratch_len, Schedule, Step};
 //! use metaprim_core::crkr::{storage_len, Config, Crkr, Dims};
 //!
 //! let dims = Dims { capacity: 40, state_dim: 1, meta_dim: 1 };
-//! let mut crkr = Crkr::new(vec![0.0f64; storage_len(dims)], dims, Config::new(&[0.3], 0.5)?)
+//! // Starting at a width of 2 (the whole range: far too smooth for sin 3s).
+//! let mut crkr = Crkr::new(vec![0.0f64; storage_len(dims)], dims, Config::new(&[2.0], 0.5)?)
 //!     .map_err(|(e, _)| e)?;
 //! let mut scratch = vec![0.0f64; scratch_len(dims.capacity)];
 //! // Choose after 20 episodes (then 40, 80, ...) over a state range of width 2.
@@ -51,18 +73,27 @@
 //!     crkr.observe(Some((&[s], &[(3.0 * s).sin()], 1.0)))?;
 //!     last = schedule.observed(&mut crkr, &mut scratch)?;
 //! }
-//! let Step::Chose { widths, .. } = last else { panic!("a choice at episode 20") };
+//! // Taken: the chosen width predicts the samples better than 2 by more than the margin.
+//! let Step::Chose { widths, error, replaced } = last else { panic!("a choice at episode 20") };
+//! assert!(error < (1.0 - widths::MARGIN) * replaced.unwrap());
 //! assert_eq!(crkr.config().bandwidths[0], widths[0]);
 //! # Ok::<(), metaprim_core::crkr::CrkrError>(())
 //! ```
 
-use super::{cholesky, kernel, Crkr, CrkrError, MAX_STATE_DIM};
+use super::{cholesky, kernel, Crkr, CrkrError, Eviction, MAX_STATE_DIM};
 use crate::Real;
 
 /// Width factors of the candidates, in units of each state dimension's range: for the
-/// cannon's distances (range 2 m) 0.1 m to 2 m, for its wind (range 1 m/s) 0.05 to 1 m/s,
-/// which spans the hand choice 0.3 and the oracle's (0.5, 1.2).
-pub const FACTORS: [f64; 8] = [0.05, 0.075, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0];
+/// cannon's distances (range 2 m) 0.1 m to 0.8 m, for its wind (range 1 m/s) 0.05 to
+/// 0.4 m/s, which spans the hand choice 0.3 and the oracle's distance width 0.5.
+///
+/// At most 0.4 of the range (until issue 27 the grid went on to 0.6 and 1.0): widths of the
+/// order of the whole state box make CrKR's mean a global, nearly low-order fit, whose LOO
+/// error on a converged buffer is within a few per cent of its neighbours' (a flat top the
+/// choices flipped across, 0.3 % to 4 % apart) while the mean policy plateaus at +3 % to +4 %
+/// over the cannon's optimum against +0.4 % to +1.3 % with the largest factor 0.4
+/// (BENCHMARKS.md, "Widths that never undo learning").
+pub const FACTORS: [f64; 6] = [0.05, 0.075, 0.1, 0.15, 0.25, 0.4];
 
 /// Fewest samples a choice looks at; with fewer held, the widths stay.
 pub const MIN_SAMPLES: usize = 10;
@@ -74,7 +105,12 @@ pub const MAX_SAMPLES: usize = 300;
 /// Largest first phase of a [`Schedule`] (episodes before the first choice).
 pub const MAX_FIRST: u32 = 1000;
 
-/// Number of candidates for `state_dim` dimensions: 8^ds for ds ≤ 3, else 8 (one factor for
+/// The margin of a re-choice ([`Schedule`]): the best candidate replaces the widths in use
+/// only when its weighted LOO error is below (1 − `MARGIN`) times theirs, on the same samples.
+/// See the module docs ("When a choice is taken") for why 0.1.
+pub const MARGIN: f64 = 0.1;
+
+/// Number of candidates for `state_dim` dimensions: 6^ds for ds ≤ 3, else 6 (one factor for
 /// every dimension); 0 for no dimension.
 pub const fn candidate_count(state_dim: usize) -> usize {
     match state_dim {
@@ -85,7 +121,7 @@ pub const fn candidate_count(state_dim: usize) -> usize {
 }
 
 /// Candidate `k` (`< candidate_count(ranges.len())`) over the state ranges `ranges` (each
-/// finite and > 0), written to `out[..ranges.len()]`: for ds ≤ 3 the digits of `k` in base 8,
+/// finite and > 0), written to `out[..ranges.len()]`: for ds ≤ 3 the digits of `k` in base 6,
 /// the first dimension the most significant, pick each dimension's factor; beyond, factor `k`
 /// for all. Each width is `T::from_f64(factor) · range`. Errors: `BadConfig` for `k` out of
 /// range or a bad range, `DimensionMismatch` for a short `out`.
@@ -412,6 +448,34 @@ pub fn choose<T: Real>(
     weights: Weights,
     scratch: &mut [T],
 ) -> Result<Option<Choice<T>>, CrkrError> {
+    choose_among(data, ranges, lambda, weights, scratch, |_| true)
+}
+
+/// Whether cells `width` times the widths `h` wide (cell eviction, [`Eviction::Cell`]) over
+/// the state ranges `ranges` number at most `capacity`: Π_d (⌈r_d / (width·h_d)⌉ + 1) ≤
+/// `capacity`, the most cells a box of those ranges can touch (its edges need not fall on
+/// cell edges). Computed in f64; `false` for a width or widths that are not finite and > 0.
+pub fn cells_fit<T: Real>(ranges: &[T], h: &[T], width: T, capacity: usize) -> bool {
+    let mut cells = 1.0f64;
+    for (&r, &x) in ranges.iter().zip(h) {
+        let w = width.to_f64() * x.to_f64();
+        if !(w.is_finite() && w > 0.0) {
+            return false;
+        }
+        cells *= libm::ceil(r.to_f64() / w) + 1.0;
+    }
+    cells <= capacity as f64
+}
+
+/// [`choose`] over the candidates `admit` accepts (given the candidate's `ds` widths).
+fn choose_among<T: Real>(
+    data: &Samples<'_, T>,
+    ranges: &[T],
+    lambda: T,
+    weights: Weights,
+    scratch: &mut [T],
+    admit: impl Fn(&[T]) -> bool,
+) -> Result<Option<Choice<T>>, CrkrError> {
     let ds = data.ds;
     if ranges.len() != ds {
         return Err(CrkrError::DimensionMismatch);
@@ -432,6 +496,9 @@ pub fn choose<T: Real>(
         candidate(ranges, k, &mut h)?;
         // `candidate` checked ds ≤ MAX_STATE_DIM.
         let hk = h.get(..ds).ok_or(CrkrError::DimensionMismatch)?;
+        if !admit(hk) {
+            continue;
+        }
         let Some(err) = loo_at(data, m, hk, lambda, weights, words, index)? else {
             continue;
         };
@@ -471,6 +538,7 @@ pub struct Schedule<T> {
     seen: u64,
     next: u64,
     chosen: Option<[T; MAX_STATE_DIM]>,
+    margin: Option<T>,
 }
 
 /// Where a [`Schedule`] is (for snapshots): observations still to skip, episodes seen, the
@@ -504,6 +572,19 @@ pub enum Step<T> {
         widths: [T; MAX_STATE_DIM],
         /// Their weighted LOO error.
         error: T,
+        /// The weighted LOO error, on the same samples, of the widths they replaced (`None`:
+        /// not finite, or their A not numerically positive definite).
+        replaced: Option<T>,
+    },
+    /// A choice was due and the best candidate did not predict better than the widths in use
+    /// by the schedule's margin ([`MARGIN`]): the widths stay and the learner is not touched.
+    Declined {
+        /// The best candidate (the first `state_dim`).
+        widths: [T; MAX_STATE_DIM],
+        /// Its weighted LOO error.
+        error: T,
+        /// The weighted LOO error of the widths in use, on the same samples.
+        current: T,
     },
 }
 
@@ -529,7 +610,27 @@ impl<T: Real> Schedule<T> {
             seen: 0,
             next: u64::from(first),
             chosen: None,
+            margin: Some(T::from_f64(MARGIN)),
         })
+    }
+
+    /// The same schedule with another margin (the default is [`MARGIN`]): with `Some(m)`,
+    /// 0 ≤ m < 1, a candidate replaces the widths in use only when its LOO error is below
+    /// (1 − m) times theirs; with `None` every choice is taken, whatever the widths in use
+    /// score (the schedule before the margin, kept to measure what the margin does). A board
+    /// always runs [`MARGIN`] (the wire's configuration has no margin), so a host learner that
+    /// is to write a board's files keeps the default. Errors: `BadConfig` for m outside [0, 1).
+    pub fn with_margin(mut self, margin: Option<T>) -> Result<Self, CrkrError> {
+        if margin.is_some_and(|m| !(m.is_finite() && m >= T::ZERO && m < T::ONE)) {
+            return Err(CrkrError::BadConfig);
+        }
+        self.margin = margin;
+        Ok(self)
+    }
+
+    /// The margin of a re-choice (see [`Schedule::with_margin`]).
+    pub fn margin(&self) -> Option<T> {
+        self.margin
     }
 
     /// The same schedule, not counting its next `n` observations as episodes.
@@ -590,9 +691,13 @@ impl<T: Real> Schedule<T> {
 
     /// Counts one observation of `crkr` (call it after each [`Crkr::observe`] that succeeded)
     /// and, when a choice is due, chooses the widths on the samples `crkr` holds
-    /// ([`choose`] with [`Weights::InverseCost`] and the learner's λ) and refactorizes `crkr`
-    /// with them ([`Crkr::set_config`]). `scratch` holds at least
-    /// [`scratch_len`]`(crkr.capacity())` words.
+    /// ([`choose`] with [`Weights::InverseCost`] and the learner's λ, over the candidates
+    /// whose cells fit the capacity when `crkr` evicts by cells, [`cells_fit`]), scores the
+    /// widths in use on the same samples ([`loo_error`]), and, only when the candidate's error
+    /// is below (1 − margin) times theirs (or theirs is not finite), refactorizes `crkr` with
+    /// it ([`Crkr::set_config`]; [`Step::Chose`]); else the learner is left as it is
+    /// ([`Step::Declined`]). See the module docs, "When a choice is taken". `scratch` holds
+    /// at least [`scratch_len`]`(crkr.capacity())` words.
     ///
     /// Errors, before anything changed: `StorageTooSmall`, `DimensionMismatch` (a learner of
     /// another state dimension). After the choice: the errors of [`Crkr::set_config`] (the
@@ -620,18 +725,31 @@ impl<T: Real> Schedule<T> {
         if crkr.len() < MIN_SAMPLES {
             return Ok(Step::Kept);
         }
-        let lambda = crkr.config().lambda;
-        let Some(c) = choose(
-            &crkr.samples()?,
-            self.ranges(),
-            lambda,
-            Weights::InverseCost,
-            scratch,
-        )?
-        else {
+        let mut cfg = *crkr.config();
+        let (data, capacity) = (crkr.samples()?, crkr.capacity());
+        let (ranges, w) = (self.ranges(), Weights::InverseCost);
+        let admit = |h: &[T]| match cfg.eviction {
+            Eviction::Cell { width } => cells_fit(ranges, h, width, capacity),
+            _ => true,
+        };
+        let Some(c) = choose_among(&data, ranges, cfg.lambda, w, scratch, admit)? else {
             return Ok(Step::Kept);
         };
-        let mut cfg = *crkr.config();
+        let in_use = cfg
+            .bandwidths
+            .get(..self.ds)
+            .ok_or(CrkrError::DimensionMismatch)?;
+        let replaced = loo_error(&data, in_use, cfg.lambda, w, scratch)?;
+        if let (Some(current), Some(m)) = (replaced, self.margin) {
+            // Both errors are finite (`loo_at` returns no other), so this is "not below".
+            if c.error >= (T::ONE - m) * current {
+                return Ok(Step::Declined {
+                    widths: c.widths,
+                    error: c.error,
+                    current,
+                });
+            }
+        }
         for (o, &h) in cfg.bandwidths.iter_mut().zip(&c.widths).take(self.ds) {
             *o = h;
         }
@@ -640,6 +758,7 @@ impl<T: Real> Schedule<T> {
         Ok(Step::Chose {
             widths: c.widths,
             error: c.error,
+            replaced,
         })
     }
 }

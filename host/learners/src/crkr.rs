@@ -302,7 +302,8 @@ impl<T: Real> CrkrLearner<T> {
     /// samples`) over the state box `bounds`: the learner starts at its given bandwidths; after
     /// `episodes` episodes (1 to [`MAX_PILOT`]), and again after 2·`episodes`, 4·`episodes`,
     /// ..., it chooses new ones from the samples its buffer holds and refactorises the buffer
-    /// with them. This is the core's samples schedule ([`metaprim_core::crkr::widths`]: the
+    /// with them, but only when they predict those samples better than the widths in use by
+    /// the core's margin ([`widths::MARGIN`]; else the widths stay). This is the core's samples schedule ([`metaprim_core::crkr::widths`]: the
     /// cost-weighted leave-one-out of CrKR's mean, paper sec. 2.4's "approximating the
     /// unweighted meta-parameter function", in place of sec. 3.1's cross-validation on a test
     /// set a learner does not have), at the learner's scalar `T`: a board runs the same code
