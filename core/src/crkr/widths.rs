@@ -34,11 +34,12 @@
 //! [`loo_error`], so on the samples of a choice the error of the widths in use never grows.
 //! The margin is 10 %: a new width changes the mean everywhere at once and, with cell
 //! eviction, the cells the buffer is kept in, so a switch has a cost the LOO does not see;
-//! on the cannon the choices the schedule made without a margin after 25 600 shots
-//! improved the LOO by 0.3 % to 4 % (flipping between near-tied candidates) and the test cost
-//! then rose 2 to 25-fold over the following 100 000 shots (BENCHMARKS.md, "Widths that never
-//! undo learning"). Gains of 10 % and more came only in the first few choices, while the
-//! buffer still fills with better samples; no margin, 0.2 and 0.3 were measured against it.
+//! on the cannon (seed 4) the choices the schedule made without a margin at 51 200 and
+//! 102 400 shots improved the LOO by 0.3 % to 4 % (flipping between near-tied candidates),
+//! and the excess over the optimum then grew from +4.6 % / +16.5 % to +35 % / +273 %
+//! (BENCHMARKS.md, "Widths that never undo learning"). Gains of about 10 % came up to 6 400
+//! shots, while the buffer still fills with better samples (the margin declines some of them:
+//! it reaches 5 % later); no margin, 0.2 and 0.3 were measured against it.
 //!
 //! With [`Eviction::Cell`] eviction a candidate is admitted only when its cells (`width`
 //! times the candidate's widths per dimension) over the state ranges number at most the
