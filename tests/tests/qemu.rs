@@ -629,10 +629,10 @@ fn diag_requests(c: Client<QemuBoard>) -> (f64, Vec<(u32, usize)>) {
 }
 
 /// The samples schedule's step on the board (protocol 4) at the largest capacity it allows
-/// (`SCHEDULE_CAPACITY`, 112), the cannon's dimensions (ds 2: 64 candidates) and ds 3 (512
+/// (`SCHEDULE_CAPACITY`, 112), the cannon's dimensions (ds 2: 36 candidates) and ds 3 (216
 /// candidates, the most): 111 reports fill the buffer, the 112th takes the choice. Prints the
-/// instructions of that report (the LOO over every candidate and the refactorization) against
-/// an ordinary append. mps2-an386 only: its SysTick (25 MHz, 40 instructions a tick) wraps
+/// instructions of that report (the LOO over every candidate and over the widths in use, and
+/// the refactorization when the choice is taken) against an ordinary append. mps2-an386 only: its SysTick (25 MHz, 40 instructions a tick) wraps
 /// after 671 M instructions, the netduinoplus2's (168 MHz) after 100 M.
 #[test]
 #[ignore = "measurement: prints the instructions of a samples-schedule step on the board"]
