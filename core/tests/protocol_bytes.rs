@@ -19,10 +19,11 @@ fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
-/// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `03`
-/// (version 4) `00` (no token), then the CRC-32 LE `05 7d 7d 94`; COBS turns the zeros into code
+/// Hand check of the hello frame: postcard gives `01` (seq 1, varint) `00` (variant Hello) `05`
+/// (version 5) `00` (no token), then the CRC-32 LE `3c 4c 8f e4`; COBS turns the zeros into code
 /// bytes; `00` ends the frame. (Protocol 2's frame was `0201060209d28d1000`: version byte `02`;
-/// protocol 3 before the token `020106039fe28a6700`, with it `0201020305baebd5b200`.) The expected frames of this file were
+/// protocol 3 before the token `020106039fe28a6700`, with it `0201020305baebd5b200`; protocol 4
+/// `02010204057d7d94fd00`.) The expected frames of this file were
 /// computed independently of the Rust code (a 30-line Python encoder: LEB128 varints, f32 LE,
 /// zlib's CRC-32, COBS).
 #[test]
@@ -34,7 +35,7 @@ fn hello_request_bytes() {
             token: None,
         },
     };
-    assert_eq!(hex(&frame(&req)), "02010204057d7d94fd00");
+    assert_eq!(hex(&frame(&req)), "02010205053c4c8fe400");
 }
 
 /// A hello with a token (issue 16): `01` Some, `06` its length, then the bytes of `s3cret`.
@@ -47,7 +48,7 @@ fn hello_with_token_bytes() {
             token: Some(Token::from_slice(b"s3cret").unwrap()),
         },
     };
-    assert_eq!(hex(&frame(&req)), "02010e040106733363726574a979ac0200");
+    assert_eq!(hex(&frame(&req)), "02010e050106733363726574ea6dd71500");
 }
 
 /// The server's refusals (issue 16): `Busy` is variant 16 and `Unauthorized` 17 of
@@ -106,8 +107,8 @@ fn error_reply_bytes() {
         result: Err(WireError::UnknownVersion { board: VERSION }),
     };
     // Protocol 2: "0108010302c487a5e500" (the board's version byte was 02); 3:
-    // "010801030352b7a29200".
-    assert_eq!(hex(&frame(&reply)), "0108010304f122c60c00");
+    // "010801030352b7a29200"; 4: "0108010304f122c60c00".
+    assert_eq!(hex(&frame(&reply)), "01080103056712c17b00");
 }
 
 /// New in protocol 3: the configuration has no `state_dim`/`meta_dim` (postcard: capacity

@@ -65,7 +65,11 @@ pub use snapshot::{snapshot_format, SnapshotHeader, WidthPosition, SNAPSHOT_FORM
 /// the board: `LearnerConfig` gains `widths` ([`WidthSchedule`]: the core's
 /// [`crate::crkr::widths`] re-chooses the kernel widths during a run), `Capabilities` gains
 /// `schedule_capacity`, and snapshots (format 4) carry the schedule's position and chosen widths.
-pub const VERSION: u16 = 4;
+/// 5 = the same frames, but the board's samples schedule takes a re-choice only when it predicts
+/// 10 % better than the widths in use (issue 27.6): a version-4 board would choose other widths
+/// than this host's in-process learner, so the handshake refuses it instead of letting the
+/// files differ.
+pub const VERSION: u16 = 5;
 
 /// Largest frame on the wire in bytes, delimiter included. Receivers discard longer frames
 /// (reported as [`FrameError::TooLong`]).
