@@ -438,6 +438,31 @@ impl Learner for Creps {
     }
 }
 
+/// C-REPS' tunable options for `metaprim tune` ([`crate::space`]), around the task's `cfg`:
+/// `creps-epsilon` (the KL bound ε of the update, survey eq. 2.46; log over 0.05 to 5, BOLeRo's
+/// 2 inside), `creps-window` (the samples an update uses, int-log over 25 to 1000),
+/// `creps-update-every` (int-log, 5 to 100 episodes) and `creps-sigma` (σ₀, log over 1/5 to 5
+/// times the default); structural: `creps-features` (affine or quadratic state features).
+pub fn space(cfg: &CrepsConfig) -> Vec<crate::space::Dim> {
+    use crate::space::{Dim, Kind, Scale};
+    let int = |name: &str, lo: f64, hi: f64, max: u64| {
+        Dim::scalar(name, lo, hi, Scale::IntLog, Kind::Integer { min: 2, max })
+    };
+    vec![
+        Dim::scalar("creps-epsilon", 0.05, 5.0, Scale::Log, Kind::Positive),
+        int("creps-window", 25.0, 1000.0, MAX_WINDOW as u64),
+        Dim::count("creps-update-every", 5.0, 100.0),
+        Dim::scalar(
+            "creps-sigma",
+            cfg.sigma0 / 5.0,
+            cfg.sigma0 * 5.0,
+            Scale::Log,
+            Kind::Positive,
+        ),
+        Dim::choices("creps-features", &["affine", "quadratic"]).structural(),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

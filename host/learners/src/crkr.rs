@@ -521,6 +521,50 @@ pub fn cross_validate_bandwidths(
     ))
 }
 
+/// CrKR's tunable options for `metaprim tune` ([`crate::space`]), around the task's `opts`:
+/// - `lambda`, λ of the cost regularisation (paper eq. 5-6, λC in (K + λC)⁻¹), log over
+///   [0.05, 5] (the paper's sweep, Fig. 6, spans 0.25-2);
+/// - `exploration-scale`, the per-meta-parameter multiplier of the exploration σ(s) (eq. 6's
+///   variance drives the exploration; the multiplier is our departure), log over 1/5 to 5 times
+///   the task's default, one shared multiplier for all dimensions;
+/// - structural (searched only when a space file asks): `capacity` (int-log, 20 to 1000),
+///   `eviction` (the task's policy, `local:8`, `worst-cost`, `oldest`) and `bandwidths` (the
+///   kernel widths, log over 0.05 to 2 per state dimension, drawn per dimension; fixed widths
+///   replace the task's samples schedule where it has one).
+pub fn space(opts: &CrkrOptions) -> Vec<crate::space::Dim> {
+    use crate::space::{around, eviction_flag, Dim, Fill, Kind, Scale};
+    let (lo, hi) = around(&opts.exploration_scale, 5.0, 5.0);
+    let mut evictions = vec![eviction_flag(&opts.eviction)];
+    for e in ["local:8", "worst-cost", "oldest"] {
+        if !evictions.iter().any(|x| x == e) {
+            evictions.push(e.into());
+        }
+    }
+    let ev: Vec<&str> = evictions.iter().map(String::as_str).collect();
+    let n = opts.bandwidths.len();
+    vec![
+        Dim::scalar("lambda", 0.05, 5.0, Scale::Log, Kind::Positive),
+        Dim::list("exploration-scale", lo, hi, Scale::Log, Fill::Shared),
+        Dim::scalar(
+            "capacity",
+            20.0,
+            1000.0,
+            Scale::IntLog,
+            Kind::Integer { min: 2, max: 4096 },
+        )
+        .structural(),
+        Dim::choices("eviction", &ev).structural(),
+        Dim::list(
+            "bandwidths",
+            vec![0.05; n],
+            vec![2.0; n],
+            Scale::Log,
+            Fill::PerDimension,
+        )
+        .structural(),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

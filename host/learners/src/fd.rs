@@ -178,3 +178,19 @@ impl Learner for Fd {
         Ok(())
     }
 }
+
+/// FD's tunable options for `metaprim tune` ([`crate::space`]), around the task's `cfg`:
+/// `fd-alpha` (the learning rate α of the gradient step θ ← θ + α ∇J, Peters and Schaal
+/// 2008b; log over 1/10 to 10 times the default), `fd-epsilon` (the perturbation half-width ε
+/// of the finite differences, log over 1/10 to 10 times) and `fd-max-step` (the largest step
+/// norm, log over 1/5 to 5 times).
+pub fn space(cfg: &FdConfig) -> Vec<crate::space::Dim> {
+    use crate::space::{Dim, Kind, Scale};
+    let around =
+        |name: &str, x: f64, f: f64| Dim::scalar(name, x / f, x * f, Scale::Log, Kind::Positive);
+    vec![
+        around("fd-alpha", cfg.alpha, 10.0),
+        around("fd-epsilon", cfg.epsilon, 10.0),
+        around("fd-max-step", cfg.max_step, 5.0),
+    ]
+}

@@ -101,3 +101,17 @@ impl Learner for Gpr {
         Ok(())
     }
 }
+
+/// The GPR learners' tunable options for `metaprim tune` ([`crate::space`]): `gp-noise` (the
+/// noise variance σ_n² added to the kernel matrix's diagonal, (K + σ_n² I)⁻¹ of GP regression,
+/// paper sec. 3.1's comparison; log over 1e-3 to 1). Their CrKR teacher keeps its options.
+pub fn space(_opts: &crate::GprOptions) -> Vec<crate::space::Dim> {
+    use crate::space::{Dim, Kind, Scale};
+    vec![Dim::scalar(
+        "gp-noise",
+        1e-3,
+        1.0,
+        Scale::Log,
+        Kind::Positive,
+    )]
+}

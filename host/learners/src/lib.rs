@@ -24,6 +24,7 @@
 //!   features (Deisenroth, Neumann and Peters 2013), the modern baseline.
 //! - [`fd`]: finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
 //! - [`gpr`]: supervised Gaussian process regression on demonstrations (paper Fig. 5).
+//! - [`space`]: what of each learner may be tuned (`metaprim tune`'s search spaces).
 //! - [`rbf`]: the shared parametric RBF policy; [`gp`]: dense kernel regression (nalgebra).
 
 #![deny(missing_docs)]
@@ -36,6 +37,7 @@ pub mod gpr;
 pub mod rbf;
 pub mod remote;
 pub mod rwr;
+pub mod space;
 
 use core::fmt;
 use metaprim_core::crkr::CrkrError;

@@ -307,3 +307,50 @@ impl Learner for Rwr {
         Ok(())
     }
 }
+
+/// RWR's tunable options for `metaprim tune` ([`crate::space`]), around the task's `cfg`:
+/// `rwr-sigma` (σ₀ of the Gaussian exploration, log over 1/5 to 5 times the default),
+/// `rwr-beta` (the temperature β of the reward transform exp(−β c) that weighs the regression,
+/// Peters and Schaal 2008a; log over 1/10 to 10 times the default, or 0.1-100 if it is 0),
+/// `rwr-decay` (σ's factor per update, linear over [0.99, 1]), `rwr-update-every` (int-log,
+/// 5 to 100 shots); with the window regression set `rwr-window` (int-log, 50 to 2000 shots);
+/// structural: `rwr-ridge` (log, 1e-6 to 10).
+pub fn space(cfg: &RwrConfig) -> Vec<crate::space::Dim> {
+    use crate::space::{Dim, Kind, Scale};
+    let beta = if cfg.beta > 0.0 { cfg.beta } else { 10.0 };
+    let mut dims = vec![
+        Dim::scalar(
+            "rwr-sigma",
+            cfg.sigma0 / 5.0,
+            cfg.sigma0 * 5.0,
+            Scale::Log,
+            Kind::Positive,
+        ),
+        Dim::scalar(
+            "rwr-beta",
+            beta / 10.0,
+            beta * 10.0,
+            Scale::Log,
+            Kind::Bounded {
+                min: 0.0,
+                max: f64::MAX,
+            },
+        ),
+        Dim::scalar(
+            "rwr-decay",
+            0.99,
+            1.0,
+            Scale::Linear,
+            Kind::Bounded {
+                min: f64::MIN_POSITIVE,
+                max: 1.0,
+            },
+        ),
+        Dim::count("rwr-update-every", 5.0, 100.0),
+    ];
+    if matches!(cfg.shots, ShotSet::Window(_)) {
+        dims.push(Dim::count("rwr-window", 50.0, 2000.0));
+    }
+    dims.push(Dim::scalar("rwr-ridge", 1e-6, 10.0, Scale::Log, Kind::Positive).structural());
+    dims
+}
