@@ -19,6 +19,7 @@ pub mod qemu;
 pub mod resume;
 pub mod study;
 pub mod throw_game;
+pub mod tune;
 
 /// metaprim: learn the meta-parameters of movement primitives with Cost-regularized Kernel
 /// Regression (Kober et al. 2012).
@@ -53,6 +54,9 @@ pub enum Command {
     /// Robot table tennis: 15 hitting meta-parameters over the 6-D ball state (paper sec. 3.3,
     /// Fig. 15).
     TableTennis(Box<table_tennis::TableTennisArgs>),
+    /// Tune a learner on a task: seeded random search (or a grid) over its search space, every
+    /// trial the task's study on the tuning seeds; writes trials.csv and tuned.json (issue 27).
+    Tune(Box<tune::TuneArgs>),
     /// Plot learning curves of `cannon` or `darts` result directories.
     Plot(plot::PlotArgs),
     /// A short CrKR learning demo (README's main job).
@@ -83,6 +87,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Darts(a) => darts::run(&a),
         Command::ThrowGame(a) => throw_game::run(&a),
         Command::TableTennis(a) => table_tennis::run(&a),
+        Command::Tune(a) => tune::run(&a),
         Command::Plot(a) => plot::run(&a),
         Command::Demo(a) => demo::run(&a),
     }

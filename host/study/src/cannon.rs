@@ -187,3 +187,17 @@ pub fn summary_json(
         },
     })
 }
+
+/// The cannon's tuning objective ([`crate::objective`]): the mean over the evaluation points
+/// (and runs) of `curve.csv` of the test cost over the optimum, `test_cost / optimum_mean`
+/// (`summary.json`): 1 is the optimum everywhere. With the log-spaced points
+/// ([`log_points`]) it is the area under Fig. 4's curve on its logarithmic shot axis.
+pub fn objective(
+    curve_csv: &str,
+    summary: &Value,
+) -> Result<f64, crate::objective::ObjectiveError> {
+    use crate::objective::{csv_column, mean, summary_number};
+    let opt = summary_number(summary, "optimum_mean")?;
+    let costs = csv_column(curve_csv, "curve.csv", "test_cost")?;
+    mean(&costs.iter().map(|c| c / opt).collect::<Vec<_>>())
+}

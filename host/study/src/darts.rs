@@ -367,6 +367,14 @@ impl Protocol for DartTask {
     }
 }
 
+/// The darts' tuning objective ([`crate::objective`]): the mean game cost over the evaluation
+/// games (and runs), Fig. 9's curve averaged: every game has the same 21 throws in
+/// `curve.csv`, so it is the mean of the `cost` column.
+pub fn objective(curve_csv: &str) -> Result<f64, crate::objective::ObjectiveError> {
+    use crate::objective::{csv_column, mean};
+    mean(&csv_column(curve_csv, "curve.csv", "cost")?)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -130,12 +130,15 @@ pub const OWN_FILES: [&str; 9] = [
 
 /// Whether `name` is one of [`OWN_FILES`] or a temporary file of one ([`create_tmp`]).
 fn own_file_name(name: &str) -> bool {
-    OWN_FILES.contains(&name)
-        || OWN_FILES.iter().any(|f| {
-            name.strip_prefix('.')
-                .and_then(|n| n.strip_prefix(f))
-                .is_some_and(|rest| rest.starts_with('.') && rest.contains(".tmp"))
-        })
+    OWN_FILES.contains(&name) || OWN_FILES.iter().any(|f| is_tmp_of(name, f))
+}
+
+/// Whether `name` is a temporary file [`create_tmp`] makes for a file named `file`
+/// (`.FILE.PID-N.tmp...`).
+pub fn is_tmp_of(name: &str, file: &str) -> bool {
+    name.strip_prefix('.')
+        .and_then(|n| n.strip_prefix(file))
+        .is_some_and(|rest| rest.starts_with('.') && rest.contains(".tmp"))
 }
 
 /// Whether `name` is a directory this program writes into a results directory: a λ sweep's
@@ -544,11 +547,37 @@ pub fn median_shots(v: &[Option<u64>]) -> Option<f64> {
     median(&x).filter(|m| m.is_finite())
 }
 
+/// While non-zero, [`progress_bar`] hands out hidden bars ([`hide_progress`]).
+static HIDDEN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Hides the progress bars of the studies started while the returned guard lives (in any
+/// thread): a tune runs many studies at once and draws one bar of its own.
+pub fn hide_progress() -> HiddenProgress {
+    HIDDEN.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    HiddenProgress(())
+}
+
+/// The guard of [`hide_progress`]; the bars show again once every guard is dropped.
+#[derive(Debug)]
+pub struct HiddenProgress(());
+
+impl Drop for HiddenProgress {
+    fn drop(&mut self) {
+        HIDDEN.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
 /// The progress bar of a long study on stderr: `total` steps of `unit` (shots, rollouts), with
-/// their rate per second and an ETA; `msg` names the study.
+/// their rate per second and an ETA; `msg` names the study. Hidden while a
+/// [`hide_progress`] guard lives.
 pub fn progress_bar(total: u64, unit: &str, msg: String) -> Result<indicatif::ProgressBar, String> {
     use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    let target = if HIDDEN.load(std::sync::atomic::Ordering::SeqCst) > 0 {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    };
+    let pb = ProgressBar::with_draw_target(Some(total), target);
     pb.set_style(
         ProgressStyle::with_template(&format!(
             "{{msg}} {{elapsed_precise}} [{{bar:30}}] {{human_pos}}/{{human_len}} {unit} ({{per_sec}}, eta {{eta}})"

@@ -30,6 +30,7 @@ pub mod cannon;
 pub mod checkpoint;
 pub mod darts;
 pub mod files;
+pub mod objective;
 pub mod table_tennis;
 pub mod throw_game;
 

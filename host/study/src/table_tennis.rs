@@ -392,6 +392,14 @@ pub fn default_task(seed: u64) -> Result<TtTask, TtError> {
     TtTask::new(TableTennis::new(TtConfig::default())?, seed, EVAL_EVERY)
 }
 
+/// Table tennis' tuning objective ([`crate::objective`]): the mean over the evaluations (and
+/// runs) of `curve.csv` of the miss rate, 1 − `hit_rate` on the test serves.
+pub fn objective(curve_csv: &str) -> Result<f64, crate::objective::ObjectiveError> {
+    use crate::objective::{csv_column, mean};
+    let hits = csv_column(curve_csv, "curve.csv", "hit_rate")?;
+    mean(&hits.iter().map(|h| 1.0 - h).collect::<Vec<_>>())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
