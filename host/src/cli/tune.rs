@@ -10,8 +10,8 @@
 //! A..B`: the study `metaprim TASK --algo A --OPTION VALUE ... STUDY OPTIONS --runs 1 --seed t
 //! --out DIR/trials/k/t`, parsed and run in process by the binary's own command line
 //! ([`super::parse`], [`super::run`]), so a trial is exactly the study a user could run. Its
-//! objective is the task protocol's area under the learning curve
-//! ([`metaprim_study::objective`]: the cannon's test cost over the optimum, the darts' game
+//! objective is the task protocol's area under the learning curve over its episodes
+//! ([`metaprim_study::objective`]: of the cannon's test cost over the optimum, the darts' game
 //! cost, table tennis' miss rate), read from the study's files; a trial's objective is the mean
 //! over its tuning seeds, and the best trial is the one of least objective (the first of equal
 //! ones). Every learner gets the same trials and episodes for the same options.
@@ -870,7 +870,7 @@ impl Tuner {
 /// What a task's objective measures, for `tuned.json` and the closing line.
 fn objective_name(task: &str) -> &'static str {
     match task {
-        "cannon" => "mean over the curve of the test cost over the optimum",
+        "cannon" => "area under the curve of the test cost over the optimum, over the shots",
         "darts" => "mean game cost over the curve",
         "table-tennis" => "mean miss rate over the curve",
         "throw-game" => "mean points lost per game",

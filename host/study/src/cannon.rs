@@ -188,16 +188,41 @@ pub fn summary_json(
     })
 }
 
-/// The cannon's tuning objective ([`crate::objective`]): the mean over the evaluation points
-/// (and runs) of `curve.csv` of the test cost over the optimum, `test_cost / optimum_mean`
-/// (`summary.json`): 1 is the optimum everywhere. With the log-spaced points
-/// ([`log_points`]) it is the area under Fig. 4's curve on its logarithmic shot axis.
+/// The cannon's tuning objective ([`crate::objective`]): the area under the curve of the test
+/// cost over the optimum, `test_cost / optimum_mean` (`summary.json`), against shots, divided
+/// by the shots: the trapezoidal mean of the ratio over the run (1: at the optimum throughout),
+/// averaged over the runs of `curve.csv`. Not the plain mean over the evaluation points: those
+/// are log-spaced ([`log_points`], 20 per decade), and their mean would weigh the first 100
+/// shots of a 3 000-shot run as much as the other 2 900 (a tune on it chose an exploration
+/// that learns fastest early and ends worse). On the evenly spaced points of the other tasks
+/// the two are the same.
 pub fn objective(
     curve_csv: &str,
     summary: &Value,
 ) -> Result<f64, crate::objective::ObjectiveError> {
     use crate::objective::{csv_column, mean, summary_number};
     let opt = summary_number(summary, "optimum_mean")?;
+    let runs = csv_column(curve_csv, "curve.csv", "run")?;
+    let shots = csv_column(curve_csv, "curve.csv", "shots")?;
     let costs = csv_column(curve_csv, "curve.csv", "test_cost")?;
-    mean(&costs.iter().map(|c| c / opt).collect::<Vec<_>>())
+    let mut per_run = Vec::new();
+    let mut i = 0;
+    while i < runs.len() {
+        let j = (i..runs.len())
+            .find(|&j| runs[j] != runs[i])
+            .unwrap_or(runs.len());
+        let (x, y) = (&shots[i..j], &costs[i..j]);
+        let span = x[x.len() - 1] - x[0];
+        per_run.push(if span > 0.0 {
+            (1..x.len())
+                .map(|k| 0.5 * (y[k] + y[k - 1]) * (x[k] - x[k - 1]))
+                .sum::<f64>()
+                / span
+                / opt
+        } else {
+            y[0] / opt
+        });
+        i = j;
+    }
+    mean(&per_run)
 }

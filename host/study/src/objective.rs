@@ -4,11 +4,12 @@
 //! Each protocol has its own function beside its evaluation ([`crate::cannon::objective`],
 //! [`crate::darts::objective`], [`crate::table_tennis::objective`]; the throwing game's,
 //! [`throw_game_objective`], is here while that game moves onto the runner), each the mean
-//! over the study's evaluation points (and runs) of the figure the task is judged by: the
-//! cannon's test cost over the optimum, the darts' game cost, table tennis' miss rate, the
-//! throwing game's lost points. The mean over the curve's points rewards learning fast as well
-//! as ending well; it is taken from the files a study writes, so a tuning trial is exactly
-//! the study a user could run and read.
+//! over the run (and the runs) of the figure the task is judged by: the cannon's test cost
+//! over the optimum (the area under its curve against shots, over the shots: its evaluation
+//! points are log-spaced), the darts' game cost, table tennis' miss rate (both the mean over
+//! their evenly spaced evaluations), the throwing game's lost points per game. The area
+//! rewards learning fast as well as ending well; it is taken from the files a study writes, so
+//! a tuning trial is exactly the study a user could run and read.
 
 use std::fmt;
 
