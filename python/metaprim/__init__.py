@@ -10,6 +10,7 @@ Parametrized Motor Primitives to New Situations*, Autonomous Robots 2012), at Ru
 - `Board` - the learner on a controller board behind a link (`"loopback"`,
   `"tcp:HOST:PORT"`, `"serial:PATH@BAUD"`); `BoardServer` a simulated one on TCP.
 - `study` - a whole study of the `metaprim` command line, run in process.
+- `tune` - a learner tuned on a task (`metaprim tune`), in process or on a Ray cluster.
 
 Every error is an exception of `metaprim.errors`. Long calls release the GIL, and Ctrl-C
 stops them within 0.1 s (`KeyboardInterrupt`).
@@ -56,7 +57,7 @@ import json
 import os
 import sys
 import tempfile
-from typing import Any, Dict, List, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 from . import errors
 from .errors import *  # noqa: F401,F403
@@ -69,6 +70,8 @@ from ._native import STREAMS as STREAMS
 from ._native import __version__ as __version__
 from ._native import cli as cli
 from ._native import derive_seed as derive_seed
+from ._native import Tuner as Tuner
+from ._native import tune_study as tune_study
 from . import tasks as tasks
 
 #: Python names of `study` options that are not the flag's name with dashes.
@@ -142,6 +145,80 @@ def study(task: str, out: "Union[str, os.PathLike[str]]", *, resume: bool = Fals
     return {"summary": summary, "curve": rows, "out": out, "log": text}
 
 
+def _ray_study(task: str, argv: List[str]) -> float:
+    """One study of a tune in a Ray worker (module level, so Ray pickles it by reference)."""
+    from ._native import tune_study as run
+
+    return run(task, argv)
+
+
+def tune(
+    task: str,
+    algo: str,
+    *,
+    tune_seeds: Tuple[int, int],
+    out: "Union[str, os.PathLike[str]]",
+    trials: Optional[int] = None,
+    backend: str = "local",
+    seed: int = 1,
+    space: "Union[str, os.PathLike[str], None]" = None,
+    grid: Optional[int] = None,
+    force: bool = False,
+    workers: Optional[int] = None,
+    **study_options: Any,
+) -> Dict[str, Any]:
+    """Tunes `algo` on `task` as `metaprim tune` does and returns `tuned.json` as a dict:
+    `trials` seeded random draws (`seed=`) from the learner's search space (or `space=` a
+    space file; `grid=P` a grid of P points per option instead), each trial the task's study
+    (`study_options` with Python names, as `study` takes them: `shots=3000`) once on every
+    tuning seed of `tune_seeds=(first, last)`, inclusive, with `runs=1`. Writes `trials.csv`,
+    `tuned.json` and `trials/K/T/` into `out`, as the binary does, byte for byte.
+
+    The plan, the objectives and the choice are Rust's (`_native.Tuner`); Python only maps the
+    studies: `backend="local"` runs them in this process on `workers` threads (default: the
+    cores; each study runs without the GIL), `backend="ray"` as Ray tasks, one per (trial,
+    seed) study, on the cluster `ray.init()` connects to (called with no address if Ray is not
+    initialised yet: a local cluster, or the one `RAY_ADDRESS` names). Every Ray node needs the
+    same metaprim wheel installed, and `out` must be a path every node can write to (a shared
+    filesystem) for the trial studies to be kept; the objectives come back to this process,
+    which writes `trials.csv` and `tuned.json`. A tune that was stopped is finished by the same
+    call (finished studies are read, not run again); `force=True` replaces a finished one.
+    """
+    first, last = tune_seeds
+    args = ["tune", task, "--algo", algo, "--tune-seeds", f"{first}..{last}"]
+    args += ["--out", os.path.abspath(os.fspath(out)), "--seed", str(seed)]
+    if trials is not None:
+        args += ["--trials", str(trials)]
+    if grid is not None:
+        args += ["--grid", str(grid)]
+    if space is not None:
+        args += ["--space", os.fspath(space)]
+    if force:
+        args.append("--force")
+    if backend not in ("local", "ray"):
+        raise errors.ConfigError(f'backend must be "local" or "ray", got {backend!r}')
+    study_args = _flag_args(study_options)
+    if study_args:
+        args += ["--"] + study_args
+    tuner = Tuner(args)
+    studies = tuner.studies()
+    objectives: List[float]
+    if backend == "local":
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+            objectives = list(pool.map(lambda s: tune_study(s[2], s[3]), studies))
+    else:
+        import ray  # type: ignore[import-not-found,unused-ignore]
+
+        if not ray.is_initialized():
+            ray.init()
+        remote = ray.remote(_ray_study)
+        objectives = list(ray.get([remote.remote(t, argv) for _, _, t, argv in studies]))
+    result: Dict[str, Any] = json.loads(tuner.finish(objectives))
+    return result
+
+
 __all__ = [
     "Board",
     "BoardServer",
@@ -154,4 +231,5 @@ __all__ = [
     "errors",
     "study",
     "tasks",
+    "tune",
 ] + errors.__all__
