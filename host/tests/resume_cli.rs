@@ -168,7 +168,12 @@ fn cannon_killed_and_resumed_gives_the_same_files() {
     let timing_ck = timing.join("checkpoint.bin");
     let mut child = spawn(&args_with(
         &base,
-        &["--out", timing.to_str().unwrap(), "--checkpoint-secs", "0.05"],
+        &[
+            "--out",
+            timing.to_str().unwrap(),
+            "--checkpoint-secs",
+            "0.05",
+        ],
     ));
     assert!(
         wait_for(&mut child, &timing_ck).is_none(),

@@ -27,6 +27,7 @@
 //!   features (Deisenroth, Neumann and Peters 2013), the modern baseline.
 //! - [`fd`]: finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
 //! - [`gpr`]: supervised Gaussian process regression on demonstrations (paper Fig. 5).
+//! - [`space`]: what of each learner may be tuned (`metaprim tune`'s search spaces).
 //! - [`rbf`]: the shared parametric RBF policy; [`gp`]: dense kernel regression (nalgebra).
 
 #![deny(missing_docs)]
@@ -44,6 +45,8 @@ pub mod rwr;
 mod settings;
 
 pub use settings::{LearnerArgs, Resolved, SharedArgs};
+
+pub mod space;
 
 use core::fmt;
 use metaprim_core::crkr::CrkrError;

@@ -37,6 +37,8 @@ pub mod checkpoint;
 pub mod darts;
 pub mod files;
 pub mod registry;
+
+pub mod objective;
 pub mod table_tennis;
 pub mod throw_game;
 
