@@ -272,3 +272,64 @@ fn the_papers_buffer_keeps_every_sample() {
     assert_eq!(j["algo"], "crkr-paper-buffer");
     assert!(j["parameters"]["learner"]["crkr"]["max_age"].is_null());
 }
+
+/// C-CMA-ES (`--algo ccmaes`, issue 27's second modern baseline) through the registry: on the
+/// cannon with affine features both runs end within 5 % of the optimum after 1 500 shots
+/// (measured, seed 1: +0.85 % median; 5 % from shot 1 259); its settings are recorded with their
+/// sources; it runs on the darts; its flags are checked and refused for another learner.
+#[test]
+fn ccmaes_learns_the_cannon_and_runs_on_the_darts() {
+    let c = tmp("ccmaes-cannon");
+    ok(&[
+        "cannon",
+        "--algo",
+        "ccmaes",
+        "--ccmaes-features",
+        "affine",
+        "--runs",
+        "2",
+        "--shots",
+        "1500",
+        "--seed",
+        "1",
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    let j = summary(&c);
+    for r in j["runs"].as_array().unwrap() {
+        let ex = r["final_excess_over_optimum"].as_f64().unwrap();
+        assert!(ex < 0.05, "final excess {ex}: {r}");
+    }
+    assert_eq!(j["settings"]["ccmaes-features"]["value"], "affine");
+    assert_eq!(j["settings"]["ccmaes-features"]["source"], "flag");
+    assert_eq!(j["settings"]["ccmaes-sigma"]["source"], "default");
+    let d = tmp("ccmaes-darts");
+    ok(&[
+        "darts",
+        "--algo",
+        "ccmaes",
+        "--runs",
+        "1",
+        "--rollouts",
+        "60",
+        "--eval-every",
+        "30",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(summary(&d)["algo"], "ccmaes");
+    assert_bad_input(
+        &[vec![
+            "cannon",
+            "--algo",
+            "ccmaes",
+            "--ccmaes-population",
+            "3",
+        ]],
+        "--ccmaes-population must be between 4 and 100000, got 3",
+    );
+    assert_bad_input(
+        &[vec!["cannon", "--ccmaes-sigma", "1"]],
+        "--ccmaes-sigma does not apply to --algo crkr",
+    );
+}

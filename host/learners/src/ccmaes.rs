@@ -11,9 +11,13 @@
 //! 1. A baseline V(s) = βᵀψ(s), ψ the quadratic features, is fitted to the returns R = −cost by
 //!    ridge regression (γ_ridge = `ridge`); advantages Aᵢ = Rᵢ − V(sᵢ) remove what the context
 //!    alone explains.
-//! 2. The samples are ranked by advantage; the best μ = ⌊λ/2⌋ get CMA-ES's weights
-//!    wᵢ ∝ ln(μ + ½) − ln i (Hansen 2016, "The CMA Evolution Strategy: A Tutorial", eq. 49 with
-//!    μ = λ/2; BOLeRo weights all λ), the others 0; μ_eff = 1 / Σ wᵢ².
+//! 2. The samples are ranked by advantage and weighted wᵢ ∝ ln(λ + ½) − ln i, i = 1..λ (CMA-ES's
+//!    log weights, Hansen 2016, "The CMA Evolution Strategy: A Tutorial", eq. 49, over all λ
+//!    ranks as BOLeRo does, not the tutorial's best ⌊λ/2⌋); μ_eff = 1 / Σ wᵢ². With ⌊λ/2⌋ the
+//!    quadratic mean's regression (6 features per meta-parameter on the cannon) rested on 7
+//!    samples at λ = 15 and diverged (a tune's trial, σ₀ 2.02: no finite outcome), and the
+//!    default quadratic C-CMA-ES ended 3 000 cannon shots at +327 % over the optimum against
+//!    +86 % with all λ (`--runs 10 --seed 1`; affine: +1.02 % against +0.94 %).
 //! 3. The mean: weighted least squares A' = argmin Σ wᵢ ‖γᵢ − Aφ(sᵢ)‖² (+ a ridge toward A).
 //! 4. Evolution paths from the mean's shift at the generation's mean feature vector φ̄,
 //!    δ = (A' − A)φ̄ / σ: p_σ ← (1 − c_σ) p_σ + √(c_σ(2 − c_σ)μ_eff) C^{−½} δ and
@@ -31,6 +35,7 @@
 //! acceptance rule).
 
 use super::creps::{add_gaussian, linear_mean, FeatureMap, Features};
+use super::options::{json, positive, within, OptionError};
 use super::{ConfigError, LearnError, Learner};
 use metaprim_core::Rng;
 use metaprim_episode::Outcome;
@@ -111,10 +116,10 @@ impl Rates {
     }
 }
 
-/// CMA-ES's positive weights for a population of `lambda`: the best ⌊λ/2⌋ ranks get
-/// ln(μ + ½) − ln i, normalised to sum 1.
+/// CMA-ES's positive log weights over all `lambda` ranks (BOLeRo's): rank i gets
+/// ln(λ + ½) − ln i, normalised to sum 1.
 fn rank_weights(lambda: usize) -> Vec<f64> {
-    let mu = (lambda / 2).max(1);
+    let mu = lambda.max(1);
     let raw: Vec<f64> = (1..=mu)
         .map(|i| (mu as f64 + 0.5).ln() - (i as f64).ln())
         .collect();
@@ -436,6 +441,97 @@ impl Learner for Ccmaes {
     }
 }
 
+/// C-CMA-ES's flags, applied over the task's tuned [`CcmaesConfig`] ([`crate::options`]);
+/// `--exploration-scale` (σ₀'s per-meta-parameter scale) is shared ([`crate::SharedArgs`]).
+#[derive(clap::Args, Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct CcmaesArgs {
+    /// C-CMA-ES episodes per generation λ, 4 to 100000 [default: BOLeRo's
+    /// 4 + ⌊3 ln(meta + state dimensions)⌋ (1 + 2 state dimensions), 24 for the cannon].
+    #[arg(long)]
+    pub ccmaes_population: Option<usize>,
+    /// C-CMA-ES initial step size σ₀ (times --exploration-scale) [default: 1].
+    #[arg(long)]
+    pub ccmaes_sigma: Option<f64>,
+    /// C-CMA-ES state features of the policy mean [default: quadratic; the baseline is always
+    /// quadratic].
+    #[arg(long, value_enum)]
+    pub ccmaes_features: Option<Features>,
+}
+
+impl CcmaesArgs {
+    /// The flags of this group, as typed, with whether each was given (C-CMA-ES only).
+    pub fn given(&self) -> [(&'static str, bool); 3] {
+        [
+            ("--ccmaes-population", self.ccmaes_population.is_some()),
+            ("--ccmaes-sigma", self.ccmaes_sigma.is_some()),
+            ("--ccmaes-features", self.ccmaes_features.is_some()),
+        ]
+    }
+
+    /// These flags over a settings file's: a flag wins.
+    pub fn over(&self, file: &Self) -> Self {
+        Self {
+            ccmaes_population: self.ccmaes_population.or(file.ccmaes_population),
+            ccmaes_sigma: self.ccmaes_sigma.or(file.ccmaes_sigma),
+            ccmaes_features: self.ccmaes_features.or(file.ccmaes_features),
+        }
+    }
+
+    /// Applies the given options to `cfg`, checked: the population 4 to [`MAX_POPULATION`],
+    /// σ₀ positive.
+    pub fn apply(&self, cfg: &mut CcmaesConfig) -> Result<(), OptionError> {
+        if let Some(v) = self.ccmaes_population {
+            cfg.population = Some(within("--ccmaes-population", v, 4, MAX_POPULATION)?);
+        }
+        if let Some(v) = self.ccmaes_sigma {
+            cfg.sigma0 = positive("--ccmaes-sigma", v)?;
+        }
+        if let Some(f) = self.ccmaes_features {
+            cfg.features = f;
+        }
+        Ok(())
+    }
+
+    /// C-CMA-ES's settings of `cfg` as the flags take them (the population `null`: the
+    /// default for the task's dimensions).
+    pub fn describe(cfg: &CcmaesConfig, out: &mut Vec<(&'static str, serde_json::Value)>) {
+        out.extend([
+            ("ccmaes-population", json(&cfg.population)),
+            ("ccmaes-sigma", json(&cfg.sigma0)),
+            ("ccmaes-features", json(&cfg.features)),
+        ]);
+    }
+}
+
+/// C-CMA-ES's tunable options for `metaprim tune` ([`crate::space`]), around the task's `cfg`:
+/// `ccmaes-sigma` (the initial step size σ₀, log over 1/5 to 5 times the default) and
+/// `ccmaes-population` (λ, the episodes of a generation, int-log over 8 to 200); structural:
+/// `ccmaes-features` (affine or quadratic state features of the mean).
+pub fn space(cfg: &CcmaesConfig) -> Vec<crate::space::Dim> {
+    use crate::space::{Dim, Kind, Scale};
+    vec![
+        Dim::scalar(
+            "ccmaes-sigma",
+            cfg.sigma0 / 5.0,
+            cfg.sigma0 * 5.0,
+            Scale::Log,
+            Kind::Positive,
+        ),
+        Dim::scalar(
+            "ccmaes-population",
+            8.0,
+            200.0,
+            Scale::IntLog,
+            Kind::Integer {
+                min: 4,
+                max: MAX_POPULATION as u64,
+            },
+        ),
+        Dim::choices("ccmaes-features", &["affine", "quadratic"]).structural(),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -475,7 +571,8 @@ mod tests {
         // Darts: 3 over 2: 4 + ⌊3 ln 5⌋ · 5 = 24.
         assert_eq!(default_population(3, 2), 24);
         let w = rank_weights(24);
-        assert_eq!(w.len(), 12);
+        assert_eq!(w.len(), 24);
+        assert!(w.iter().all(|v| *v > 0.0));
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         assert!(w.windows(2).all(|p| p[0] > p[1]));
     }

@@ -23,6 +23,8 @@
 //! - [`crkr`]: Cost-regularized Kernel Regression, the core's `Crkr` at f64 or f32.
 //! - [`remote`]: the same CrKR living on a board behind a link (loopback, serial, TCP, QEMU).
 //! - [`rwr`]: reward-weighted regression on a 5x5 RBF policy (Peters and Schaal 2008a).
+//! - [`ccmaes`]: contextual CMA-ES on the same kind of policy (Abdolmaleki et al. 2017), the
+//!   second modern baseline.
 //! - [`creps`]: contextual relative entropy policy search on a Gaussian policy linear in state
 //!   features (Deisenroth, Neumann and Peters 2013), the modern baseline.
 //! - [`fd`]: finite-difference policy gradient on the same RBF policy (Peters and Schaal 2008b).
@@ -70,6 +72,8 @@ pub enum Algo {
     GprFinal,
     /// Contextual REPS on a Gaussian policy linear in state features (Deisenroth et al. 2013).
     Creps,
+    /// Contextual CMA-ES on the same kind of policy (Abdolmaleki et al. 2017).
+    Ccmaes,
 }
 
 impl Algo {
@@ -82,6 +86,7 @@ impl Algo {
             Self::GprPrior => "gpr-prior",
             Self::GprFinal => "gpr-final",
             Self::Creps => "creps",
+            Self::Ccmaes => "ccmaes",
         }
     }
 
@@ -124,6 +129,8 @@ pub struct LearnerSpec {
     pub gpr: GprOptions,
     /// C-REPS options.
     pub creps: creps::CrepsConfig,
+    /// C-CMA-ES options.
+    pub ccmaes: ccmaes::CcmaesConfig,
 }
 
 impl LearnerSpec {
@@ -139,6 +146,7 @@ impl LearnerSpec {
             fd: fd::FdConfig::default(),
             gpr: GprOptions::default(),
             creps: creps::CrepsConfig::default(),
+            ccmaes: ccmaes::CcmaesConfig::default(),
         }
     }
 
@@ -163,6 +171,7 @@ impl LearnerSpec {
             Algo::Rwr => v["rwr"] = j(&self.rwr),
             Algo::Fd => v["fd"] = j(&self.fd),
             Algo::Creps => v["creps"] = j(&self.creps),
+            Algo::Ccmaes => v["ccmaes"] = j(&self.ccmaes),
             a => {
                 v["bandwidths_cross_validated"] = self.cv.into();
                 if self.cv {
@@ -257,6 +266,12 @@ pub fn make_learner(
         )?),
         Algo::Fd => Box::new(fd::Fd::new(
             spec.fd.clone(),
+            &task.state_bounds,
+            &init.meta,
+            seed,
+        )?),
+        Algo::Ccmaes => Box::new(ccmaes::Ccmaes::new(
+            spec.ccmaes.clone(),
             &task.state_bounds,
             &init.meta,
             seed,

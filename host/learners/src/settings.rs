@@ -1,6 +1,7 @@
 //! `--algo` and every learner's flag group, and the one route a setting takes to a learner
 //! ([`crate::options`] describes it): [`LearnerArgs::resolve`].
 
+use crate::ccmaes::CcmaesArgs;
 use crate::creps::CrepsArgs;
 use crate::crkr::CrkrArgs;
 use crate::fd::FdArgs;
@@ -43,7 +44,8 @@ impl SharedArgs {
             let e = positive_list("--exploration-scale", e, meta_dim, "one per meta-parameter")?;
             spec.crkr.exploration_scale = e.clone();
             spec.rwr.sigma_scale = e.clone();
-            spec.creps.sigma_scale = e;
+            spec.creps.sigma_scale = e.clone();
+            spec.ccmaes.sigma_scale = e;
         }
         Ok(())
     }
@@ -53,6 +55,7 @@ impl SharedArgs {
             Algo::Fd => return,
             Algo::Rwr => &spec.rwr.sigma_scale,
             Algo::Creps => &spec.creps.sigma_scale,
+            Algo::Ccmaes => &spec.ccmaes.sigma_scale,
             _ => &spec.crkr.exploration_scale,
         };
         out.push(("exploration-scale", json(e)));
@@ -85,6 +88,9 @@ pub struct LearnerArgs {
     /// C-REPS's options.
     #[command(flatten)]
     pub creps: CrepsArgs,
+    /// C-CMA-ES's options.
+    #[command(flatten)]
+    pub ccmaes: CcmaesArgs,
 }
 
 /// A settings file's options, parsed as the flags are.
@@ -115,6 +121,7 @@ impl LearnerArgs {
         v.extend(self.fd.given());
         v.extend(self.gpr.given());
         v.extend(self.creps.given());
+        v.extend(self.ccmaes.given());
         v
     }
 
@@ -124,6 +131,7 @@ impl LearnerArgs {
             "--exploration-scale" => algo != Algo::Fd,
             f if f.starts_with("--rwr-") => algo == Algo::Rwr,
             f if f.starts_with("--creps-") => algo == Algo::Creps,
+            f if f.starts_with("--ccmaes-") => algo == Algo::Ccmaes,
             f if f.starts_with("--fd-") => algo == Algo::Fd,
             "--gp-noise" | "--teacher-shots" => GprArgs::applies(flag, algo),
             f => CrkrArgs::applies(f, algo, rwr_buffer),
@@ -141,6 +149,7 @@ impl LearnerArgs {
             fd: FdArgs::default(),
             gpr: GprArgs::default(),
             creps: CrepsArgs::default(),
+            ccmaes: CcmaesArgs::default(),
         };
         none.given()
             .into_iter()
@@ -188,6 +197,7 @@ impl LearnerArgs {
             fd: self.fd.over(&file.fd),
             gpr: self.gpr.over(&file.gpr),
             creps: self.creps.over(&file.creps),
+            ccmaes: self.ccmaes.over(&file.ccmaes),
         }
     }
 
@@ -263,6 +273,7 @@ impl LearnerArgs {
         merged.fd.apply(&mut spec.fd).map_err(in_file)?;
         merged.gpr.apply(&mut spec.gpr).map_err(in_file)?;
         merged.creps.apply(&mut spec.creps).map_err(in_file)?;
+        merged.ccmaes.apply(&mut spec.ccmaes).map_err(in_file)?;
         Ok(Resolved {
             spec,
             merged,
@@ -371,6 +382,7 @@ fn describe(spec: &LearnerSpec, paper_buffer: bool) -> Vec<(&'static str, Value)
         Algo::Rwr => RwrArgs::describe(spec, &mut out),
         Algo::Fd => FdArgs::describe(&spec.fd, &mut out),
         Algo::Creps => CrepsArgs::describe(&spec.creps, &mut out),
+        Algo::Ccmaes => CcmaesArgs::describe(&spec.ccmaes, &mut out),
         Algo::GprPrior | Algo::GprFinal => GprArgs::describe(&spec.gpr, spec.algo, &mut out),
         Algo::Crkr => {}
     }

@@ -29,7 +29,7 @@
 //!     "creps-epsilon": { "low": 0.1, "high": 5, "scale": "log" },
 //!     "creps-window": { "low": 50, "high": 800, "scale": "int-log" },
 //!     "exploration-scale": { "low": 0.5, "high": [8, 8], "scale": "log", "fill": "shared" },
-//!     "creps-features": { "choices": ["linear", "quadratic"] }
+//!     "creps-features": { "choices": ["affine", "quadratic"] }
 //!   }
 //! }
 //! ```
@@ -759,6 +759,7 @@ pub fn default_space(spec: &crate::LearnerSpec) -> Space {
         Algo::Rwr => crate::rwr::space(&spec.rwr),
         Algo::Fd => crate::fd::space(&spec.fd),
         Algo::Creps => crate::creps::space(&spec.creps),
+        Algo::Ccmaes => crate::ccmaes::space(&spec.ccmaes),
         Algo::GprPrior | Algo::GprFinal => crate::gpr::space(&spec.gpr),
     };
     Space {

@@ -33,6 +33,7 @@ use crate::files::median_shots;
 use crate::{every_points, Evaluation, Protocol, RunRecord, StudyRecord};
 use metaprim_core::crkr::Eviction;
 use metaprim_episode::derive_seed;
+use metaprim_learners::ccmaes::CcmaesConfig;
 use metaprim_learners::creps::CrepsConfig;
 use metaprim_learners::crkr::{Acceptance, CrkrOptions};
 use metaprim_learners::rwr::{RwrConfig, ShotSet};
@@ -120,6 +121,8 @@ pub fn study_task(
 ///   toward the current weights, the same exploration as CrKR.
 /// - C-REPS: the defaults of [`CrepsConfig`] (ε 2, window 100, an update every 25 rollouts,
 ///   quadratic features of the board position) with σ₀ = 1 times the same exploration.
+/// - C-CMA-ES: the defaults of [`CcmaesConfig`] (BOLeRo's population for 3 meta-parameters
+///   over 2 state dimensions, 24; quadratic features) with σ₀ = 1 times the same exploration.
 pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
     let exploration = exploration(robot).to_vec();
     LearnerSpec {
@@ -149,8 +152,12 @@ pub fn learner_defaults(robot: DartRobot) -> LearnerSpec {
             grid_nodes: 15,
         },
         creps: CrepsConfig {
-            sigma_scale: exploration,
+            sigma_scale: exploration.clone(),
             ..CrepsConfig::default()
+        },
+        ccmaes: CcmaesConfig {
+            sigma_scale: exploration,
+            ..CcmaesConfig::default()
         },
         ..LearnerSpec::own_defaults(Algo::Crkr)
     }

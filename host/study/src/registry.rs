@@ -41,7 +41,7 @@ fn any(_: Algo) -> Result<(), &'static str> {
 
 fn darts(a: Algo) -> Result<(), &'static str> {
     match a {
-        Algo::Crkr | Algo::Rwr | Algo::Creps => Ok(()),
+        Algo::Crkr | Algo::Rwr | Algo::Creps | Algo::Ccmaes => Ok(()),
         Algo::Fd => Err("not enabled here (not a hard limit): one finite-difference gradient costs 51 perturbations x 25 states = 1 275 rollouts, more than the default study (--rollouts 1000), and FD has no darts defaults"),
         Algo::GprPrior | Algo::GprFinal => Err("not enabled here (not a hard limit): the GPR baselines reproduce the cannon's Fig. 5 (imitating a CrKR teacher) and have no darts defaults"),
     }
@@ -49,7 +49,7 @@ fn darts(a: Algo) -> Result<(), &'static str> {
 
 fn table_tennis(a: Algo) -> Result<(), &'static str> {
     match a {
-        Algo::Crkr | Algo::Creps => Ok(()),
+        Algo::Crkr | Algo::Creps | Algo::Ccmaes => Ok(()),
         Algo::Rwr | Algo::Fd => Err("their RBF policy is a grid over a 2-D state, and the ball's state is 6-D"),
         Algo::GprPrior | Algo::GprFinal => Err("not enabled here (not a hard limit): the GPR baselines reproduce the cannon's Fig. 5 (imitating a CrKR teacher) and have no table-tennis defaults"),
     }

@@ -105,6 +105,7 @@ pub fn learner_defaults() -> LearnerSpec {
     };
     spec.rwr.sigma_scale = EXPLORATION.to_vec();
     spec.creps.sigma_scale = EXPLORATION.to_vec();
+    spec.ccmaes.sigma_scale = EXPLORATION.to_vec();
     spec
 }
 

@@ -33,7 +33,7 @@ use metaprim_core::strategy::mdp::{self, BUST_REWARD, TARGETS};
 use metaprim_core::strategy::transition::TransitionMatrix;
 use metaprim_core::Rng;
 use metaprim_episode::derive_seed;
-use metaprim_learners::{Algo, ConfigError, GprOptions, LearnError, Learner, LearnerSpec, Scalar};
+use metaprim_learners::{Algo, ConfigError, LearnError, Learner, LearnerSpec};
 use metaprim_tasks::throw_game::biorob::BiorobSim;
 use metaprim_tasks::throw_game::task::ThrowGameTask;
 use metaprim_tasks::throw_game::thrower::Thrower;
@@ -114,14 +114,8 @@ pub fn learner_defaults_for(robot: Robot) -> LearnerSpec {
         Robot::Biorob => CrkrBehaviourOptions::biorob(),
     };
     LearnerSpec {
-        algo: Algo::Crkr,
-        scalar: Scalar::F64,
-        cv: false,
         crkr: o.crkr_options(),
-        rwr: Default::default(),
-        fd: Default::default(),
-        gpr: GprOptions::default(),
-        creps: Default::default(),
+        ..LearnerSpec::own_defaults(Algo::Crkr)
     }
 }
 
