@@ -69,6 +69,24 @@ fn a_files_values_reach_the_study_and_a_flag_wins() {
         std::fs::read(a.join("curve.csv")).unwrap(),
         std::fs::read(back.join("curve.csv")).unwrap()
     );
+    // No study writes over the settings file it reads: a summary.json given back into its own
+    // results directory is refused, even with --force, and stays as it was.
+    let before = std::fs::read(a.join("summary.json")).unwrap();
+    let o = cannon_to(
+        &a,
+        &[
+            "--settings",
+            a.join("summary.json").to_str().unwrap(),
+            "--force",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("lies in the results directory"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(std::fs::read(a.join("summary.json")).unwrap(), before);
     // Medians and interquartile ranges of every per-run figure.
     assert!(s["iqr"]["final_test_cost"].is_array(), "{s}");
     assert!(s["median"]["initial_test_cost"].is_number(), "{s}");

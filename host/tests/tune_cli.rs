@@ -232,25 +232,29 @@ fn space_files_grids_and_bad_input() {
         "grid.json",
         r#"{"algo": "creps", "options": {"creps-epsilon": {"low": 0.25, "high": 4, "scale": "log"}}}"#,
     );
-    let o = metaprim(&[
-        "tune",
-        "cannon",
-        "--algo",
-        "creps",
-        "--grid",
-        "3",
-        "--space",
+    // `tune cannon --algo creps --grid 3 --space FILE --tune-seeds 5 --out OUT MORE...`.
+    let grid_tune = |file: &str, more: &[&str]| {
+        let mut v = vec![
+            "tune",
+            "cannon",
+            "--algo",
+            "creps",
+            "--grid",
+            "3",
+            "--space",
+            file,
+            "--tune-seeds",
+            "5",
+            "--out",
+            &o_s,
+        ];
+        v.extend_from_slice(more);
+        metaprim(&v)
+    };
+    let o = grid_tune(
         &grid,
-        "--tune-seeds",
-        "5",
-        "--out",
-        &o_s,
-        "--",
-        "--shots",
-        "200",
-        "--creps-features",
-        "affine",
-    ]);
+        &["--", "--shots", "200", "--creps-features", "affine"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = String::from_utf8(read(&out.join("trials.csv"))).unwrap();
     let eps: Vec<&str> = csv
@@ -265,6 +269,21 @@ fn space_files_grids_and_bad_input() {
     // The trial studies are C-REPS with affine features.
     let s = json(&out.join("trials/0/5/summary.json"));
     assert_eq!(s["parameters"]["learner"]["creps"]["features"], "affine");
+    // No tune writes over the space file it reads: one inside its --out is refused, even with
+    // --force.
+    let inside = out.join("space.json");
+    std::fs::copy(&grid, &inside).unwrap();
+    let o = grid_tune(
+        inside.to_str().unwrap(),
+        &["--force", "--", "--shots", "200"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("lies in the tune's --out"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::remove_file(&inside).unwrap();
 
     let unknown = space(
         "u.json",

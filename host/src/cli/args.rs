@@ -174,6 +174,28 @@ pub struct SettingsArgs {
 }
 
 impl SettingsArgs {
+    /// Refuses a `--settings FILE` inside the study's results directory `out` (issue 24: no
+    /// command writes over an input it reads; a study, with `--force`, replaces the files it
+    /// writes there, `summary.json` among them).
+    pub fn check_outside(&self, out: &std::path::Path) -> Result<(), String> {
+        let Some(path) = &self.settings else {
+            return Ok(());
+        };
+        let (Ok(file), Ok(dir)) = (path.canonicalize(), out.canonicalize()) else {
+            // A results directory that does not exist yet holds no file; a settings file that
+            // does not exist is reported when it is read.
+            return Ok(());
+        };
+        if file.starts_with(&dir) {
+            return Err(format!(
+                "--settings {} lies in the results directory {}, whose files this study writes: copy it elsewhere, or choose another --out",
+                path.display(),
+                out.display()
+            ));
+        }
+        Ok(())
+    }
+
     /// Reads `--settings FILE` (a regular file of at most [`MAX_SETTINGS_BYTES`]), if given.
     pub fn read(&self) -> Result<Option<SettingsFile>, String> {
         let Some(path) = &self.settings else {

@@ -195,6 +195,7 @@ fn report_line(st: &StudyRecord<CannonEval>, s: &serde_json::Value, secs: f64) {
 pub fn run(a: &CannonArgs) -> Result<(), String> {
     let spec = spec_from_args(a)?;
     let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
+    a.settings.check_outside(ck.out(&a.out))?;
     let (seed, n) = (spec.seed, a.test_states);
     let make_task = move |_: u64| -> Result<Cannon, LearnError> { Ok(Cannon::for_study(seed, n)) };
     if !a.lambda_sweep {

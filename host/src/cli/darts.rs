@@ -159,6 +159,7 @@ pub fn run(a: &DartsArgs) -> Result<(), String> {
             .map_err(|_| LearnError::Task(metaprim_tasks::TaskError::Setup))
     };
     let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
+    a.settings.check_outside(ck.out(&a.out))?;
     let (st, s, secs) = run_and_write(
         &spec,
         &a.board,

@@ -117,6 +117,7 @@ pub fn run(a: &TableTennisArgs) -> Result<(), String> {
             .map_err(|_| LearnError::Task(metaprim_tasks::TaskError::Setup))
     };
     let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
+    a.settings.check_outside(ck.out(&a.out))?;
     let out = ck.out(&a.out).to_path_buf();
     let (st, s, secs) = run_and_write(
         &spec,

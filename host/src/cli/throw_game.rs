@@ -223,6 +223,7 @@ pub fn run(a: &ThrowGameArgs) -> Result<(), String> {
         ThrowGame::new(robot_for(robot, seed, r), cfg, games, scale)
     };
     let ck = Checkpointing::new(&a.checkpoint, key_with_settings(key(a), &spec))?;
+    a.settings.check_outside(ck.out(&a.out))?;
     let dir = ck.out(&a.out).to_path_buf();
     let (_, s, secs) = run_and_write_with(
         &spec,

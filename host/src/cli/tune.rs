@@ -312,6 +312,19 @@ impl Plan {
         let declared = default_space(&spec);
         let space = match &args.space {
             Some(file) => {
+                // No command writes over an input it reads (issue 24): the tune writes its
+                // files, and with --force replaces them, in --out.
+                if let (Ok(f), Ok(d)) = (file.canonicalize(), out.canonicalize()) {
+                    if f.starts_with(&d) {
+                        return Err(TuneError::Space {
+                            file: file.clone(),
+                            error: format!(
+                                "lies in the tune's --out {}, whose files the tune writes: copy it elsewhere",
+                                out.display()
+                            ),
+                        });
+                    }
+                }
                 let text = read_small(file, MAX_SPACE_BYTES).map_err(|error| TuneError::Space {
                     file: file.clone(),
                     error,
