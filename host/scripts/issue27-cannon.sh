@@ -3,7 +3,7 @@
 # Every learner tuned by `metaprim tune` with the same budget (TRIALS trials, default 30, on the
 # tuning seeds 1001..1005, SHOTS shots per study, default 3000), then its best settings and its
 # untuned defaults run 10 times on held-out runs (`--seed 1 --runs 10`, whose streams no tuning
-# seed uses). Prints one table row per learner: median and IQR of the final cost over the
+# seed uses; `ONLY="ccmaes-affine ..."` limits it to those). Prints one table row per learner: median and IQR of the final cost over the
 # optimum, the median shots to 5 % (from which the curve stays within 5 % to the end) and how
 # many of the 10 runs get there, and the wall time of the tuning.
 set -u
@@ -16,15 +16,9 @@ CONFIGS=(
   "fd fd"
   "creps-affine creps --creps-features affine"
   "creps-quadratic creps --creps-features quadratic"
+  "ccmaes-affine ccmaes --ccmaes-features affine"
+  "ccmaes-quadratic ccmaes --ccmaes-features quadratic"
 )
-flags() { # the settings of tuned.json as flags
-  python3 -c 'import json, sys
-out = []
-for k, v in json.load(open(sys.argv[1]))["settings"].items():
-    x = v["value"]
-    out += ["--" + k, ",".join(map(str, x)) if isinstance(x, list) else str(x)]
-print(" ".join(out))' "$1"
-}
 row() { # row NAME DIR WALL
   python3 - "$1" "$2/summary.json" "$3" <<'PY'
 import json, statistics, sys
@@ -42,18 +36,20 @@ echo "| learner | median final over optimum | IQR | median shots to 5 % | runs w
 echo "|---|---|---|---|---|---|"
 for c in "${CONFIGS[@]}"; do
   set -- $c; name=$1; algo=$2; shift 2; fixed=("$@")
+  # ONLY="name ..." runs only those configurations.
+  if [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $name "* ]]; then continue; fi
   t0=$(date +%s)
   if [ ! -e "tune-$name/tuned.json" ] || ! grep -q '"complete": true' "tune-$name/tuned.json"; then
     "$BIN" tune cannon --algo "$algo" --trials "$TRIALS" --tune-seeds 1001..1005 --seed 1 \
       --out "tune-$name" -- --shots "$SHOTS" "${fixed[@]}" > "tune-$name.log" 2>&1 || { echo "tune $name failed"; continue; }
   fi
   wall="$(( $(date +%s) - t0 )) s"
-  read -r -a tuned <<< "$(flags "tune-$name/tuned.json")"
   for v in tuned defaults; do
-    opts=("${fixed[@]}"); [ $v = tuned ] && opts+=("${tuned[@]}")
+    # The tuned run reads the tune's settings file (every option of the best trial).
+    opts=("${fixed[@]}"); [ $v = tuned ] && opts+=(--settings "tune-$name/tuned.json")
     [ -e "eval-$name-$v/summary.json" ] || "$BIN" cannon --algo "$algo" "${opts[@]}" --shots "$SHOTS" \
       --runs 10 --seed 1 --out "eval-$name-$v" > "eval-$name-$v.log" 2>&1
     row "$name, $v" "eval-$name-$v" "$([ $v = tuned ] && echo "$wall" || echo -)"
   done
-  echo "  $name tuned: ${tuned[*]}" >&2
+  echo "  $name tuned: $(grep -o '"objective": [^,]*' "tune-$name/tuned.json")" >&2
 done

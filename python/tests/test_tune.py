@@ -43,7 +43,10 @@ def test_local_backend_equals_the_command_line(by_cli: Path, tmp_path: Path) -> 
     same_files(by_cli, tmp_path / "local")
     assert tuned == json.loads((by_cli / "tuned.json").read_text())
     assert tuned["complete"] is True
-    assert set(tuned["settings"]) == {"lambda", "exploration-scale"}
+    # Every CrKR option as the best trial's summary.json records it; the searched ones by flag.
+    assert {"lambda", "exploration-scale", "capacity"} <= set(tuned["settings"])
+    assert tuned["settings"]["lambda"]["source"] == "flag"
+    assert tuned["settings"]["exploration-scale"]["source"] == "flag"
     assert tuned["budget"] == {"shots": 300, "runs": 1}
     # Done: a second call is refused without force, and runs again with it.
     with pytest.raises(metaprim.errors.MetaprimError, match="--force"):
