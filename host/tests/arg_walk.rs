@@ -86,6 +86,17 @@ fn base(path: &[String], dir: &std::path::Path) -> Vec<String> {
             "1",
         ],
         ["demo"] => vec!["--shots", "10"],
+        // One trial on one tuning seed of the cannon's default study (no study options after
+        // `--`: the walked flag is appended last, so it must be the tune's own).
+        ["tune"] => vec![
+            "cannon",
+            "--trials",
+            "1",
+            "--tune-seeds",
+            "1",
+            "--out",
+            &out,
+        ],
         ["plot"] => vec!["--figure", "3"],
         _ => vec![],
     }
@@ -117,6 +128,7 @@ fn case(base: &[String], flag: &str, value: &str) -> Vec<String> {
         f if f.starts_with("rwr-") => Some("rwr"),
         f if f.starts_with("fd-") => Some("fd"),
         f if f.starts_with("creps-") => Some("creps"),
+        f if f.starts_with("ccmaes-") => Some("ccmaes"),
         "gp-noise" | "teacher-shots" => Some("gpr-final"),
         _ => None,
     };
