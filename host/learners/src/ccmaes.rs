@@ -92,6 +92,10 @@ struct Rates {
     c_mu: f64,
     /// E‖N(0, I)‖ for dimension n (the tutorial's approximation).
     chi_n: f64,
+    /// The search space's dimension n.
+    n: f64,
+    /// The weights' effective number μ_eff.
+    mu_eff: f64,
 }
 
 impl Rates {
@@ -112,6 +116,8 @@ impl Rates {
             c_1,
             c_mu,
             chi_n,
+            n,
+            mu_eff,
         }
     }
 }
@@ -314,10 +320,11 @@ impl Ccmaes {
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&i, &j| adv[j].total_cmp(&adv[i]).then(i.cmp(&j)));
         let mut w = vec![0.0; n];
-        for (rank, &i) in order.iter().enumerate().take(self.weights.len()) {
+        for (rank, &i) in order.iter().enumerate() {
             w[i] = self.weights[rank];
         }
-        let mu_eff = 1.0 / self.weights.iter().map(|v| v * v).sum::<f64>();
+        let r = self.rates;
+        let mu_eff = r.mu_eff;
         // 3. The mean.
         let phi: Vec<&[f64]> = self.shots.iter().map(|s| s.phi.as_slice()).collect();
         let metas: Vec<&[f64]> = self.shots.iter().map(|s| s.meta.as_slice()).collect();
@@ -338,7 +345,6 @@ impl Ccmaes {
             }
         }
         let delta = (a_new.transpose() - self.a.transpose()) * &mean_phi / self.sigma;
-        let r = self.rates;
         let eig = SymmetricEigen::new(self.cov.clone());
         let inv_sqrt =
             DMatrix::from_diagonal(&eig.eigenvalues.map(|v| 1.0 / v.max(f64::EPSILON).sqrt()));
@@ -347,7 +353,7 @@ impl Ccmaes {
             + &c_inv_sqrt * &delta * (r.c_sigma * (2.0 - r.c_sigma) * mu_eff).sqrt();
         self.generation += 1;
         let ps_norm = self.p_sigma.norm();
-        let n_dim = (dg + self.map.bounds.len()) as f64;
+        let n_dim = r.n;
         let decay = (1.0 - (1.0 - r.c_sigma).powf(2.0 * self.generation as f64)).sqrt();
         let h_sigma = ps_norm / decay.max(1e-300) < (1.4 + 2.0 / (n_dim + 1.0)) * r.chi_n;
         let h = if h_sigma { 1.0 } else { 0.0 };

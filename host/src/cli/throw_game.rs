@@ -25,7 +25,7 @@ use super::args::{
 };
 use super::study::{run_and_write_with, Checkpointing};
 use clap::{Args, ValueEnum};
-use metaprim_learners::{Algo, LearnError};
+use metaprim_learners::LearnError;
 use metaprim_study::throw_game::game::{MissModel, PlayerConfig};
 use metaprim_study::throw_game::{
     games_csv, learner_defaults_for, probs_csv, robot_for, Robot, ThrowGame,
@@ -142,12 +142,8 @@ pub fn player_config(a: &ThrowGameArgs) -> Result<PlayerConfig, String> {
 /// behaviour's predictive variance (CrKR's, paper eq. 5's text), chooses every throw's state
 /// itself, and the number of throws of a run is not known before it is played.
 fn refuse_misfits(l: &LearnerArgs) -> Result<(), String> {
-    if l.algo != Algo::Crkr {
-        return Err(format!(
-            "throw-game runs --algo crkr only: its strategy level weighs each behaviour's predictive variance (the transition integral over N(mean, variance)), and --algo {} gives none",
-            l.algo.as_str()
-        ));
-    }
+    // Which learners fit is the task registry's (`registry.rs`, `fits`).
+    metaprim_study::registry::check("throw-game", l.algo)?;
     if l.crkr.active.is_some() {
         return Err(
             "--active does not apply to throw-game: its strategy level chooses the target of every throw"
@@ -202,7 +198,6 @@ pub fn spec_from_args(a: &ThrowGameArgs) -> Result<(StudySpec, PlayerConfig), St
     if a.board.via.is_some() {
         r.set_by_flag("scalar");
     }
-    metaprim_study::registry::check("throw-game", r.spec.algo)?;
     let spec = StudySpec {
         runs: a.study.runs,
         episodes: (a.games * cfg.max_throws) as u64,

@@ -58,7 +58,7 @@ fn table_tennis(a: Algo) -> Result<(), &'static str> {
 fn throw_game(a: Algo) -> Result<(), &'static str> {
     match a {
         Algo::Crkr => Ok(()),
-        _ => Err("the game's strategy level weighs each behaviour by CrKR's predictive variance (paper sec. 3.4)"),
+        _ => Err("the game's strategy level weighs each behaviour by CrKR's predictive variance (the transition integral over N(mean, variance), paper sec. 3.4), which this learner does not give"),
     }
 }
 
